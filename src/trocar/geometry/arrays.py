@@ -56,10 +56,7 @@ def as_float_array(
     if array.ndim < len(need) or array.shape[array.ndim - len(need) :] != need:
         pretty = ", ".join(str(n) for n in need)
         raise ShapeError(f"{name} must have shape (..., {pretty}), got {array.shape}")
-    if allow_nan:
-        bad = np.isinf(array)
-    else:
-        bad = ~np.isfinite(array)
+    bad = np.isinf(array) if allow_nan else ~np.isfinite(array)
     if bad.any():
         what = "infinite" if allow_nan else "non-finite (NaN or infinite)"
         raise NonFiniteError(f"{name} contains {what} values")

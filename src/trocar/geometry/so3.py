@@ -73,7 +73,7 @@ def rotation_distance(R_a: npt.ArrayLike, R_b: npt.ArrayLike) -> FloatArray:
         axis=-1,
     )
     cos = (np.trace(M, axis1=-2, axis2=-1) - 1.0) / 2.0
-    return np.arctan2(np.linalg.norm(w, axis=-1) / 2.0, cos)
+    return np.asarray(np.arctan2(np.linalg.norm(w, axis=-1) / 2.0, cos))
 
 
 def wrap_angle(angle: npt.ArrayLike) -> FloatArray:

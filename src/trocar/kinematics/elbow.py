@@ -29,7 +29,7 @@ _ROUNDING = 1e-12
 
 def elbow_distance(q: npt.ArrayLike) -> FloatArray:
     """Distance ``|p_3|`` [m] of the elbow from the base origin, shape (...)."""
-    return np.linalg.norm(joint_frames(q)[..., 2, :3, 3], axis=-1)
+    return np.asarray(np.linalg.norm(joint_frames(q)[..., 2, :3, 3], axis=-1))
 
 
 def elbow_angle(q: npt.ArrayLike) -> FloatArray:
@@ -38,9 +38,7 @@ def elbow_angle(q: npt.ArrayLike) -> FloatArray:
     return np.arctan2(np.hypot(z3[..., 0], z3[..., 1]), z3[..., 2])
 
 
-def elbow_up(
-    q: npt.ArrayLike, *, test: Literal["angle", "distance"] = "angle"
-) -> BoolArray:
+def elbow_up(q: npt.ArrayLike, *, test: Literal["angle", "distance"] = "angle") -> BoolArray:
     """Whether configurations are elbow-up (the upper arm points upward), shape (...).
 
     Args:

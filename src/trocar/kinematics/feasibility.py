@@ -89,7 +89,9 @@ def psi_feasible(X_BE: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
     X = as_float_array(X_BE, "X_BE", trailing=(4, 4))
     signs = as_float_array(gc, "gc", trailing=(3,))
     if X.shape != (4, 4) or signs.shape != (3,):
-        raise ShapeError(f"psi_feasible takes one pose (4, 4) and gc (3,), got {X.shape}, {signs.shape}")
+        raise ShapeError(
+            f"psi_feasible takes one pose (4, 4) and gc (3,), got {X.shape}, {signs.shape}"
+        )
     if not np.all(np.abs(signs) == 1.0):
         raise ShapeError(f"gc entries must be +1 or -1, got {signs.tolist()}")
     g2, g4, g6 = (float(v) for v in signs)
@@ -97,7 +99,7 @@ def psi_feasible(X_BE: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
     q4 = g4 * q4_abs
     if not reachable or not iiwa14.Q_MIN[3] <= q4 <= iiwa14.Q_MAX[3]:
         return np.zeros((0, 2))
-    shoulder = shoulder_coefficients(x_sw, q4)
+    shoulder = shoulder_coefficients(x_sw, q4, g2)
     # R_47(psi) = Ry(q4) R_03(psi)^T R_07: the same linear form with A_w = Ry(q4) A_s^T R_07 ...
     wrist = rot_y(q4) @ np.swapaxes(shoulder, -1, -2) @ X[:3, :3]
     coeff = {"s": shoulder, "w": wrist}

@@ -83,7 +83,10 @@ def jacobian(q: npt.ArrayLike) -> FloatArray:
 
 
 def manipulability(q: npt.ArrayLike) -> FloatArray:
-    """Yoshikawa manipulability ``sqrt(det(J J^T))`` of the 6 x 7 flange Jacobian, shape (...)."""
-    J = jacobian(q)
-    det = np.linalg.det(J @ np.swapaxes(J, -1, -2))
-    return np.sqrt(np.maximum(det, 0.0))
+    """Yoshikawa manipulability ``sqrt(det(J J^T))`` of the 6 x 7 flange Jacobian, shape (...).
+
+    Computed as the product of the singular values of J, which equals the formula above but
+    keeps its relative precision near singularities, where ``det(J J^T)`` drowns in rounding.
+    """
+    singular_values = np.linalg.svd(jacobian(q), compute_uv=False)
+    return np.asarray(np.prod(singular_values, axis=-1))

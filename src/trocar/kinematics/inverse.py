@@ -55,7 +55,10 @@ class IKSolution:
         if bool(np.all(self.success)):
             return ""
         if not bool(np.all(self.reachable)):
-            return "flange pose out of reach: the wrist centre is farther than 0.82 m from the shoulder"
+            return (
+                "flange pose out of reach: the wrist centre is not between 0.02 m and 0.82 m"
+                " from the shoulder"
+            )
         return "every configuration violates a joint limit at this arm angle"
 
 

@@ -14,7 +14,8 @@ which q3 = 0. With ``u = x_sw / |x_sw|`` and ``K = [u]x``, the shoulder rotation
     R_03(psi) = Rot(u, psi) R_03° = A_s sin(psi) + B_s cos(psi) + C_s,
     A_s = K R_03°,  B_s = -K^2 R_03°,  C_s = u u^T R_03°,
 
-where ``R_03° = Rz(q1°) Ry(q2°)`` is the reference (q3 = 0) shoulder, and the wrist rotation is
+where ``R_03° = Rz(q1°) Ry(q2°)`` is the reference (q3 = 0) shoulder of the configuration's q2
+sign (see :func:`reference_shoulder`), and the wrist rotation is
 ``R_47(psi) = Ry(q4) R_03(psi)^T R_07 = A_w sin(psi) + B_w cos(psi) + C_w``. Each joint angle is
 then a closed-form function of psi.
 
@@ -86,26 +87,31 @@ def wrist_geometry(X: FloatArray) -> tuple[FloatArray, float, bool]:
 
 
 @compiled
-def reference_shoulder(x_sw: FloatArray, q4: float) -> FloatArray:
+def reference_shoulder(x_sw: FloatArray, q4: float, g2: float) -> FloatArray:
     """Reference shoulder rotation ``R_03° = Rz(q1°) Ry(q2°)`` (q3 = 0), shape (3, 3)."""
     R = np.empty((3, 3))
-    reference_shoulder_into(x_sw, q4, R)
+    reference_shoulder_into(x_sw, q4, g2, R)
     return R
 
 
 @compiled
-def reference_shoulder_into(x_sw: FloatArray, q4: float, R: FloatArray) -> None:
+def reference_shoulder_into(x_sw: FloatArray, q4: float, g2: float, R: FloatArray) -> None:
     """Write the reference shoulder rotation ``R_03° = Rz(q1°) Ry(q2°)`` (q3 = 0) into R.
 
     With q3 = 0 the shoulder-wrist vector in frame 3 is
-    ``v = (-d_ew sin q4, 0, d_se + d_ew cos q4)``; ``Rz(q1°) Ry(q2°)`` maps it onto ``x_sw``:
-    ``q1°`` is the azimuth of ``x_sw`` and ``q2°`` the difference of the polar angles of ``x_sw``
-    and ``v``.
+    ``v = (-d_ew sin q4, 0, d_se + d_ew cos q4)``, at polar angle ``alpha``, and
+    ``Rz(q1°) Ry(q2°)`` must map it onto ``x_sw``, at azimuth ``theta`` and polar angle ``beta``.
+    Two elbows in the vertical plane through ``x_sw`` do, mirror images across ``x_sw``:
+    ``(q1°, q2°) = (theta, beta - alpha)`` and ``(theta + pi, -beta - alpha)``. The configuration
+    sign ``g2`` picks the first (+1) or the second (-1), so that a configuration with q3 = 0 has
+    psi = 0 whenever the two reference elbows have opposite q2 signs (``beta > |alpha|``). Where
+    ``beta < |alpha|`` both have the same q2 sign and lie at psi = 0 and psi = pi of one family.
     """
     horizontal = math.hypot(x_sw[0], x_sw[1])
-    q1 = 0.0 if horizontal < SHOULDER_SINGULAR_M else math.atan2(x_sw[1], x_sw[0])
+    singular = horizontal < SHOULDER_SINGULAR_M
+    q1 = 0.0 if singular else math.atan2(g2 * x_sw[1], g2 * x_sw[0])
     v_polar = math.atan2(-D_EW * math.sin(q4), D_SE + D_EW * math.cos(q4))
-    q2 = math.atan2(horizontal, x_sw[2]) - v_polar
+    q2 = g2 * math.atan2(horizontal, x_sw[2]) - v_polar
     c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
     R[0, 0], R[0, 1], R[0, 2] = c1 * c2, -s1, c1 * s2
     R[1, 0], R[1, 1], R[1, 2] = s1 * c2, c1, s1 * s2
@@ -113,22 +119,24 @@ def reference_shoulder_into(x_sw: FloatArray, q4: float, R: FloatArray) -> None:
 
 
 @compiled
-def shoulder_coefficients(x_sw: FloatArray, q4: float) -> FloatArray:
+def shoulder_coefficients(x_sw: FloatArray, q4: float, g2: float) -> FloatArray:
     """``(A_s, B_s, C_s)`` with ``R_03(psi) = A_s sin psi + B_s cos psi + C_s``, shape (3, 3, 3)."""
     out = np.empty((3, 3, 3))
-    shoulder_coefficients_into(x_sw, q4, out, np.empty((3, 3)))
+    shoulder_coefficients_into(x_sw, q4, g2, out, np.empty((3, 3)))
     return out
 
 
 @compiled
-def shoulder_coefficients_into(x_sw: FloatArray, q4: float, out: FloatArray, R0: FloatArray) -> None:
+def shoulder_coefficients_into(
+    x_sw: FloatArray, q4: float, g2: float, out: FloatArray, R0: FloatArray
+) -> None:
     """Write ``(A_s, B_s, C_s)`` into ``out`` (3, 3, 3), using ``R0`` (3, 3) as scratch.
 
     ``A_s = K R0``, ``B_s = -K A_s``, ``C_s = u (u^T R0)`` with ``K = [u]x``.
     """
     n = math.sqrt(x_sw[0] ** 2 + x_sw[1] ** 2 + x_sw[2] ** 2)
     u0, u1, u2 = x_sw[0] / n, x_sw[1] / n, x_sw[2] / n
-    reference_shoulder_into(x_sw, q4, R0)
+    reference_shoulder_into(x_sw, q4, g2, R0)
     for j in range(3):
         r0, r1, r2 = R0[0, j], R0[1, j], R0[2, j]
         a0, a1, a2 = u1 * r2 - u2 * r1, u2 * r0 - u0 * r2, u0 * r1 - u1 * r0
@@ -142,8 +150,9 @@ def shoulder_coefficients_into(x_sw: FloatArray, q4: float, out: FloatArray, R0:
 
 @compiled
 def zyz(R: FloatArray, sign: float, rebuilt: FloatArray) -> tuple[float, float, float]:
-    """Sequential ZYZ angles (a, b, c) of R with ``sign(b) = sign``; ``Rz(a) Ry(b) Rz(c)`` is
-    written into ``rebuilt`` (3, 3).
+    """Sequential ZYZ angles (a, b, c) of R with ``sign(b) = sign``.
+
+    ``Rz(a) Ry(b) Rz(c)`` is written into ``rebuilt`` (3, 3).
 
     ``a = atan2(g R[1,2], g R[0,2])``, ``b = g atan2(|(R[0,2], R[1,2])|, R[2,2])``, and c is the
     angle of ``(Rz(a) Ry(b))^T R``, so that the rebuilt rotation equals R to rounding even where
@@ -194,13 +203,14 @@ def ik_kernel(
         s, c = math.sin(psi[n]), math.cos(psi[n])
         for i4 in range(2):
             q4 = q4_abs * (1.0 - 2.0 * i4)
-            shoulder_coefficients_into(x_sw, q4, coeff, R0)
-            for i in range(3):
-                for j in range(3):
-                    R03[i, j] = coeff[0, i, j] * s + coeff[1, i, j] * c + coeff[2, i, j]
             c4, s4 = math.cos(q4), math.sin(q4)
             for i2 in range(2):
-                q1, q2, q3 = zyz(R03, 1.0 - 2.0 * i2, R)
+                g2 = 1.0 - 2.0 * i2
+                shoulder_coefficients_into(x_sw, q4, g2, coeff, R0)
+                for i in range(3):
+                    for j in range(3):
+                        R03[i, j] = coeff[0, i, j] * s + coeff[1, i, j] * c + coeff[2, i, j]
+                q1, q2, q3 = zyz(R03, g2, R)
                 # R_47 = (R_03 Ry(-q4))^T R_07, with columns of R_04 = R_03 Ry(-q4) inlined.
                 for k in range(3):
                     x0, x1, x2 = X[n, 0, k], X[n, 1, k], X[n, 2, k]
@@ -224,21 +234,27 @@ def ik_kernel(
 
 
 @compiled
-def _arm_angle_kernel(X: FloatArray, R03: FloatArray, q4_sign: FloatArray, out: FloatArray) -> None:
+def _arm_angle_kernel(
+    X: FloatArray, R03: FloatArray, q2_sign: FloatArray, q4_sign: FloatArray, out: FloatArray
+) -> None:
     for n in range(X.shape[0]):
         x_sw, q4_abs, _ = wrist_geometry(X[n])
-        R0 = reference_shoulder(x_sw, q4_abs * q4_sign[n])
+        R0 = reference_shoulder(x_sw, q4_abs * q4_sign[n], q2_sign[n])
         Rr = np.zeros((3, 3))
         for i in range(3):
             for j in range(3):
                 for k in range(3):
                     Rr[i, j] += R03[n, i, k] * R0[j, k]
         norm = math.sqrt(x_sw[0] ** 2 + x_sw[1] ** 2 + x_sw[2] ** 2)
-        sin = 0.5 * (
-            x_sw[0] * (Rr[2, 1] - Rr[1, 2])
-            + x_sw[1] * (Rr[0, 2] - Rr[2, 0])
-            + x_sw[2] * (Rr[1, 0] - Rr[0, 1])
-        ) / norm
+        sin = (
+            0.5
+            * (
+                x_sw[0] * (Rr[2, 1] - Rr[1, 2])
+                + x_sw[1] * (Rr[0, 2] - Rr[2, 0])
+                + x_sw[2] * (Rr[1, 0] - Rr[0, 1])
+            )
+            / norm
+        )
         cos = 0.5 * (Rr[0, 0] + Rr[1, 1] + Rr[2, 2] - 1.0)
         out[n] = math.atan2(sin, cos)
 
@@ -249,16 +265,18 @@ def arm_angle(q: npt.ArrayLike) -> FloatArray:
     psi is the angle of ``Rot(u, psi) = R_03 R_03°^T`` about ``u = x_sw / |x_sw|``, taken from the
     trace and the skew part of that rotation: ``sin psi = u . vee(R - R^T) / 2``,
     ``cos psi = (tr R - 1) / 2``. It is 0 for any q with q3 = 0 (away from the singularities
-    listed in the module docstring), and ``ik(fk(q), arm_angle(q))`` contains q.
+    listed in the module docstring) where the two q3 = 0 elbows have opposite q2 signs (see
+    :func:`reference_shoulder`), and ``ik(fk(q), arm_angle(q))`` always contains q.
 
     Args:
         q: Joint positions [rad], shape (..., 7).
     """
     q = validate_q(q)
     frames = joint_frames(q).reshape(-1, 8, 4, 4)
-    sign = np.where(q[..., 3].reshape(-1) < 0.0, -1.0, 1.0)
-    out = np.empty(sign.shape)
+    g2 = np.where(q[..., 1].reshape(-1) < 0.0, -1.0, 1.0)
+    g4 = np.where(q[..., 3].reshape(-1) < 0.0, -1.0, 1.0)
+    out = np.empty(g4.shape)
     _arm_angle_kernel(
-        np.ascontiguousarray(frames[:, 7]), np.ascontiguousarray(frames[:, 2, :3, :3]), sign, out
+        np.ascontiguousarray(frames[:, 7]), np.ascontiguousarray(frames[:, 2, :3, :3]), g2, g4, out
     )
     return out.reshape(q.shape[:-1])
