@@ -1,0 +1,1 @@
+"""The ``trocar`` command line (typer). The top layer: it may import every other package."""

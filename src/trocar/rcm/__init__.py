@@ -1,0 +1,1 @@
+"""RCM geometry: fulcrum and tool frames, the fulcrum effect, tip paths, RCM metrics, pivoting."""
