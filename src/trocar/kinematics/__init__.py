@@ -1,15 +1,22 @@
 """Kinematics of the KUKA LBR iiwa 14 and the Barrett BH8-282 fingers (numpy, batched).
 
-- :func:`fk`, :func:`joint_frames`, :func:`jacobian`, :func:`manipulability`: forward side.
+- :func:`fk`, :func:`joint_frames`, :func:`jacobian`, :func:`manipulability`,
+  :func:`dexterity`: forward side.
 - :func:`ik`: closed-form IK, all 8 global configurations for an arm angle psi.
 - :func:`arm_angle`, :func:`psi_feasible`: the redundancy parameter and its joint-limit-feasible
   intervals.
 - :func:`elbow_up`, :func:`elbow_distance`, :func:`elbow_angle`: the paper's elbow-up tests.
 """
 
+from trocar.kinematics.differential import (
+    dexterity,
+    jacobian,
+    joint_limit_measure,
+    manipulability,
+)
 from trocar.kinematics.elbow import elbow_angle, elbow_distance, elbow_up
 from trocar.kinematics.feasibility import psi_feasible
-from trocar.kinematics.forward import fk, jacobian, joint_frames, manipulability
+from trocar.kinematics.forward import fk, joint_frames
 from trocar.kinematics.inverse import IKSolution, ik
 from trocar.kinematics.redundancy import GLOBAL_CONFIGURATIONS, arm_angle
 
@@ -17,6 +24,7 @@ __all__ = [
     "GLOBAL_CONFIGURATIONS",
     "IKSolution",
     "arm_angle",
+    "dexterity",
     "elbow_angle",
     "elbow_distance",
     "elbow_up",
@@ -24,6 +32,7 @@ __all__ = [
     "ik",
     "jacobian",
     "joint_frames",
+    "joint_limit_measure",
     "manipulability",
     "psi_feasible",
 ]

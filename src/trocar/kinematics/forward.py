@@ -63,30 +63,3 @@ def joint_frames(q: npt.ArrayLike) -> FloatArray:
 def fk(q: npt.ArrayLike) -> FloatArray:
     """Flange poses ``X_BE`` in the base frame, shape (..., 4, 4), for joints q (..., 7) [rad]."""
     return joint_frames(q)[..., 7, :, :]
-
-
-def jacobian(q: npt.ArrayLike) -> FloatArray:
-    """Geometric Jacobian at the flange origin in the base frame, shape (..., 6, 7).
-
-    Rows 0-2 map joint rates to the flange's linear velocity [m/s], rows 3-5 to its angular
-    velocity [rad/s]: column i is ``[z_i x (p_E - p_i); z_i]`` with ``z_i``, ``p_i`` the axis and
-    origin of DH frame i.
-    """
-    frames = joint_frames(q)
-    z = frames[..., :7, :3, 2]
-    p = frames[..., :7, :3, 3]
-    p_e = frames[..., 7:8, :3, 3]
-    J = np.empty((*z.shape[:-2], 6, 7))
-    J[..., :3, :] = np.swapaxes(np.cross(z, p_e - p), -1, -2)
-    J[..., 3:, :] = np.swapaxes(z, -1, -2)
-    return J
-
-
-def manipulability(q: npt.ArrayLike) -> FloatArray:
-    """Yoshikawa manipulability ``sqrt(det(J J^T))`` of the 6 x 7 flange Jacobian, shape (...).
-
-    Computed as the product of the singular values of J, which equals the formula above but
-    keeps its relative precision near singularities, where ``det(J J^T)`` drowns in rounding.
-    """
-    singular_values = np.linalg.svd(jacobian(q), compute_uv=False)
-    return np.asarray(np.prod(singular_values, axis=-1))
