@@ -18,14 +18,11 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.kinematics.forward import validate_q
-from trocar.kinematics.redundancy import compiled
+from trocar.kinematics.compiled import compiled
+from trocar.kinematics.forward import flat_q, frames_into
 from trocar.robots import iiwa14
 
-_ALPHA = iiwa14.DH_ALPHA
-_D = iiwa14.DH_D
 _Q_MIN, _Q_MAX = iiwa14.Q_MIN, iiwa14.Q_MAX
-_D_WF = iiwa14.D_WF
 
 #: Default gain k of the joint-limit measure L_q: a configuration with every joint a quarter of
 #: its range from a limit has L_q = 1 - exp(-0.8) = 0.55; one at mid-range has L_q = 0.998.
@@ -33,37 +30,20 @@ JOINT_LIMIT_GAIN = 1e5
 
 
 @compiled
-def jacobian_into(q: FloatArray, J: FloatArray) -> None:
-    """Write the 6 x 7 flange Jacobian of one configuration q (7,) into J (6, 7)."""
-    R = np.eye(3)
-    p = np.zeros(3)
-    z = np.empty((7, 3))
-    o = np.empty((7, 3))
+def jacobian_into(q: FloatArray, J: FloatArray, frames: FloatArray) -> None:
+    """Write the 6 x 7 flange Jacobian of one configuration q (7,) into J (6, 7).
+
+    ``frames`` (8, 4, 4) is scratch space for :func:`~trocar.kinematics.forward.frames_into`.
+    """
+    frames_into(q, frames)
+    e0, e1, e2 = frames[7, 0, 3], frames[7, 1, 3], frames[7, 2, 3]
     for i in range(7):
-        ca, sa = math.cos(_ALPHA[i]), math.sin(_ALPHA[i])
-        # p += R RotX(alpha) (0, 0, d); R = R RotX(alpha) RotZ(q).
-        for r in range(3):
-            p[r] += _D[i] * (-sa * R[r, 1] + ca * R[r, 2])
-        cq, sq = math.cos(q[i]), math.sin(q[i])
-        for r in range(3):
-            y = ca * R[r, 1] + sa * R[r, 2]
-            zz = -sa * R[r, 1] + ca * R[r, 2]
-            x = R[r, 0]
-            R[r, 0] = cq * x + sq * y
-            R[r, 1] = -sq * x + cq * y
-            R[r, 2] = zz
-        for r in range(3):
-            z[i, r] = R[r, 2]
-            o[i, r] = p[r]
-    e0 = p[0] + _D_WF * R[0, 2]
-    e1 = p[1] + _D_WF * R[1, 2]
-    e2 = p[2] + _D_WF * R[2, 2]
-    for i in range(7):
-        d0, d1, d2 = e0 - o[i, 0], e1 - o[i, 1], e2 - o[i, 2]
-        J[0, i] = z[i, 1] * d2 - z[i, 2] * d1
-        J[1, i] = z[i, 2] * d0 - z[i, 0] * d2
-        J[2, i] = z[i, 0] * d1 - z[i, 1] * d0
-        J[3, i], J[4, i], J[5, i] = z[i, 0], z[i, 1], z[i, 2]
+        z0, z1, z2 = frames[i, 0, 2], frames[i, 1, 2], frames[i, 2, 2]
+        d0, d1, d2 = e0 - frames[i, 0, 3], e1 - frames[i, 1, 3], e2 - frames[i, 2, 3]
+        J[0, i] = z1 * d2 - z2 * d1
+        J[1, i] = z2 * d0 - z0 * d2
+        J[2, i] = z0 * d1 - z1 * d0
+        J[3, i], J[4, i], J[5, i] = z0, z1, z2
 
 
 @compiled
@@ -106,22 +86,19 @@ def joint_limit_measure_of(q: FloatArray, gain: float) -> float:
 
 @compiled
 def _jacobian_kernel(q: FloatArray, out: FloatArray) -> None:
+    frames = np.empty((8, 4, 4))
     for n in range(q.shape[0]):
-        jacobian_into(q[n], out[n])
+        jacobian_into(q[n], out[n], frames)
 
 
 @compiled
 def _measures_kernel(q: FloatArray, gain: float, manip: FloatArray, limits: FloatArray) -> None:
     J = np.empty((6, 7))
+    frames = np.empty((8, 4, 4))
     for n in range(q.shape[0]):
-        jacobian_into(q[n], J)
+        jacobian_into(q[n], J, frames)
         manip[n] = manipulability_of(J)
         limits[n] = joint_limit_measure_of(q[n], gain)
-
-
-def _flat(q: npt.ArrayLike) -> tuple[FloatArray, tuple[int, ...]]:
-    arr = validate_q(q)
-    return np.array(arr.reshape(-1, 7), order="C"), arr.shape[:-1]
 
 
 def jacobian(q: npt.ArrayLike) -> FloatArray:
@@ -130,14 +107,14 @@ def jacobian(q: npt.ArrayLike) -> FloatArray:
     Rows 0-2 map joint rates to the flange's linear velocity [m/s], rows 3-5 to its angular
     velocity [rad/s].
     """
-    flat, shape = _flat(q)
+    flat, shape = flat_q(q)
     out = np.empty((flat.shape[0], 6, 7))
     _jacobian_kernel(flat, out)
     return out.reshape(*shape, 6, 7)
 
 
 def _measures(q: npt.ArrayLike, gain: float) -> tuple[FloatArray, FloatArray]:
-    flat, shape = _flat(q)
+    flat, shape = flat_q(q)
     manip = np.empty(flat.shape[0])
     limits = np.empty(flat.shape[0])
     _measures_kernel(flat, gain, manip, limits)

@@ -54,11 +54,11 @@ def _roots(A: float, B: float, C: float) -> list[float]:
 
 
 def _joint_angles(
-    coeffs: dict[tuple[int, str], FloatArray], g2: float, g6: float, psi: FloatArray
+    coeffs: dict[tuple[int, str], FloatArray], g2: float, g6: float, q4: float, psi: FloatArray
 ) -> FloatArray:
-    """Angles of joints 1, 2, 3, 5, 6, 7 at arm angles ``psi``, shape (len(psi), 7) (q4 = 0)."""
+    """Joint angles at arm angles ``psi``, shape (len(psi), 7)."""
     basis = np.stack([np.sin(psi), np.cos(psi), np.ones_like(psi)])
-    q = np.zeros((psi.size, 7))
+    q = np.full((psi.size, 7), q4)
     for joint, _part, _num, _den, d_sign in _TANGENT:
         g = g2 if joint < 3 else g6
         n = coeffs[(joint, "n")] @ basis
@@ -70,12 +70,21 @@ def _joint_angles(
     return q
 
 
-def psi_feasible(X_BE: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
+def psi_feasible(
+    X_BE: npt.ArrayLike,
+    gc: npt.ArrayLike,
+    *,
+    q_min: npt.ArrayLike | None = None,
+    q_max: npt.ArrayLike | None = None,
+) -> FloatArray:
     """Intervals of arm angles in [-pi, pi] where one configuration stays inside the joint limits.
 
     Args:
         X_BE: One flange pose in the base frame, shape (4, 4).
         gc: Signs of (q2, q4, q6) of the global configuration, shape (3,), entries +1 or -1.
+        q_min: Lower joint bounds [rad] (7,), default the joint limits. Tighter bounds express
+            other constraints: ``|q2| <= pi/2`` is the elbow-up constraint.
+        q_max: Upper joint bounds [rad] (7,), default the joint limits.
 
     Returns:
         Array of shape (K, 2): disjoint closed intervals ``[lo, hi]`` in increasing order
@@ -94,10 +103,14 @@ def psi_feasible(X_BE: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
         )
     if not np.all(np.abs(signs) == 1.0):
         raise ShapeError(f"gc entries must be +1 or -1, got {signs.tolist()}")
+    lo = iiwa14.Q_MIN if q_min is None else as_float_array(q_min, "q_min", trailing=(7,))
+    hi = iiwa14.Q_MAX if q_max is None else as_float_array(q_max, "q_max", trailing=(7,))
+    if lo.shape != (7,) or hi.shape != (7,) or np.any(lo > hi):
+        raise ShapeError("q_min and q_max must have shape (7,) with q_min <= q_max")
     g2, g4, g6 = (float(v) for v in signs)
     x_sw, q4_abs, reachable = wrist_geometry(np.ascontiguousarray(X))
     q4 = g4 * q4_abs
-    if not reachable or not iiwa14.Q_MIN[3] <= q4 <= iiwa14.Q_MAX[3]:
+    if not reachable or not lo[3] <= q4 <= hi[3]:
         return np.zeros((0, 2))
     shoulder = shoulder_coefficients(x_sw, q4, g2)
     # R_47(psi) = Ry(q4) R_03(psi)^T R_07: the same linear form with A_w = Ry(q4) A_s^T R_07 ...
@@ -110,18 +123,22 @@ def psi_feasible(X_BE: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
         n = _coefficients(coeff, part, num)
         d = d_sign * _coefficients(coeff, part, den)
         coeffs[(joint, "n")], coeffs[(joint, "d")] = n, d_sign * d
-        for limit in (iiwa14.Q_MIN[joint], iiwa14.Q_MAX[joint]):
+        for limit in (lo[joint], hi[joint]):
             A, B, C = n * np.cos(limit) - d * np.sin(limit)
             critical += _roots(A, B, C)
     for joint, part in _COSINE:
         a = _coefficients(coeff, part, (2, 2))
         coeffs[(joint, "c")] = a
-        critical += _roots(a[0], a[1], a[2] - np.cos(iiwa14.Q_MAX[joint]))
+        g = g2 if joint < 3 else g6
+        # q = g acos(c): the bounds on |q| that matter for this sign, as values of c.
+        for bound in (lo[joint], hi[joint]):
+            if g * bound >= 0.0:
+                critical += _roots(a[0], a[1], a[2] - np.cos(bound))
 
     edges = np.unique(np.clip(critical, -np.pi, np.pi))
     mid = 0.5 * (edges[:-1] + edges[1:])
-    q = _joint_angles(coeffs, g2, g6, mid)
-    keep = np.all((q >= iiwa14.Q_MIN) & (q <= iiwa14.Q_MAX), axis=1)
+    q = _joint_angles(coeffs, g2, g6, q4, mid)
+    keep = np.all((q >= lo) & (q <= hi), axis=1)
     keep[:] = keep & (edges[1:] > edges[:-1])
     intervals: list[list[float]] = []
     for lo, hi, ok in zip(edges[:-1], edges[1:], keep, strict=True):

@@ -31,25 +31,15 @@ implementation of this geometry, called by :func:`trocar.kinematics.ik`, :func:`
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from itertools import product
-from typing import Any, TypeVar, cast
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.kinematics.compiled import compiled
 from trocar.kinematics.forward import joint_frames, validate_q
 from trocar.robots import iiwa14
-
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def compiled(fn: _F) -> _F:
-    """Compile a scalar kernel with numba (no Python objects, cached on disk)."""
-    return cast(_F, numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
-
 
 #: The 8 global configurations as rows of signs (GC2, GC4, GC6) of (q2, q4, q6).
 GLOBAL_CONFIGURATIONS = np.array(list(product((1.0, -1.0), repeat=3)))

@@ -1,0 +1,1 @@
+"""Planning: time parameterisation, trajectories, task plans (free-space planning comes later)."""

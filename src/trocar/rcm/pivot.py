@@ -1,0 +1,454 @@
+"""The pivot solver: from an RCM-exact tool motion to an elbow-up joint path of the iiwa.
+
+Given a :class:`~trocar.rcm.motion.ToolMotion` in {F}, the port pose ``X_WF``, the base pose
+``X_WB`` and the tip frame in the flange ``X_ET``, every s has one flange target ``X_BE(s)``
+(:func:`~trocar.rcm.frames.flange_target`). The arm keeps one free parameter, the arm angle psi,
+and one discrete choice, the global configuration gc. The solver
+
+1. samples the motion coarsely (every ``coarse_step_m`` of tip travel) and solves the closed-form
+   IK on a grid of ``psi_samples`` arm angles: every node (s_k, psi_j, gc) is feasible when it is
+   inside the joint limits (less ``limit_margin``) and elbow-up (``|q2| <= pi/2``);
+2. for every gc feasible at all s_k, finds by dynamic programming the psi sequence maximising
+
+       J = integral_0^1 D(q(s, psi(s))) ds - smoothness * integral_0^1 |dpsi/ds| ds,
+
+   with the dexterity ``D = L_q M`` (manipulability weighted by the joint-limit measure; the
+   thesis' measure). The second term is the total travel of the elbow angle: unlike a squared
+   rate it does not favour a constant psi merely because the grid is coarse. Steps are at most
+   ``max_psi_step`` between samples, end values can be fixed; the gc with the largest J is kept
+   (one gc for the whole motion);
+3. smooths the psi sequence with a cubic smoothing spline, evaluates the exact IK on a fine grid
+   (every ``fine_step_m`` of tip travel), and checks limits, elbow-up and joint continuity there;
+4. densifies adaptively: the executor follows the cubic Hermite interpolant of q(sigma), sigma
+   the tip's travel [m], through the stored samples (with dq/dsigma from the exact IK); wherever
+   the RCM error of that interpolant, checked on a 10x finer grid, exceeds ``tolerance_m``, the
+   interval is split.
+
+Expected failures are returned as :class:`PivotSolution` with ``success=False``, the failing s
+and a reason (out of reach, joint limit, only elbow-down solutions, no continuous path, singular).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicHermiteSpline, make_smoothing_spline
+
+from trocar.geometry.arrays import BoolArray, FloatArray, as_float_array
+from trocar.geometry.se3 import invert_pose
+from trocar.geometry.so3 import wrap_angle
+from trocar.kinematics import GLOBAL_CONFIGURATIONS, dexterity, fk, ik
+from trocar.rcm.frames import flange_target
+from trocar.rcm.metrics import rcm_error
+from trocar.rcm.motion import ToolMotion
+from trocar.robots import iiwa14
+
+FailureKind = Literal[
+    "out_of_reach", "joint_limit", "elbow_down", "no_continuous_path", "singular", "not_converged"
+]
+
+
+@dataclass(frozen=True, slots=True)
+class PivotOptions:
+    """Settings of the pivot solver (SI units).
+
+    Attributes:
+        psi_samples: Arm angles on the search grid over [-pi, pi).
+        coarse_step_m: Tip travel between samples of the search [m].
+        min_coarse: Fewest search samples.
+        fine_step_m: Tip travel between stored samples before densification [m].
+        smoothness: Weight of the arm-angle travel ``integral |dpsi/ds| ds`` [1/rad] against
+            the mean dexterity: 1 rad of elbow swing must buy this much mean dexterity.
+        max_psi_step: Largest change of psi between consecutive search samples [rad].
+        limit_margin: Distance kept from every joint limit [rad].
+        elbow_up: Require ``|q2| <= pi/2`` (the paper's elbow-up constraint).
+        tolerance_m: Largest RCM error allowed for the interpolated trajectory [m].
+        max_refinements: Rounds of densification before giving up.
+        psi_mode: ``"optimal"`` (the objective above) or ``"constant"`` (the best single psi).
+    """
+
+    psi_samples: int = 72
+    coarse_step_m: float = 0.005
+    min_coarse: int = 11
+    fine_step_m: float = 0.002
+    smoothness: float = 0.005
+    max_psi_step: float = np.deg2rad(20.0)
+    limit_margin: float = np.deg2rad(1.0)
+    elbow_up: bool = True
+    tolerance_m: float = 1e-9
+    max_refinements: int = 12
+    psi_mode: Literal["optimal", "constant"] = "optimal"
+
+
+@dataclass(frozen=True, slots=True)
+class JointPath:
+    """Stored samples of a solved motion and the interpolant the executor follows.
+
+    Attributes:
+        s: Motion parameters of the samples, increasing from 0 to 1, shape (N,).
+        sigma: Tip travel from the start [m], increasing, shape (N,).
+        q: Joint positions [rad], (N, 7).
+        dq_dsigma: Derivatives of q with respect to the tip travel [rad/m], (N, 7).
+        psi: Arm angles [rad], (N,).
+        gc: Global configuration signs of (q2, q4, q6), (3,).
+        tip_F: Planned tip positions in {F} [m], (N, 3).
+    """
+
+    s: FloatArray
+    sigma: FloatArray
+    q: FloatArray
+    dq_dsigma: FloatArray
+    psi: FloatArray
+    gc: FloatArray
+    tip_F: FloatArray
+
+    @property
+    def length(self) -> float:
+        """Total tip travel [m]."""
+        return float(self.sigma[-1])
+
+    def interpolant(self) -> CubicHermiteSpline:
+        """The C1 cubic Hermite interpolant ``q(sigma)`` through the samples, sigma in [m]."""
+        return CubicHermiteSpline(self.sigma, self.q, self.dq_dsigma, axis=0)
+
+    def reversed(self) -> JointPath:
+        """The same joint path traversed backwards."""
+        return JointPath(
+            s=1.0 - self.s[::-1],
+            sigma=self.sigma[-1] - self.sigma[::-1],
+            q=self.q[::-1].copy(),
+            dq_dsigma=-self.dq_dsigma[::-1],
+            psi=self.psi[::-1].copy(),
+            gc=self.gc,
+            tip_F=self.tip_F[::-1].copy(),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class PivotSolution:
+    """Result of :func:`solve_motion`.
+
+    Attributes:
+        success: Whether a joint path was found.
+        path: The joint path (None on failure).
+        reason: Empty on success, else what failed and where.
+        failure: Kind of failure (None on success).
+        failure_s: Motion parameter where it failed (None on success).
+        objective: The value J of the chosen psi path (NaN on failure).
+        rcm_check_max_m: Largest RCM error of the interpolant on the 10x grid [m].
+        planning_time_s: Wall time of the solve [s].
+    """
+
+    success: bool
+    path: JointPath | None
+    reason: str
+    failure: FailureKind | None
+    failure_s: float | None
+    objective: float
+    rcm_check_max_m: float
+    planning_time_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class PortSetup:
+    """Where the port and the robot are, and how the instrument sits in the hand.
+
+    Attributes:
+        X_WF: Fulcrum (port) pose in the world (4, 4).
+        X_WB: Robot base pose in the world (4, 4).
+        X_ET: Tip frame in the flange frame (4, 4), z along the shaft toward the tip.
+    """
+
+    X_WF: FloatArray
+    X_WB: FloatArray
+    X_ET: FloatArray
+
+    def flange_targets(self, motion: ToolMotion, s: npt.ArrayLike) -> FloatArray:
+        """Flange targets ``X_BE(s)`` (..., 4, 4) of a motion."""
+        return flange_target(self.X_WF, motion.tip(s), motion.rotation(s), self.X_ET, self.X_WB)
+
+    @property
+    def fulcrum_B(self) -> FloatArray:
+        """The trocar point in the base frame [m], (3,)."""
+        return np.asarray((invert_pose(self.X_WB) @ self.X_WF)[:3, 3])
+
+    def rcm_error_of(self, q: npt.ArrayLike) -> FloatArray:
+        """RCM error [m] of joint configurations (..., 7) holding the instrument as ``X_ET``."""
+        X_BT = fk(q) @ self.X_ET
+        return rcm_error(self.fulcrum_B, X_BT[..., :3, 3], X_BT[..., :3, 2])
+
+
+def _failure(kind: FailureKind, s: float, reason: str, start: float) -> PivotSolution:
+    return PivotSolution(
+        success=False,
+        path=None,
+        reason=reason,
+        failure=kind,
+        failure_s=float(s),
+        objective=float("nan"),
+        rcm_check_max_m=float("nan"),
+        planning_time_s=time.perf_counter() - start,
+    )
+
+
+def _bounds(options: PivotOptions) -> tuple[FloatArray, FloatArray]:
+    lo = iiwa14.Q_MIN + options.limit_margin
+    hi = iiwa14.Q_MAX - options.limit_margin
+    if options.elbow_up:
+        lo = lo.copy()
+        hi = hi.copy()
+        lo[1] = max(lo[1], -np.pi / 2)
+        hi[1] = min(hi[1], np.pi / 2)
+    return lo, hi
+
+
+def _diagnose(
+    s: FloatArray, reachable: BoolArray, within: BoolArray, feasible: BoolArray
+) -> tuple[FailureKind, int]:
+    """Why no gc is feasible at every sample: the first sample and the kind of the problem."""
+    for k in range(s.size):
+        if not reachable[k]:
+            return "out_of_reach", k
+        if not within[k].any():
+            return "joint_limit", k
+        if not feasible[k].any():
+            return "elbow_down", k
+    return "no_continuous_path", 0
+
+
+_REASONS: dict[FailureKind, str] = {
+    "out_of_reach": "the flange target is out of the arm's reach",
+    "joint_limit": "every configuration and arm angle violates a joint limit",
+    "elbow_down": "only elbow-down configurations are inside the joint limits",
+    "no_continuous_path": "no single elbow-up configuration keeps a continuous arm angle",
+    "singular": "the arm passes a singularity (a joint flips)",
+    "not_converged": "densification did not reach the RCM tolerance",
+}
+
+
+def _dynamic_program(
+    value: FloatArray,
+    psi: FloatArray,
+    weights: FloatArray,
+    options: PivotOptions,
+) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """Best psi index sequences through (G, K, M) grids of node values (-inf where infeasible).
+
+    ``psi`` (K, M) holds the arm angle of every node (a fixed end is a row of copies of one
+    value). Maximises ``sum_k w_k value[k, j_k] - smoothness sum_k |psi_k - psi_(k-1)|`` over
+    sequences with steps of at most ``max_psi_step``, for each of the G grids at once.
+
+    Returns:
+        The best total of each grid (G,) (-inf where none is feasible) and its index sequence
+        (G, K).
+    """
+    G, K, M = value.shape
+    best = value[:, 0] * weights[0]
+    back = np.zeros((G, K, M), dtype=np.int64)
+    transition = np.empty((M, M))
+    for k in range(1, K):
+        if k == 1 or k == K - 1 or not np.array_equal(psi[k - 1], psi[k - 2]):
+            step = np.abs(wrap_angle(psi[k][None, :] - psi[k - 1][:, None]))
+            transition = np.where(
+                step <= options.max_psi_step + 1e-12, -options.smoothness * step, -np.inf
+            )
+        total = best[:, :, None] + transition[None]
+        back[:, k] = np.argmax(total, axis=1)
+        best = (
+            np.take_along_axis(total, back[:, k][:, None, :], axis=1)[:, 0]
+            + value[:, k] * weights[k]
+        )
+    end = np.argmax(best, axis=1)
+    totals = best[np.arange(G), end]
+    index = np.empty((G, K), dtype=np.int64)
+    index[:, -1] = end
+    for k in range(K - 1, 0, -1):
+        index[:, k - 1] = back[np.arange(G), k, index[:, k]]
+    return totals, index
+
+
+def _grid_weights(s: FloatArray) -> FloatArray:
+    """Trapezoid weights of samples s in [0, 1]."""
+    w = np.zeros_like(s)
+    d = np.diff(s)
+    w[:-1] += d / 2
+    w[1:] += d / 2
+    return w
+
+
+def solve_motion(
+    motion: ToolMotion,
+    setup: PortSetup,
+    options: PivotOptions | None = None,
+    *,
+    psi_start: float | None = None,
+    psi_end: float | None = None,
+    gc: npt.ArrayLike | None = None,
+) -> PivotSolution:
+    """Solve a tool motion into an elbow-up joint path with an optimised arm angle.
+
+    Args:
+        motion: The RCM-exact tool motion in {F}.
+        setup: Port, base and instrument-in-hand poses.
+        options: Solver settings (defaults: :class:`PivotOptions`).
+        psi_start: Arm angle the path must start with [rad] (to join a previous motion).
+        psi_end: Arm angle the path must end with [rad].
+        gc: Global configuration to use (3,), default the best feasible one.
+
+    Returns:
+        A :class:`PivotSolution`.
+    """
+    start = time.perf_counter()
+    opts = options or PivotOptions()
+    lo, hi = _bounds(opts)
+
+    # 1. Coarse search grid.
+    K = max(opts.min_coarse, int(np.ceil(motion.path.length / opts.coarse_step_m)) + 1)
+    s = motion.path.sample_by_arc_length(K)
+    targets = setup.flange_targets(motion, s)
+    grid = np.linspace(-np.pi, np.pi, opts.psi_samples, endpoint=False)
+    psi = np.broadcast_to(grid, (K, opts.psi_samples)).copy()
+    if psi_start is not None:
+        psi[0] = psi_start
+    if psi_end is not None:
+        psi[-1] = psi_end
+    solution = ik(targets[:, None], psi)
+    q = solution.q
+    inside = np.isfinite(q).all(-1) & np.all((q >= lo) & (q <= hi), axis=-1)
+    within = solution.within_limits
+    candidates = GLOBAL_CONFIGURATIONS
+    if gc is not None:
+        wanted = as_float_array(gc, "gc", trailing=(3,))
+        candidates = GLOBAL_CONFIGURATIONS[(wanted == GLOBAL_CONFIGURATIONS).all(axis=1)]
+    columns = [int(np.flatnonzero((c == GLOBAL_CONFIGURATIONS).all(axis=1))[0]) for c in candidates]
+    usable = [c for c in columns if inside[:, :, c].any(axis=1).all()]
+    if not usable:
+        kind, k = _diagnose(
+            s, np.asarray(solution.reachable.all(axis=1)), within[..., columns], inside[..., columns]
+        )
+        return _failure(kind, s[k], f"{motion.name}: {_REASONS[kind]} at s = {s[k]:.4f}", start)
+
+    # 2. Dynamic programming over psi for every usable gc at once.
+    weights = _grid_weights(s)
+    nodes = inside[:, :, usable]
+    value = np.full(nodes.shape, -np.inf)
+    value[nodes] = dexterity(q[:, :, usable][nodes])
+    value = np.moveaxis(value, 2, 0)
+    if opts.psi_mode == "constant" and psi_start is None and psi_end is None:
+        sums = np.where(
+            np.isfinite(value).all(axis=1), (value * weights[:, None]).sum(axis=1), -np.inf
+        )
+        columns_best = np.argmax(sums, axis=1)
+        totals = sums[np.arange(len(usable)), columns_best]
+        index = np.repeat(columns_best[:, None], K, axis=1)
+    else:
+        totals, index = _dynamic_program(value, psi, weights, opts)
+    g = int(np.argmax(totals))
+    if not np.isfinite(totals[g]):
+        return _failure(
+            "no_continuous_path", 0.0, f"{motion.name}: {_REASONS['no_continuous_path']}", start
+        )
+    best = (float(totals[g]), usable[g], index[g])
+    objective, column, index = best
+    psi_coarse = np.unwrap(psi[np.arange(K), index])
+    if psi_start is not None:
+        psi_coarse[0] = psi_start
+    if psi_end is not None:
+        psi_coarse[-1] = psi_end
+    return _refine(motion, setup, opts, s, psi_coarse, column, objective, start, psi_start, psi_end)
+
+
+def _refine(
+    motion: ToolMotion,
+    setup: PortSetup,
+    opts: PivotOptions,
+    s_coarse: FloatArray,
+    psi_coarse: FloatArray,
+    column: int,
+    objective: float,
+    start: float,
+    psi_start: float | None,
+    psi_end: float | None,
+) -> PivotSolution:
+    """Smooth psi, sample finely, densify until the interpolant meets the RCM tolerance."""
+    lo, hi = _bounds(opts)
+    if np.ptp(psi_coarse) < 1e-12:
+
+        def psi_of(s: FloatArray) -> FloatArray:
+            return np.full(np.shape(s), psi_coarse[0])
+    else:
+        spline = make_smoothing_spline(s_coarse, psi_coarse, lam=1e-5)
+        end_fix = (
+            (0.0 if psi_start is None else psi_start - float(spline(0.0))),
+            (0.0 if psi_end is None else psi_end - float(spline(1.0))),
+        )
+
+        def psi_of(s: FloatArray) -> FloatArray:
+            s = np.asarray(s)
+            return np.asarray(spline(s) + end_fix[0] * (1.0 - s) + end_fix[1] * s)
+
+    n_fine = max(opts.min_coarse, int(np.ceil(motion.path.length / opts.fine_step_m)) + 1)
+    s = motion.path.sample_by_arc_length(n_fine)
+    h = 1e-6
+
+    def solve_at(s_values: FloatArray) -> FloatArray:
+        return ik(setup.flange_targets(motion, s_values), psi_of(s_values)).q[..., column, :]
+
+    q = solve_at(s)
+    ok = np.isfinite(q).all(axis=1) & np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
+    if not ok.all():
+        k = int(np.flatnonzero(~ok)[0])
+        kind: FailureKind = "out_of_reach" if not np.isfinite(q[k]).all() else "joint_limit"
+        return _failure(
+            kind,
+            s[k],
+            f"{motion.name}: the smoothed arm angle leaves the limits at s = {s[k]:.4f}",
+            start,
+        )
+    for _ in range(opts.max_refinements):
+        jumps = np.abs(np.diff(q, axis=0)).max(axis=1)
+        if jumps.max() > 0.2:
+            k = int(np.argmax(jumps))
+            return _failure(
+                "singular",
+                s[k],
+                f"{motion.name}: {_REASONS['singular']} near s = {s[k]:.4f}",
+                start,
+            )
+        s_lo = np.clip(s - h, 0.0, 1.0)
+        s_hi = np.clip(s + h, 0.0, 1.0)
+        dq_ds = (solve_at(s_hi) - solve_at(s_lo)) / (s_hi - s_lo)[:, None]
+        sigma = motion.path.arc_length(s)
+        path = JointPath(
+            s=s,
+            sigma=sigma,
+            q=q,
+            dq_dsigma=dq_ds / np.linalg.norm(motion.path.derivative(s), axis=1)[:, None],
+            psi=psi_of(s),
+            gc=GLOBAL_CONFIGURATIONS[column],
+            tip_F=motion.tip(s),
+        )
+        weights = np.linspace(0.0, 1.0, 11)[None, 1:-1]
+        fine = (sigma[:-1, None] + np.diff(sigma)[:, None] * weights).ravel()
+        error = setup.rcm_error_of(path.interpolant()(fine)).reshape(s.size - 1, 9).max(axis=1)
+        bad = error > opts.tolerance_m
+        if not bad.any():
+            return PivotSolution(
+                success=True,
+                path=path,
+                reason="",
+                failure=None,
+                failure_s=None,
+                objective=objective,
+                rcm_check_max_m=float(error.max()),
+                planning_time_s=time.perf_counter() - start,
+            )
+        mids = 0.5 * (s[:-1] + s[1:])[bad]
+        s = np.sort(np.concatenate([s, mids]))
+        q = solve_at(s)
+    k = int(np.argmax(error))
+    return _failure("not_converged", s[k], f"{motion.name}: {_REASONS['not_converged']}", start)
