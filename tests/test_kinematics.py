@@ -264,3 +264,21 @@ def test_elbow_measures_at_known_configurations() -> None:
     assert elbow_distance(bent) == pytest.approx(np.hypot(0.36, 0.42), abs=1e-12)
     with pytest.raises(UnknownNameError, match="allowed: 'angle', 'distance'"):
         elbow_up(straight, test="height")  # type: ignore[arg-type]
+
+
+def test_psi_feasible_with_the_elbow_up_bound_agrees_with_ik_and_elbow_up() -> None:
+    rng = np.random.default_rng(41)
+    q_max = iiwa14.Q_MAX.copy()
+    q_max[1] = np.pi / 2
+    q_min = -q_max
+    agreed = 0
+    for pose in fk(random_q(rng, 150)):
+        psi = rng.uniform(-np.pi, np.pi, 6)
+        solution = ik(pose[None], psi)
+        up = elbow_up(np.nan_to_num(solution.q))
+        for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
+            intervals = psi_feasible(pose, gc, q_min=q_min, q_max=q_max)
+            inside = ((intervals[:, 0] <= psi[:, None]) & (psi[:, None] <= intervals[:, 1])).any(1)
+            assert np.array_equal(inside, solution.within_limits[:, k] & up[:, k])
+            agreed += psi.size
+    assert agreed == 150 * 6 * 8

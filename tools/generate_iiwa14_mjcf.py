@@ -138,9 +138,21 @@ def motor_lines() -> list[str]:
     ]
 
 
+def contact_lines() -> list[str]:
+    """Exclude the two link pairs whose capsules touch in every pose.
+
+    The base is static, so MuJoCo's parent-child filter does not cover base/link 1; the link 5
+    capsule reaches past the wrist into the link 7 cylinder.
+    """
+    pairs = [("iiwa_base", "iiwa_link_1"), ("iiwa_link_5", "iiwa_link_7")]
+    rows = [f'    <exclude body1="{a}" body2="{b}"/>' for a, b in pairs]
+    return ["  <contact>", *rows, "  </contact>"]
+
+
 def main() -> None:
     """Write the model file."""
-    footer = ["    </body>", "  </worldbody>", "  <actuator>", *motor_lines(), "  </actuator>"]
+    footer = ["    </body>", "  </worldbody>", *contact_lines(), "  <actuator>", *motor_lines()]
+    footer.append("  </actuator>")
     OUT.write_text(HEADER + "\n".join([*body_lines(), *footer, "</mujoco>"]) + "\n")
 
 

@@ -6,8 +6,10 @@
 - :func:`arm_angle`, :func:`psi_feasible`: the redundancy parameter and its joint-limit-feasible
   intervals.
 - :func:`elbow_up`, :func:`elbow_distance`, :func:`elbow_angle`: the paper's elbow-up tests.
+- :func:`finger_fk`, :func:`finger_ik`: Barrett BH8-282 finger kinematics.
 """
 
+from trocar.kinematics.barrett import finger_fk, finger_ik
 from trocar.kinematics.differential import (
     dexterity,
     jacobian,
@@ -28,6 +30,8 @@ __all__ = [
     "elbow_angle",
     "elbow_distance",
     "elbow_up",
+    "finger_fk",
+    "finger_ik",
     "fk",
     "ik",
     "jacobian",

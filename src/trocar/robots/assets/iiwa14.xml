@@ -71,6 +71,10 @@
       </body>
     </body>
   </worldbody>
+  <contact>
+    <exclude body1="iiwa_base" body2="iiwa_link_1"/>
+    <exclude body1="iiwa_link_5" body2="iiwa_link_7"/>
+  </contact>
   <actuator>
     <motor name="iiwa_motor_1" joint="iiwa_joint_1" ctrlrange="-320 320"/>
     <motor name="iiwa_motor_2" joint="iiwa_joint_2" ctrlrange="-320 320"/>
