@@ -270,3 +270,16 @@ def arm_angle(q: npt.ArrayLike) -> FloatArray:
         np.ascontiguousarray(frames[:, 7]), np.ascontiguousarray(frames[:, 2, :3, :3]), g2, g4, out
     )
     return out.reshape(q.shape[:-1])
+
+
+def elbow_magnitude(X_BE: npt.ArrayLike) -> FloatArray:
+    """``|q4|`` [rad] that flange poses (..., 4, 4) impose for every arm angle (NaN: unreachable).
+
+    From the law of cosines on the shoulder-wrist distance: every solution of a pose has this
+    ``|q4|``, so a pose whose value violates the q4 bounds has no admissible arm angle at all.
+    """
+    X = np.asarray(X_BE, dtype=np.float64)
+    x_sw = X[..., :3, 3] - D_WF * X[..., :3, 2] - np.array([0.0, 0.0, D_BS])
+    cos_q4 = (np.einsum("...i,...i->...", x_sw, x_sw) - D_SE**2 - D_EW**2) / (2 * D_SE * D_EW)
+    inside = np.abs(cos_q4) <= 1.0 + REACH_SLACK
+    return np.where(inside, np.arccos(np.clip(cos_q4, -1.0, 1.0)), np.nan)

@@ -18,6 +18,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from trocar.geometry.arrays import FloatArray
 from trocar.planning.timing import TimeLaw
+from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import JointPath
 
 SegmentKind = Literal["joint", "cartesian", "still"]
@@ -35,6 +36,7 @@ class Segment:
         q_start: Joint positions at the start [rad] (7,).
         q_end: Joint positions at the end [rad] (7,).
         path: The joint path of a Cartesian segment (None otherwise).
+        motion: The tool motion a Cartesian segment realises (None otherwise).
         planning_time_s: Wall time spent planning this segment [s].
         dwell_s: Duration of a still segment [s].
     """
@@ -45,6 +47,7 @@ class Segment:
     q_start: FloatArray
     q_end: FloatArray
     path: JointPath | None = None
+    motion: ToolMotion | None = None
     planning_time_s: float = 0.0
     dwell_s: float = 0.0
     _spline: CubicHermiteSpline | None = field(default=None, repr=False, compare=False)
@@ -76,6 +79,15 @@ class Segment:
             d1 = np.broadcast_to(delta, Q.shape)
             d2 = np.zeros_like(Q)
         return Q, d1 * rate[:, None], d2 * rate[:, None] ** 2 + d1 * accel[:, None]
+
+    def planned_tip_F(self, t: npt.ArrayLike) -> FloatArray | None:
+        """Planned tip positions in {F} [m] at local times t (None unless Cartesian)."""
+        if self.motion is None:
+            return None
+        sigma, _, _ = self.law.evaluate(np.atleast_1d(np.asarray(t, dtype=np.float64)))
+        length = self.motion.path.length
+        s = self.motion.path.s_at_arc_length(np.clip(sigma, 0.0, length))
+        return self.motion.tip(np.clip(s, 0.0, 1.0))
 
 
 def joint_move(

@@ -31,24 +31,37 @@ and a reason (out of reach, joint limit, only elbow-down solutions, no continuou
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Literal
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.interpolate import CubicHermiteSpline, make_smoothing_spline
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator, make_smoothing_spline
 
 from trocar.geometry.arrays import BoolArray, FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import wrap_angle
 from trocar.kinematics import GLOBAL_CONFIGURATIONS, dexterity, fk, ik
+from trocar.kinematics.redundancy import elbow_magnitude
 from trocar.rcm.frames import flange_target
 from trocar.rcm.metrics import rcm_error
 from trocar.rcm.motion import ToolMotion
 from trocar.robots import iiwa14
 
+# Tip travel between the samples of the closed-form |q4| check [m].
+_DENSE_STEP_M = 2.5e-4
+# Largest joint change between stored samples [rad]; larger steps are sampled more densely.
+_MAX_JOINT_STEP = 0.05
+
 FailureKind = Literal[
-    "out_of_reach", "joint_limit", "elbow_down", "no_continuous_path", "singular", "not_converged"
+    "out_of_reach",
+    "joint_limit",
+    "elbow_down",
+    "no_continuous_path",
+    "singular",
+    "not_converged",
+    "corridor",
 ]
 
 
@@ -65,6 +78,7 @@ class PivotOptions:
             the mean dexterity: 1 rad of elbow swing must buy this much mean dexterity.
         max_psi_step: Largest change of psi between consecutive search samples [rad].
         limit_margin: Distance kept from every joint limit [rad].
+        singular_margin: Smallest ``|q2|``, ``|q4|``, ``|q6|`` allowed [rad] (singularities).
         elbow_up: Require ``|q2| <= pi/2`` (the paper's elbow-up constraint).
         tolerance_m: Largest RCM error allowed for the interpolated trajectory [m].
         max_refinements: Rounds of densification before giving up.
@@ -78,6 +92,7 @@ class PivotOptions:
     smoothness: float = 0.005
     max_psi_step: float = np.deg2rad(20.0)
     limit_margin: float = np.deg2rad(1.0)
+    singular_margin: float = np.deg2rad(2.0)
     elbow_up: bool = True
     tolerance_m: float = 1e-9
     max_refinements: int = 12
@@ -195,15 +210,44 @@ def _failure(kind: FailureKind, s: float, reason: str, start: float) -> PivotSol
     )
 
 
-def _bounds(options: PivotOptions) -> tuple[FloatArray, FloatArray]:
-    lo = iiwa14.Q_MIN + options.limit_margin
-    hi = iiwa14.Q_MAX - options.limit_margin
+def joint_bounds(options: PivotOptions) -> tuple[FloatArray, FloatArray]:
+    """Joint bounds of each global configuration, (8, 7) each.
+
+    The joint limits less ``limit_margin``; ``|q2| <= pi/2`` when elbow-up is required; and
+    ``|q_j| >= singular_margin`` for j = 2, 4, 6 on the side of the configuration's sign, which
+    keeps the path away from the shoulder, elbow and wrist singularities where a fixed
+    configuration's joints flip.
+    """
+    lo = np.tile(iiwa14.Q_MIN + options.limit_margin, (8, 1))
+    hi = np.tile(iiwa14.Q_MAX - options.limit_margin, (8, 1))
     if options.elbow_up:
-        lo = lo.copy()
-        hi = hi.copy()
-        lo[1] = max(lo[1], -np.pi / 2)
-        hi[1] = min(hi[1], np.pi / 2)
+        lo[:, 1] = np.maximum(lo[:, 1], -np.pi / 2)
+        hi[:, 1] = np.minimum(hi[:, 1], np.pi / 2)
+    for joint, sign in zip((1, 3, 5), GLOBAL_CONFIGURATIONS.T, strict=True):
+        lo[:, joint] = np.where(sign > 0, options.singular_margin, lo[:, joint])
+        hi[:, joint] = np.where(sign < 0, -options.singular_margin, hi[:, joint])
     return lo, hi
+
+
+def _elbow_problem(q4: FloatArray, options: PivotOptions) -> tuple[int, FailureKind, str] | None:
+    """First sample whose ``|q4|`` rules out every arm angle, with the kind and the reason."""
+    unreachable = ~np.isfinite(q4)
+    stretched = q4 < options.singular_margin
+    limit = q4 > iiwa14.Q_MAX[3] - options.limit_margin
+    bad = unreachable | stretched | limit
+    if not bad.any():
+        return None
+    k = int(np.flatnonzero(bad)[0])
+    if unreachable[k]:
+        return k, "out_of_reach", _REASONS["out_of_reach"]
+    if stretched[k]:
+        degrees = np.rad2deg(q4[k])
+        return k, "singular", f"the arm must stretch to |q4| = {degrees:.2f} deg (singular)"
+    return (
+        k,
+        "joint_limit",
+        f"the elbow must bend past its limit (|q4| = {np.rad2deg(q4[k]):.1f} deg)",
+    )
 
 
 def _diagnose(
@@ -227,6 +271,7 @@ _REASONS: dict[FailureKind, str] = {
     "no_continuous_path": "no single elbow-up configuration keeps a continuous arm angle",
     "singular": "the arm passes a singularity (a joint flips)",
     "not_converged": "densification did not reach the RCM tolerance",
+    "corridor": "the arm angle leaves the joint bounds between search samples",
 }
 
 
@@ -300,11 +345,44 @@ def solve_motion(
         gc: Global configuration to use (3,), default the best feasible one.
 
     Returns:
-        A :class:`PivotSolution`.
+        A :class:`PivotSolution`. When the fine check finds the arm angle leaving the bounds
+        between search samples (a narrow corridor), the search is repeated up to twice with
+        half the sample spacing and twice the arm-angle resolution.
     """
     start = time.perf_counter()
     opts = options or PivotOptions()
-    lo, hi = _bounds(opts)
+    solution = _solve(motion, setup, opts, psi_start, psi_end, gc, start)
+    for _ in range(2):
+        if solution.success or solution.failure != "corridor":
+            break
+        opts = replace(opts, coarse_step_m=opts.coarse_step_m / 2, psi_samples=2 * opts.psi_samples)
+        solution = _solve(motion, setup, opts, psi_start, psi_end, gc, start)
+    if solution.failure == "corridor":
+        return replace(solution, failure="joint_limit")
+    return solution
+
+
+def _solve(
+    motion: ToolMotion,
+    setup: PortSetup,
+    opts: PivotOptions,
+    psi_start: float | None,
+    psi_end: float | None,
+    gc: npt.ArrayLike | None,
+    start: float,
+) -> PivotSolution:
+    """One search and refinement (see :func:`solve_motion`)."""
+    lo, hi = joint_bounds(opts)
+
+    # 0. |q4| does not depend on psi: check it densely first (cheap, closed form).
+    dense = motion.path.sample_by_arc_length(
+        max(opts.min_coarse, int(np.ceil(motion.path.length / _DENSE_STEP_M)) + 1)
+    )
+    q4 = elbow_magnitude(setup.flange_targets(motion, dense))
+    problem = _elbow_problem(q4, opts)
+    if problem is not None:
+        k, kind, why = problem
+        return _failure(kind, dense[k], f"{motion.name}: {why} at s = {dense[k]:.4f}", start)
 
     # 1. Coarse search grid.
     K = max(opts.min_coarse, int(np.ceil(motion.path.length / opts.coarse_step_m)) + 1)
@@ -318,7 +396,7 @@ def solve_motion(
         psi[-1] = psi_end
     solution = ik(targets[:, None], psi)
     q = solution.q
-    inside = np.isfinite(q).all(-1) & np.all((q >= lo) & (q <= hi), axis=-1)
+    inside = np.isfinite(q).all(-1) & np.all((q >= lo) & (q <= hi), axis=-1)  # (K, M, 8)
     within = solution.within_limits
     candidates = GLOBAL_CONFIGURATIONS
     if gc is not None:
@@ -328,7 +406,10 @@ def solve_motion(
     usable = [c for c in columns if inside[:, :, c].any(axis=1).all()]
     if not usable:
         kind, k = _diagnose(
-            s, np.asarray(solution.reachable.all(axis=1)), within[..., columns], inside[..., columns]
+            s,
+            np.asarray(solution.reachable.all(axis=1)),
+            within[..., columns],
+            inside[..., columns],
         )
         return _failure(kind, s[k], f"{motion.name}: {_REASONS[kind]} at s = {s[k]:.4f}", start)
 
@@ -362,6 +443,32 @@ def solve_motion(
     return _refine(motion, setup, opts, s, psi_coarse, column, objective, start, psi_start, psi_end)
 
 
+PsiFunction = Callable[[FloatArray], FloatArray]
+
+
+def _psi_candidates(
+    s: FloatArray, psi: FloatArray, psi_start: float | None, psi_end: float | None
+) -> list[PsiFunction]:
+    """Arm-angle functions of s through the DP values, smoothest first; fixed ends are exact."""
+    if np.ptp(psi) < 1e-12:
+        value = float(psi[0])
+        return [lambda x: np.full(np.shape(x), value)]
+    candidates: list[PsiFunction] = []
+    for lam in (1e-5, 1e-7):
+        spline = make_smoothing_spline(s, psi, lam=lam)
+        fix0 = 0.0 if psi_start is None else psi_start - float(spline(0.0))
+        fix1 = 0.0 if psi_end is None else psi_end - float(spline(1.0))
+
+        def smooth(x: FloatArray, f: Any = spline, a: float = fix0, b: float = fix1) -> FloatArray:
+            x = np.asarray(x)
+            return np.asarray(f(x) + a * (1.0 - x) + b * x)
+
+        candidates.append(smooth)
+    pchip = PchipInterpolator(s, psi)
+    candidates.append(lambda x: np.asarray(pchip(x)))
+    return candidates
+
+
 def _refine(
     motion: ToolMotion,
     setup: PortSetup,
@@ -374,51 +481,55 @@ def _refine(
     psi_start: float | None,
     psi_end: float | None,
 ) -> PivotSolution:
-    """Smooth psi, sample finely, densify until the interpolant meets the RCM tolerance."""
-    lo, hi = _bounds(opts)
-    if np.ptp(psi_coarse) < 1e-12:
+    """Smooth psi, sample finely, densify until the interpolant meets the RCM tolerance.
 
-        def psi_of(s: FloatArray) -> FloatArray:
-            return np.full(np.shape(s), psi_coarse[0])
-    else:
-        spline = make_smoothing_spline(s_coarse, psi_coarse, lam=1e-5)
-        end_fix = (
-            (0.0 if psi_start is None else psi_start - float(spline(0.0))),
-            (0.0 if psi_end is None else psi_end - float(spline(1.0))),
-        )
-
-        def psi_of(s: FloatArray) -> FloatArray:
-            s = np.asarray(s)
-            return np.asarray(spline(s) + end_fix[0] * (1.0 - s) + end_fix[1] * s)
-
+    The arm angle follows the smoothest of: a smoothing spline through the DP values, a lighter
+    one, and the shape-preserving (PCHIP) interpolant of the DP values, whichever first keeps
+    every fine sample inside the bounds (PCHIP does not overshoot the feasible DP nodes).
+    """
+    lo, hi = joint_bounds(opts)
+    lo_c, hi_c = lo[column] - 1e-9, hi[column] + 1e-9
     n_fine = max(opts.min_coarse, int(np.ceil(motion.path.length / opts.fine_step_m)) + 1)
     s = motion.path.sample_by_arc_length(n_fine)
     h = 1e-6
+    failure: PivotSolution | None = None
+    for psi_of in _psi_candidates(s_coarse, psi_coarse, psi_start, psi_end):
 
-    def solve_at(s_values: FloatArray) -> FloatArray:
-        return ik(setup.flange_targets(motion, s_values), psi_of(s_values)).q[..., column, :]
+        def solve_at(s_values: FloatArray, psi_of: PsiFunction = psi_of) -> FloatArray:
+            return ik(setup.flange_targets(motion, s_values), psi_of(s_values)).q[..., column, :]
 
-    q = solve_at(s)
-    ok = np.isfinite(q).all(axis=1) & np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
-    if not ok.all():
+        q = solve_at(s)
+        ok = np.isfinite(q).all(axis=1) & np.all((q >= lo_c) & (q <= hi_c), axis=1)
+        if ok.all():
+            break
         k = int(np.flatnonzero(~ok)[0])
-        kind: FailureKind = "out_of_reach" if not np.isfinite(q[k]).all() else "joint_limit"
-        return _failure(
-            kind,
+        failure = _failure(
+            "corridor",
             s[k],
-            f"{motion.name}: the smoothed arm angle leaves the limits at s = {s[k]:.4f}",
+            f"{motion.name}: the arm angle leaves the joint bounds at s = {s[k]:.4f}",
             start,
         )
-    for _ in range(opts.max_refinements):
+    else:
+        assert failure is not None
+        return failure
+    # Fast but continuous joint motion (near a singularity) is resolved by sampling more densely;
+    # a jump that survives halving the interval down to 1e-9 in s is a flip.
+    for _ in range(40):
         jumps = np.abs(np.diff(q, axis=0)).max(axis=1)
-        if jumps.max() > 0.2:
-            k = int(np.argmax(jumps))
+        big = jumps > _MAX_JOINT_STEP
+        if not big.any():
+            break
+        if np.diff(s)[big].min() < 1e-9:
+            k = int(np.flatnonzero(big)[0])
             return _failure(
                 "singular",
                 s[k],
                 f"{motion.name}: {_REASONS['singular']} near s = {s[k]:.4f}",
                 start,
             )
+        s = np.sort(np.concatenate([s, 0.5 * (s[:-1] + s[1:])[big]]))
+        q = solve_at(s)
+    for _ in range(opts.max_refinements):
         s_lo = np.clip(s - h, 0.0, 1.0)
         s_hi = np.clip(s + h, 0.0, 1.0)
         dq_ds = (solve_at(s_hi) - solve_at(s_lo)) / (s_hi - s_lo)[:, None]

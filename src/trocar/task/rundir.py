@@ -1,0 +1,125 @@
+"""Run directories: created once, written atomically, never left without a summary.
+
+A run directory ``runs/<UTC yyyymmdd-HHMMSS>-<scenario>/`` (or a directory given by the user)
+holds ``scenario.toml``, ``summary.json``, ``timeseries.csv.gz`` and the report. Every file is
+written to a temporary name and renamed, so a reader never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trocar.errors import TrocarError
+from trocar.geometry.arrays import FloatArray
+
+
+class RunDirectoryError(TrocarError, OSError):
+    """The run directory cannot be created or already holds a run."""
+
+
+def utc_stamp(now: datetime | None = None) -> str:
+    """UTC time as ``yyyymmdd-HHMMSS``."""
+    return (now or datetime.now(UTC)).strftime("%Y%m%d-%H%M%S")
+
+
+def create_run_dir(scenario_name: str, out: Path | None, root: Path = Path("runs")) -> Path:
+    """Create the run directory and return it.
+
+    Args:
+        scenario_name: Used in the default name (non-alphanumerics become ``_``).
+        out: Explicit directory; it may exist only if empty.
+        root: Parent of the default ``<UTC stamp>-<scenario>`` directory.
+
+    Raises:
+        RunDirectoryError: ``out`` exists and is not an empty directory, or creation fails.
+    """
+    if out is None:
+        safe = re.sub(r"[^A-Za-z0-9_.-]", "_", scenario_name) or "run"
+        out = root / f"{utc_stamp()}-{safe}"
+        suffix = 1
+        while out.exists():
+            suffix += 1
+            out = root / f"{utc_stamp()}-{safe}-{suffix}"
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise RunDirectoryError(
+            f"run directory {out} already exists and is not empty; choose another --out"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunDirectoryError(f"cannot create run directory {out}: {error}") from error
+    return out
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write bytes to ``path`` through a temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: Path, payload: Mapping[str, Any]) -> None:
+    """Write JSON (numpy values converted, NaN and infinity as null) atomically."""
+    write_atomic(path, (json.dumps(_plain(payload), indent=2) + "\n").encode())
+
+
+def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, Sequence[Any]]) -> None:
+    """Write a gzip CSV with a header row; floats with 17 significant digits (exact round trip).
+
+    Args:
+        path: Output file (``.csv.gz``).
+        columns: Column names in order.
+        data: Column arrays of equal length (numbers or strings).
+    """
+    n = len(data[columns[0]])
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    arrays = [np.asarray(data[c]) for c in columns]
+    formatted = [
+        a.astype(str) if a.dtype.kind in "US" else np.char.mod("%.17g", a.astype(np.float64))
+        for a in arrays
+    ]
+    for k in range(n):
+        writer.writerow([f[k] for f in formatted])
+    write_atomic(path, gzip.compress(buffer.getvalue().encode(), compresslevel=6, mtime=0))
+
+
+def read_timeseries(path: Path) -> dict[str, FloatArray | np.ndarray]:
+    """Read a time series written by :func:`write_timeseries` (strings stay strings)."""
+    with gzip.open(path, "rt", newline="") as handle:
+        rows = list(csv.reader(handle))
+    header, body = rows[0], rows[1:]
+    out: dict[str, FloatArray | np.ndarray] = {}
+    for j, name in enumerate(header):
+        values = [r[j] for r in body]
+        try:
+            out[name] = np.array(values, dtype=np.float64)
+        except ValueError:
+            out[name] = np.array(values)
+    return out
