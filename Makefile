@@ -17,7 +17,7 @@ venv: $(BIN)/python
 
 demo: venv
 	$(BIN)/python -m pip install --quiet -e .
-	$(BIN)/trocar bench ik
+	$(BIN)/trocar run scenarios/rp3b.toml
 
 test: venv
 	$(BIN)/python -m pip install --quiet -e ".[test]"

@@ -7,7 +7,9 @@ each one.
 from __future__ import annotations
 
 import json
-from typing import Annotated
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -73,7 +75,48 @@ def bench_ik(
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
-    table = Table(title=f"trocar bench ik ({poses} poses, seed {seed})")
+    _print_table(f"trocar bench ik ({poses} poses, seed {seed})", result)
+
+
+@bench_app.command("rcm")
+def bench_rcm(
+    tasks: Annotated[int, typer.Option(min=1, help="Random pivot tasks.")] = 1000,
+    repeats: Annotated[int, typer.Option(min=1, help="Plans per path type for the median.")] = 20,
+    seed: Annotated[int, typer.Option(help="Seed of the random tasks.")] = 0,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of a table.")
+    ] = False,
+) -> None:
+    """Pivot planner: planning time per path type and success on random pivot tasks.
+
+    Random tasks draw a port, a path type and a path 0.03-0.15 m deep within a 40 deg cone.
+    Reachability is decided without the planner, from the closed-form feasible arm-angle
+    intervals; the success rate is the planner's success among reachable tasks, and the RCM
+    error is the dense check of the interpolated trajectory.
+    """
+    from trocar.bench.rcm import run_rcm_benchmark
+
+    result = run_rcm_benchmark(tasks=tasks, repeats=repeats, seed=seed)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    _print_table(f"trocar bench rcm ({tasks} tasks, seed {seed})", result)
+    types = Table(title="planning time per path type (median)")
+    for column in ("path type", "success", "plan [ms]", "length [m]", "max RCM error [m]"):
+        types.add_column(column)
+    for kind, row in result["per_path_type"].items():
+        types.add_row(
+            kind,
+            str(row["success"]),
+            f"{row['plan_ms_median']:.2f}",
+            f"{row['length_m']:.3f}",
+            f"{row['rcm_check_max_m']:.2e}",
+        )
+    Console().print(types)
+
+
+def _print_table(title: str, result: dict[str, object]) -> None:
+    table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in result.items():
@@ -82,6 +125,95 @@ def bench_ik(
         text = f"{value:.4g}" if isinstance(value, float) else str(value)
         table.add_row(key, text)
     Console().print(table)
+
+
+@app.command("run")
+def run(
+    scenario: Annotated[
+        str,
+        typer.Argument(help="Scenario TOML file, or the name of a shipped scenario (e.g. rp3b)."),
+    ] = "rp3b",
+    mode: Annotated[
+        str, typer.Option(help="Simulation mode: kinematic (trajectories played on the model).")
+    ] = "kinematic",
+    out: Annotated[
+        Path | None, typer.Option(help="Run directory (new or empty). Default runs/<UTC>-<name>.")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
+) -> None:
+    """Run one complete surgical task headless and write its run directory.
+
+    Phases: approach, insertion, pivot, still, pivot_reverse, still, retraction. The run
+    directory holds scenario.toml (resolved), summary.json, timeseries.csv.gz (1 kHz) and
+    report.html with its figures. Exit code 0 on success, 1 when a phase fails (the directory
+    then says which and why), 2 on bad input.
+    """
+    from trocar.errors import TrocarError
+    from trocar.experiments.report import write_report
+    from trocar.scenario import load_scenario, resolve_scenario
+    from trocar.task import run_scenario
+
+    console = Console()
+    try:
+        spec = load_scenario(resolve_scenario(scenario))
+        if seed is not None:
+            spec = replace(spec, seed=seed)
+        if mode not in ("kinematic",):
+            raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic")
+        result = run_scenario(spec, mode="kinematic", out=out)
+    except TrocarError as error:
+        console.print(f"[red]error:[/red] {error}")
+        raise typer.Exit(2) from error
+    report = write_report(result.run_dir)
+    _print_run(console, result.summary)
+    console.print(f"run directory: {result.run_dir}")
+    console.print(f"report: {report}")
+    if result.status != "success":
+        raise typer.Exit(1)
+
+
+def _print_run(console: Console, summary: dict[str, Any]) -> None:
+    table = Table(title=f"{summary['scenario']} ({summary['mode']}): {summary['status']}")
+    for column in (
+        "phase",
+        "status",
+        "planning [ms]",
+        "duration [s]",
+        "RCM mean [m]",
+        "RCM max [m]",
+    ):
+        table.add_column(column)
+    per_phase = summary.get("rcm", {}).get("per_phase", {})
+    for row in summary.get("phases", []):
+        stats = per_phase.get(row["name"], {})
+        mean, peak = stats.get("mean_m"), stats.get("max_m")
+        table.add_row(
+            row["name"],
+            row["status"],
+            f"{1e3 * row['planning_time_s']:.2f}",
+            f"{row['duration_s']:.2f}",
+            "-" if mean is None else f"{mean:.2e}",
+            "-" if peak is None else f"{peak:.2e}",
+        )
+    console.print(table)
+    if summary.get("failure"):
+        console.print(
+            f"[red]failed in {summary['failure']['phase']}:[/red] {summary['failure']['reason']}"
+        )
+    rcm = summary.get("rcm", {})
+    for group in ("pivoting", "still"):
+        stats = rcm.get(group, {})
+        if stats.get("n"):
+            console.print(
+                f"RCM error {group}: mean {stats['mean_m']:.3e} m, std {stats['std_m']:.3e} m,"
+                f" max {stats['max_m']:.3e} m, n = {stats['n']}"
+            )
+    paper = summary.get("paper", {})
+    if paper:
+        console.print(
+            f"paper (Table I): pivoting mean {paper['pivoting_mean_m']:.2e} m,"
+            f" still mean {paper['still_mean_m']:.2e} m (a one-component metric, see README)"
+        )
 
 
 def main() -> None:
