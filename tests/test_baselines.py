@@ -12,13 +12,11 @@ from trocar.bench.baselines import (
     Q_START,
     TOLERANCE,
     BenchmarkValueError,
-    _quaternion_xyzw,
-    _rotation_vector,
     dls_ik,
     iiwa14_urdf,
 )
 from trocar.errors import ShapeError
-from trocar.geometry.so3 import axis_angle, rotation_distance
+from trocar.geometry.so3 import rotation_distance
 from trocar.kinematics import fk
 from trocar.robots import iiwa14
 
@@ -83,25 +81,6 @@ def test_dls_rejects_a_batch_of_poses_and_a_negative_cap() -> None:
 def test_benchmark_rejects_more_numeric_poses_than_poses() -> None:
     with pytest.raises(BenchmarkValueError, match="numeric_poses <= poses"):
         run_ik_benchmark(poses=10, numeric_poses=20)
-
-
-@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-7, 0.3, 1.5, 2.5, math.pi - 1e-9, math.pi])
-def test_rotation_vector_inverts_axis_angle(angle: float) -> None:
-    axis = np.array([0.36, -0.48, 0.8])
-    w = _rotation_vector(axis_angle(axis, angle))
-    assert np.linalg.norm(w) == pytest.approx(angle, abs=1e-15)
-    np.testing.assert_allclose(
-        axis_angle(w / max(angle, 1e-300), angle), axis_angle(axis, angle), atol=1e-15
-    )
-
-
-def test_quaternion_reproduces_the_rotation_matrix() -> None:
-    rotations = Rotation.random(200, random_state=5).as_matrix()
-    special = np.stack([np.diag(d) for d in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])])
-    for R in np.concatenate([rotations, special.astype(float)]):
-        quaternion = np.array(_quaternion_xyzw(R))
-        assert np.linalg.norm(quaternion) == pytest.approx(1.0, abs=1e-15)
-        np.testing.assert_allclose(Rotation.from_quat(quaternion).as_matrix(), R, atol=1e-15)
 
 
 def origin_transform(origin: ET.Element) -> np.ndarray:

@@ -2,19 +2,26 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from scipy.spatial.transform import Rotation
 
 from trocar.geometry import (
     axis_angle,
     invert_pose,
     make_pose,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
     rot_x,
     rot_y,
     rot_z,
     rotation_distance,
+    rotation_vector,
     skew,
     translation,
     wrap_angle,
@@ -80,3 +87,25 @@ def test_wrap_angle_stays_in_range_and_keeps_the_direction(angle: float) -> None
     assert -np.pi <= wrapped < np.pi
     assert abs(np.cos(wrapped) - np.cos(angle)) < 1e-12
     assert abs(np.sin(wrapped) - np.sin(angle)) < 1e-12
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-7, 0.3, 1.5, 2.5, math.pi - 1e-9, math.pi])
+def test_rotation_vector_inverts_axis_angle(angle: float) -> None:
+    axis = np.array([0.36, -0.48, 0.8])
+    w = rotation_vector(axis_angle(axis, angle))
+    assert np.linalg.norm(w) == pytest.approx(angle, abs=1e-15)
+    np.testing.assert_allclose(
+        axis_angle(w / max(angle, 1e-300), angle), axis_angle(axis, angle), atol=1e-15
+    )
+
+
+def test_quaternion_reproduces_the_rotation_matrix() -> None:
+    rotations = Rotation.random(200, random_state=5).as_matrix()
+    special = np.stack([np.diag(d) for d in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])])
+    for R in np.concatenate([rotations, special.astype(float)]):
+        quaternion = quaternion_from_matrix(R)
+        assert np.linalg.norm(quaternion) == pytest.approx(1.0, abs=1e-15)
+        assert quaternion[0] >= 0.0
+        xyzw = np.roll(quaternion, -1)
+        np.testing.assert_allclose(Rotation.from_quat(xyzw).as_matrix(), R, atol=1e-15)
+        np.testing.assert_allclose(matrix_from_quaternion(quaternion), R, atol=1e-15)

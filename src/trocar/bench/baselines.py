@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array
-from trocar.geometry.so3 import rotation_distance
+from trocar.geometry.so3 import quaternion_from_matrix, rotation_distance, rotation_vector
 from trocar.kinematics import joint_frames
 from trocar.kinematics.forward import validate_q
 from trocar.robots import iiwa14
@@ -90,25 +90,6 @@ def _joints(q: npt.ArrayLike, name: str) -> FloatArray:
     return np.array(q_in)
 
 
-def _rotation_vector(M: FloatArray) -> FloatArray:
-    """Rotation vector ``log(M)^vee`` [rad] of a rotation matrix, accurate at 0 and near pi.
-
-    With ``w = vee(M - M^T) = 2 sin(theta) u`` and ``theta = atan2(|w| / 2, (tr M - 1) / 2)``:
-    ``theta u = w theta / (2 sin theta)`` for theta <= pi/2; beyond, u comes from the symmetric
-    part ``(M + M^T) / 2 = cos(theta) I + (1 - cos(theta)) u u^T`` (sign taken from w).
-    """
-    w = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-    s = 0.5 * math.sqrt(w @ w)
-    c = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
-    theta = math.atan2(s, c)
-    if c >= 0.0:
-        return w * (0.5 if s == 0.0 else 0.5 * theta / s)
-    B = 0.5 * (M + M.T) - c * np.eye(3)
-    k = int(np.argmax(np.diag(B)))
-    u: FloatArray = B[:, k] / math.sqrt(B[k, k] * (1.0 - c))
-    return (theta if u @ w >= 0.0 else -theta) * u
-
-
 def _pose_errors(X: FloatArray, X_BE: FloatArray) -> tuple[float, float]:
     """Position [m] and rotation [rad] distance between two poses."""
     return (
@@ -173,7 +154,7 @@ def dls_ik(
         frames = joint_frames(q)
         p_e = frames[7, :3, 3]
         e[:3] = p_t - p_e
-        e[3:] = _rotation_vector(R_t @ frames[7, :3, :3].T)
+        e[3:] = rotation_vector(R_t @ frames[7, :3, :3].T)
         if math.sqrt(e[:3] @ e[:3]) <= tolerance and math.sqrt(e[3:] @ e[3:]) <= tolerance:
             return _dls_result(q, X, frames[7], iteration, "")
         if iteration == max_iterations:
@@ -247,22 +228,9 @@ def iiwa14_urdf() -> str:
 
 
 def _quaternion_xyzw(R: FloatArray) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method, pytracik's order)."""
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
-    k = int(np.argmax([trace, R[0, 0], R[1, 1], R[2, 2]]))
-    if k == 0:
-        r = math.sqrt(1.0 + trace)
-        w, x, y, z = r, (R[2, 1] - R[1, 2]) / r, (R[0, 2] - R[2, 0]) / r, (R[1, 0] - R[0, 1]) / r
-    elif k == 1:
-        r = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        w, x, y, z = (R[2, 1] - R[1, 2]) / r, r, (R[0, 1] + R[1, 0]) / r, (R[0, 2] + R[2, 0]) / r
-    elif k == 2:
-        r = math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
-        w, x, y, z = (R[0, 2] - R[2, 0]) / r, (R[0, 1] + R[1, 0]) / r, r, (R[1, 2] + R[2, 1]) / r
-    else:
-        r = math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
-        w, x, y, z = (R[1, 0] - R[0, 1]) / r, (R[0, 2] + R[2, 0]) / r, (R[1, 2] + R[2, 1]) / r, r
-    return 0.5 * x, 0.5 * y, 0.5 * z, 0.5 * w
+    """Unit quaternion in pytracik's (x, y, z, w) order."""
+    w, x, y, z = quaternion_from_matrix(R)
+    return float(x), float(y), float(z), float(w)
 
 
 class TracIK:

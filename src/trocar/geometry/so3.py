@@ -80,3 +80,56 @@ def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
     """Wrap angles [rad] into [-pi, pi)."""
     a = np.asarray(angle, dtype=np.float64)
     return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def rotation_vector(R: npt.ArrayLike) -> FloatArray:
+    """Rotation vector ``log(R)^vee`` [rad] of one rotation matrix, accurate at 0 and near pi.
+
+    With ``w = vee(R - R^T) = 2 sin(theta) u`` and ``theta = atan2(|w| / 2, (tr R - 1) / 2)``:
+    ``theta u = w theta / (2 sin theta)`` for theta <= pi/2; beyond, u comes from the symmetric
+    part ``(R + R^T) / 2 = cos(theta) I + (1 - cos(theta)) u u^T`` (its sign from w).
+    """
+    M = np.asarray(R, dtype=np.float64)
+    w = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+    s = 0.5 * float(np.sqrt(w @ w))
+    c = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
+    theta = float(np.arctan2(s, c))
+    if c >= 0.0:
+        return np.asarray(w * (0.5 if s == 0.0 else 0.5 * theta / s))
+    B = 0.5 * (M + M.T) - c * np.eye(3)
+    k = int(np.argmax(np.diag(B)))
+    u = B[:, k] / np.sqrt(B[k, k] * (1.0 - c))
+    return np.asarray((theta if u @ w >= 0.0 else -theta) * u)
+
+
+def quaternion_from_matrix(R: npt.ArrayLike) -> FloatArray:
+    """Unit quaternion ``(w, x, y, z)`` with ``w >= 0`` of one rotation matrix (Shepperd)."""
+    M = np.asarray(R, dtype=np.float64)
+    trace = M[0, 0] + M[1, 1] + M[2, 2]
+    k = int(np.argmax([trace, M[0, 0], M[1, 1], M[2, 2]]))
+    if k == 0:
+        r = np.sqrt(1.0 + trace)
+        q = [r, (M[2, 1] - M[1, 2]) / r, (M[0, 2] - M[2, 0]) / r, (M[1, 0] - M[0, 1]) / r]
+    elif k == 1:
+        r = np.sqrt(1.0 + M[0, 0] - M[1, 1] - M[2, 2])
+        q = [(M[2, 1] - M[1, 2]) / r, r, (M[0, 1] + M[1, 0]) / r, (M[0, 2] + M[2, 0]) / r]
+    elif k == 2:
+        r = np.sqrt(1.0 - M[0, 0] + M[1, 1] - M[2, 2])
+        q = [(M[0, 2] - M[2, 0]) / r, (M[0, 1] + M[1, 0]) / r, r, (M[1, 2] + M[2, 1]) / r]
+    else:
+        r = np.sqrt(1.0 - M[0, 0] - M[1, 1] + M[2, 2])
+        q = [(M[1, 0] - M[0, 1]) / r, (M[0, 2] + M[2, 0]) / r, (M[1, 2] + M[2, 1]) / r, r]
+    out = 0.5 * np.array(q)
+    return out if out[0] >= 0.0 else -out
+
+
+def matrix_from_quaternion(q: npt.ArrayLike) -> FloatArray:
+    """Rotation matrix of the quaternion ``(w, x, y, z)``, normalised first."""
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
