@@ -1,0 +1,182 @@
+"""The scenario: frozen dataclasses validated at construction, with their resolved TOML form.
+
+A :class:`Scenario` holds every setting of one surgical task in SI units: the port
+(:class:`PortSpec`, :mod:`~trocar.scenario.port`), the instrument in the hand, the motion limits,
+the abdominal wall and the pivot planner (:class:`InstrumentSpec`, :class:`MotionSpec`,
+:class:`WallSpec`, :class:`PlannerSpec`, :mod:`~trocar.scenario.parts`), and the tip path in the
+fulcrum frame {F} with the tool roll along it. Every field has a default (the paper's RP3b task
+on port F2), every value is checked when a dataclass is built, and a bad value raises a
+:class:`~trocar.scenario.errors.ScenarioError` naming its dotted key (``motion.tip_speed``),
+what was given and what is allowed. :meth:`Scenario.to_toml` writes the resolved scenario, which
+:func:`trocar.scenario.load_scenario` reads back to an equal one.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from trocar.rcm.paths import RollProfile, TipPath, check_path, rp3b_line
+from trocar.scenario import fields as f
+from trocar.scenario.errors import ScenarioError
+from trocar.scenario.parts import (
+    DEFAULT_SHAFT_IN_FLANGE,
+    DEFAULT_START_Q,
+    DEFAULT_TIP_IN_FLANGE,
+    InstrumentSpec,
+    MotionSpec,
+    PlannerSpec,
+    WallSpec,
+)
+from trocar.scenario.port import PORT_CHOICES, PortSpec
+from trocar.scenario.toml_writer import dumps
+
+__all__ = [
+    "DEFAULT_SHAFT_IN_FLANGE",
+    "DEFAULT_START_Q",
+    "DEFAULT_TIP_IN_FLANGE",
+    "PORT_CHOICES",
+    "InstrumentSpec",
+    "MotionSpec",
+    "PlannerSpec",
+    "PortSpec",
+    "Scenario",
+    "WallSpec",
+    "roll_to_dict",
+]
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+_SEED_MAX = 2**63 - 1
+#: Longest tip path accepted [m]: far beyond any path inside a body, short enough for
+#: :func:`~trocar.rcm.paths.check_path` to sample it every 0.5 mm.
+MAX_PATH_LENGTH = 100.0
+
+
+def roll_to_dict(roll: RollProfile) -> dict[str, Any]:
+    """The ``[path.roll]`` table of a roll profile (the inverse of the loader's reading).
+
+    Two equal knots give ``kind = "constant"``, two others ``"linear"``, more ``"piecewise"``.
+    """
+    if len(roll.s_knots) == 2:
+        if roll.rolls[0] == roll.rolls[1]:
+            return {"kind": "constant", "roll": roll.rolls[0]}
+        return {"kind": "linear", "roll0": roll.rolls[0], "roll1": roll.rolls[1]}
+    return {"kind": "piecewise", "s_knots": list(roll.s_knots), "rolls": list(roll.rolls)}
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One surgical task, resolved: every default filled in, every value validated.
+
+    Attributes:
+        name: Short name, letters, digits, ``_ . -`` (at most 64, starting with a letter or
+            digit): it names the run directory.
+        description: Free text.
+        seed: Seed of every random choice of the run, int in [0, 2^63 - 1].
+        port: The trocar port.
+        instrument: The instrument in the hand.
+        path: Tip path in {F} [m], at most :data:`MAX_PATH_LENGTH` long; checked by
+            :func:`trocar.rcm.paths.check_path` against ``instrument.max_insertion`` (inside
+            the body, within the insertion).
+        roll: Tool roll about the shaft along the path [rad].
+        motion: Speed limits, approach and dwell.
+        wall: Abdominal wall model.
+        planner: Pivot planner settings.
+
+    Two scenarios are equal when their :meth:`to_dict` are.
+    """
+
+    name: str
+    description: str = ""
+    seed: int = 0
+    port: PortSpec = field(default_factory=lambda: PortSpec.named("F2"))
+    instrument: InstrumentSpec = field(default_factory=InstrumentSpec)
+    path: TipPath = field(default_factory=rp3b_line)
+    roll: RollProfile = field(default_factory=RollProfile.constant)
+    motion: MotionSpec = field(default_factory=MotionSpec)
+    wall: WallSpec = field(default_factory=WallSpec)
+    planner: PlannerSpec = field(default_factory=PlannerSpec)
+
+    def __post_init__(self) -> None:
+        """Validate the scalars, the parts' types and the path against the instrument.
+
+        Raises:
+            ScenarioError: a bad name, description or seed; a part of the wrong type; or a path
+                that leaves the body or needs more insertion (with check_path's message, which
+                names the first offending s and point), or one longer than
+                :data:`MAX_PATH_LENGTH`.
+        """
+        name = f.string(self.name, "name")
+        if not _NAME.fullmatch(name):
+            raise ScenarioError(
+                "name must be 1 to 64 letters, digits, '_', '.' or '-' starting with a letter "
+                f"or digit, got {name!r}",
+                key="name",
+            )
+        f.string(self.description, "description")
+        f.assign(self, "seed", f.integer(self.seed, "seed", low=0, high=_SEED_MAX))
+        parts = {
+            "port": PortSpec,
+            "instrument": InstrumentSpec,
+            "path": TipPath,
+            "roll": RollProfile,
+            "motion": MotionSpec,
+            "wall": WallSpec,
+            "planner": PlannerSpec,
+        }
+        for key, cls in parts.items():
+            if not isinstance(getattr(self, key), cls):
+                raise ScenarioError(
+                    f"{key} must be a {cls.__name__}, got {type(getattr(self, key)).__name__}",
+                    key=key,
+                )
+        if not self.path.length <= MAX_PATH_LENGTH:
+            raise ScenarioError(
+                f"path: the {self.path.kind} path is {self.path.length:g} m long; allowed are "
+                f"tip paths up to {MAX_PATH_LENGTH:g} m inside the body",
+                key="path",
+            )
+        check = check_path(self.path, max_insertion=self.instrument.max_insertion)
+        if not check.success:
+            raise ScenarioError(f"path: {check.reason}", key="path")
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when the resolved tables (:meth:`to_dict`) are equal."""
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as nested plain Python values (the tables of the TOML file)."""
+
+        def plain(spec: object) -> dict[str, Any]:
+            out = {}
+            for a in fields(spec):  # type: ignore[arg-type]
+                value = getattr(spec, a.name)
+                out[a.name] = value.tolist() if isinstance(value, np.ndarray) else value
+            return out
+
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "port": self.port.to_dict(),
+            "instrument": plain(self.instrument),
+            "path": {**self.path.describe(), "roll": roll_to_dict(self.roll)},
+            "motion": plain(self.motion),
+            "wall": plain(self.wall),
+            "planner": plain(self.planner),
+        }
+
+    def to_toml(self) -> str:
+        """The resolved scenario as TOML text that loads back to an equal scenario."""
+        header = (
+            f"# trocar scenario {self.name!r}, resolved: every default filled in.\n"
+            "# SI units (m, rad, s, N); the tip path is in the fulcrum frame {F}.\n\n"
+        )
+        return header + dumps(self.to_dict())
