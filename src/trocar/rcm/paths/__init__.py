@@ -2,18 +2,21 @@
 
 - :class:`TipPath`: the protocol (position, derivatives, tangent, arc length and its inverse,
   sampling by arc length, reversal, description).
-- :class:`Line`, :class:`Circle`, :class:`Arc`, :class:`Helix`: closed forms
-  (:mod:`~trocar.rcm.paths.analytic`); :class:`HermiteSpline`, :class:`Bezier`,
-  :class:`BSpline`: piecewise cubics (:mod:`~trocar.rcm.paths.splines`).
+- :class:`Line` (:mod:`~trocar.rcm.paths.line`), :class:`Circle`, :class:`Arc`, :class:`Helix`
+  (:mod:`~trocar.rcm.paths.circular`, basis from :func:`plane_basis`): closed forms;
+  :class:`HermiteSpline`, :class:`Bezier`, :class:`BSpline`: piecewise cubics
+  (:mod:`~trocar.rcm.paths.splines`).
 - :class:`RollProfile`: tool roll about the shaft along s.
 - :func:`check_path`, :func:`require_path_inside`: inside the body and within the insertion.
 - :func:`rp3b_line`, :func:`reference_circle`, :func:`reference_helix`: the paper's paths.
 """
 
-from trocar.rcm.paths.analytic import Arc, Circle, Helix, Line, plane_basis
 from trocar.rcm.paths.base import TipPath, as_parameter
+from trocar.rcm.paths.circular import Arc, Circle, Helix
 from trocar.rcm.paths.description import PATH_TYPES, path_from_description
 from trocar.rcm.paths.errors import PathParameterError, PathRejectedError
+from trocar.rcm.paths.line import Line
+from trocar.rcm.paths.plane import plane_basis
 from trocar.rcm.paths.reference import reference_circle, reference_helix, rp3b_line
 from trocar.rcm.paths.roll import RollProfile
 from trocar.rcm.paths.splines import Bezier, BSpline, HermiteSpline

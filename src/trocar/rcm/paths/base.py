@@ -214,8 +214,10 @@ class TipPath(ABC):
     def s_at_arc_length(self, distance: npt.ArrayLike) -> FloatArray:
         """Parameter ``s`` at an arc length from the start, the inverse of :meth:`arc_length`.
 
-        Accurate to ``|l(s) - distance| <= max(1e-15 m, 8 eps L)`` (plus the quadrature error); ``distance = 0`` gives
-        0.0 and ``distance = length`` gives 1.0 exactly.
+        Accurate to ``|l(s) - distance| <= max(1e-15 m, 8 eps L)`` plus the quadrature error
+        (about 1e-13 L); ``distance = 0`` gives 0.0 and ``distance = length`` gives 1.0 exactly.
+        Near a stationary point (``p' = 0``) ``l(s)`` is flat, so ``s`` itself is then only
+        determined to about the square root of that accuracy.
 
         Args:
             distance: Arc lengths [m] in [0, length], any shape (...). Values above the length

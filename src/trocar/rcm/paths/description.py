@@ -7,9 +7,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from trocar.errors import UnknownNameError
-from trocar.rcm.paths.analytic import Arc, Circle, Helix, Line
 from trocar.rcm.paths.base import TipPath
+from trocar.rcm.paths.circular import Arc, Circle, Helix
 from trocar.rcm.paths.errors import PathParameterError
+from trocar.rcm.paths.line import Line
 from trocar.rcm.paths.splines import Bezier, BSpline, HermiteSpline
 
 #: Path classes by their ``kind``.

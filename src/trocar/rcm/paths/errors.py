@@ -1,10 +1,14 @@
-"""Exceptions of the tip paths, rooted at :class:`trocar.errors.TrocarError`."""
+"""Exceptions of the tip paths (roots: :class:`trocar.errors.TrocarError`), argument checks."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+import numpy.typing as npt
+
 from trocar.errors import NonFiniteError, TrocarError
+from trocar.geometry.arrays import FloatArray, as_float_array, frozen
 
 
 class PathParameterError(TrocarError, ValueError):
@@ -53,3 +57,30 @@ def as_positive(value: object, name: str, unit: str) -> float:
     if number <= 0.0:
         raise PathParameterError(f"{name} must be positive [{unit}], got {number}")
     return number
+
+
+def as_point(value: npt.ArrayLike, name: str) -> FloatArray:
+    """Return ``value`` as a read-only point or vector of shape (3,).
+
+    Raises:
+        ShapeError: the shape is not (3,) (or (1, 3) ...: one vector).
+        NonFiniteError: a component is NaN or infinite.
+    """
+    array = as_float_array(value, name, trailing=(3,))
+    if array.size != 3:
+        raise PathParameterError(f"{name} must be one vector of shape (3,), got {array.shape}")
+    return frozen(array.reshape(3))
+
+
+def as_unit(value: npt.ArrayLike, name: str) -> FloatArray:
+    """Return ``value`` normalised to a read-only unit vector of shape (3,).
+
+    Raises:
+        PathParameterError: the vector is zero.
+        ShapeError, NonFiniteError: as :func:`as_point`.
+    """
+    v = as_point(value, name)
+    norm = float(np.linalg.norm(v))
+    if norm == 0.0:
+        raise PathParameterError(f"{name} must be a nonzero vector, got {v.tolist()}")
+    return frozen(v / norm)

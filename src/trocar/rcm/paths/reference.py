@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from trocar.rcm.paths.analytic import Circle, Helix, Line
+from trocar.rcm.paths.circular import Circle, Helix
 from trocar.rcm.paths.errors import PathParameterError
+from trocar.rcm.paths.line import Line
 
 
 def rp3b_line() -> Line:

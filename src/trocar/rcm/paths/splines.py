@@ -16,7 +16,7 @@ from scipy.interpolate import BSpline as _ScipyBSpline
 
 from trocar.geometry.arrays import FloatArray, as_float_array, frozen
 from trocar.rcm.paths.base import TipPath
-from trocar.rcm.paths.errors import PathParameterError
+from trocar.rcm.paths.errors import PathParameterError, as_point
 
 # Hermite basis h00, h10, h01, h11 (weights of P_i, m_i, P_i+1, m_i+1) and its derivatives,
 # as power-series coefficients in u (rows: basis function, columns: u^0 .. u^3).
@@ -151,10 +151,7 @@ class Bezier(TipPath):
             PathParameterError: all four control points coincide (zero length).
             ShapeError, NonFiniteError: malformed or non-finite input.
         """
-        rows = [
-            as_float_array(p, name, trailing=(3,)).reshape(3)
-            for p, name in ((P0, "P0"), (P1, "P1"), (P2, "P2"), (P3, "P3"))
-        ]
+        rows = [as_point(p, f"P{k}") for k, p in enumerate((P0, P1, P2, P3))]
         object.__setattr__(self, "control_points", frozen(np.stack(rows)))
         if np.all(self.control_points == self.control_points[0]):
             raise PathParameterError(

@@ -1,6 +1,6 @@
-"""Constant-speed tip paths with closed forms: line, circle, arc and helix (REFERENCE section 4).
+"""Circle, arc and helix: constant-speed tip paths about an axis (REFERENCE section 4).
 
-Circle, arc and helix share one parameterisation about an axis through ``center`` along the
+They share one parameterisation about an axis through ``center`` along the
 unit ``normal`` n, with the right-handed orthonormal basis (e1, e2, n) of :func:`plane_basis`:
 
     p(s) = c + r (cos theta(s) e1 + sin theta(s) e2) + h s n,   theta(s) = phase + w s,
@@ -21,114 +21,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from trocar.geometry.arrays import FloatArray, as_float_array, frozen
+from trocar.geometry.arrays import FloatArray, frozen
 from trocar.rcm.paths.base import TipPath
-from trocar.rcm.paths.errors import PathParameterError, as_positive, as_scalar
+from trocar.rcm.paths.errors import PathParameterError, as_point, as_positive, as_scalar
+from trocar.rcm.paths.plane import plane_basis
 
 _TAU = 2.0 * math.pi
-# Above this |n . x_F| the default e1 comes from y_F instead (normal within 0.08 deg of x_F).
-_X_PARALLEL = 1.0 - 1e-6
-_F_X, _F_Y = frozen([1.0, 0.0, 0.0]), frozen([0.0, 1.0, 0.0])
-
-
-def _point(value: npt.ArrayLike, name: str) -> FloatArray:
-    return frozen(as_float_array(value, name, trailing=(3,)).reshape(3))
-
-
-def _unit(value: npt.ArrayLike, name: str) -> FloatArray:
-    v = _point(value, name)
-    norm = float(np.linalg.norm(v))
-    if norm == 0.0:
-        raise PathParameterError(f"{name} must be a nonzero vector, got {v.tolist()}")
-    return frozen(v / norm)
-
-
-def plane_basis(
-    normal: npt.ArrayLike, x_axis: npt.ArrayLike | None = None
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Right-handed orthonormal basis (e1, e2, n) of the plane with normal ``normal``.
-
-    ``n = normal / |normal|``. ``e1`` is the unit projection onto the plane of ``x_axis`` when
-    given, else of the {F} x axis (1, 0, 0), or of the {F} y axis (0, 1, 0) when the normal lies
-    within about 0.08 deg of +-x (``|n_x| > 1 - 1e-6``). ``e2 = n x e1``. So the normal
-    (0, 0, 1) gives e1 = x, e2 = y (REFERENCE's circle ``(cos 2 pi s, sin 2 pi s, 0)``);
-    (0, 0, -1) gives e1 = x, e2 = -y; (1, 0, 0) gives e1 = y, e2 = z.
-
-    Args:
-        normal: Plane normal, shape (3,), nonzero.
-        x_axis: Direction of e1 (the angle-zero direction), shape (3,), not parallel to the
-            normal (it is projected onto the plane, so it need not be orthogonal).
-
-    Returns:
-        ``(e1, e2, n)``, each shape (3,), read-only.
-
-    Raises:
-        PathParameterError: ``normal`` is zero, or ``x_axis`` is (nearly) parallel to it.
-    """
-    n = _unit(normal, "normal")
-    if x_axis is None:
-        reference = _F_Y if abs(float(n[0])) > _X_PARALLEL else _F_X
-    else:
-        reference = _unit(x_axis, "x_axis")
-    projected = reference - float(reference @ n) * n
-    size = float(np.linalg.norm(projected))
-    if size < 1e-6:
-        raise PathParameterError(
-            f"x_axis must not be parallel to the normal, got x_axis {reference.tolist()} and "
-            f"normal {n.tolist()}"
-        )
-    e1 = frozen(projected / size)
-    return e1, frozen(np.cross(n, e1)), n
-
-
-@dataclass(frozen=True, init=False, eq=False)
-class Line(TipPath):
-    """Straight tip line ``p(s) = (1 - s) p1 + s p2`` [m]; length ``|p2 - p1|``."""
-
-    kind = "line"
-    p1: FloatArray
-    p2: FloatArray
-
-    def __init__(self, p1: npt.ArrayLike, p2: npt.ArrayLike) -> None:
-        """Build the line from ``p1`` (s = 0) to ``p2`` (s = 1), each shape (3,) [m].
-
-        Raises:
-            PathParameterError: the end points coincide (zero length).
-        """
-        object.__setattr__(self, "p1", _point(p1, "p1"))
-        object.__setattr__(self, "p2", _point(p2, "p2"))
-        if np.array_equal(self.p1, self.p2):
-            raise PathParameterError(
-                f"a line needs distinct end points (zero length): p1 = p2 = {self.p1.tolist()}"
-            )
-
-    @classmethod
-    def from_direction(cls, start: npt.ArrayLike, direction: npt.ArrayLike, length: float) -> Line:
-        """The line from ``start`` [m] along ``direction`` (any nonzero norm) for ``length`` [m]."""
-        unit = _unit(direction, "direction")
-        return cls(start, _point(start, "start") + as_positive(length, "length", "m") * unit)
-
-    def _position(self, s: FloatArray) -> FloatArray:
-        return (1.0 - s)[..., None] * self.p1 + s[..., None] * self.p2
-
-    def _derivative(self, s: FloatArray) -> FloatArray:
-        return np.broadcast_to(self.p2 - self.p1, (*s.shape, 3)).copy()
-
-    def _second_derivative(self, s: FloatArray) -> FloatArray:
-        return np.zeros((*s.shape, 3))
-
-    def _third_derivative(self, s: FloatArray) -> FloatArray:
-        return np.zeros((*s.shape, 3))
-
-    def _constant_speed_length(self) -> float:
-        return math.hypot(*(self.p2 - self.p1))
-
-    def _parameters(self) -> dict[str, Any]:
-        return {"p1": self.p1.tolist(), "p2": self.p2.tolist()}
-
-    def reversed(self) -> Line:
-        """The line from ``p2`` to ``p1``."""
-        return Line(self.p2, self.p1)
 
 
 class _Revolution(TipPath):
@@ -149,7 +47,7 @@ class _Revolution(TipPath):
         phase: float,
     ) -> None:
         e1, _, n = plane_basis(normal, x_axis)
-        object.__setattr__(self, "center", _point(center, "center"))
+        object.__setattr__(self, "center", as_point(center, "center"))
         object.__setattr__(self, "radius", as_positive(radius, "radius", "m"))
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "x_axis", e1)
