@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trocar.experiments.series import TimeSeries, read_timeseries
 from trocar.rcm.paths import Circle
 from trocar.scenario import load_scenario
 from trocar.scenario.catalog import resolve_scenario
 from trocar.task import run_scenario
 from trocar.task.run import ModeError
-from trocar.task.rundir import RunDirectoryError, read_timeseries
+from trocar.task.rundir import RunDirectoryError
 
 
 @pytest.fixture(scope="module")
@@ -24,6 +25,12 @@ def rp3b_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     result = run_scenario(load_scenario(resolve_scenario("rp3b")), out=out)
     assert result.status == "success", result.summary.get("failure")
     return out
+
+
+def load_series(run_dir: Path) -> TimeSeries:
+    series, notes = read_timeseries(run_dir / "timeseries.csv.gz")
+    assert series is not None, notes
+    return series
 
 
 def test_run_directory_is_complete(rp3b_run: Path) -> None:
@@ -36,8 +43,8 @@ def test_run_directory_is_complete(rp3b_run: Path) -> None:
 
 def test_summary_matches_the_time_series(rp3b_run: Path) -> None:
     summary = json.loads((rp3b_run / "summary.json").read_text())
-    series = read_timeseries(rp3b_run / "timeseries.csv.gz")
-    phase = series["phase"]
+    series = load_series(rp3b_run)
+    phase = series.phase
     e = series["e_rcm"]
     pivoting = np.isin(phase, ["pivot", "pivot_reverse"])
     stats = summary["rcm"]["pivoting"]
@@ -55,8 +62,8 @@ def test_summary_matches_the_time_series(rp3b_run: Path) -> None:
 
 
 def test_kinematic_rp3b_keeps_the_true_rcm_error_below_a_nanometre(rp3b_run: Path) -> None:
-    series = read_timeseries(rp3b_run / "timeseries.csv.gz")
-    constrained = series["phase"] != "approach"
+    series = load_series(rp3b_run)
+    constrained = series.phase != "approach"
     assert series["e_rcm"][constrained].max() <= 1e-9
     # Independent recomputation from the logged tip, axis and fulcrum columns.
     p = np.stack([series[f"tip_{c}"] for c in "xyz"], axis=1)
@@ -65,10 +72,10 @@ def test_kinematic_rp3b_keeps_the_true_rcm_error_below_a_nanometre(rp3b_run: Pat
     t = ((o - p) * d).sum(axis=1, keepdims=True)
     np.testing.assert_allclose(np.linalg.norm(o - p - t * d, axis=1), series["e_rcm"], atol=1e-13)
     # The tip tracks the planned path (interpolation error only).
-    cartesian = np.isin(series["phase"], ["insertion", "pivot", "pivot_reverse", "retraction"])
+    cartesian = np.isin(series.phase, ["insertion", "pivot", "pivot_reverse", "retraction"])
     assert series["tip_error"][cartesian].max() <= 1e-6
     # The pivot reached the end of the rp3b line: 0.1 m sideways, 0.1 m deep.
-    assert np.ptp(series["tip_y"][series["phase"] == "pivot"]) > 0.09
+    assert np.ptp(series["tip_y"][series.phase == "pivot"]) > 0.09
 
 
 def test_a_failing_pivot_leaves_a_complete_directory_with_the_reason(tmp_path: Path) -> None:

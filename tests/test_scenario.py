@@ -81,7 +81,7 @@ def test_an_empty_file_gives_every_default() -> None:
     assert (motion.approach_height, motion.dwell) == (0.05, 1.0)
     assert motion.start_q.tolist() == [0.0, 0.35, 0.0, -1.2, 0.0, 1.0, 0.0]
     assert scenario.wall.stiffness == 500.0
-    assert scenario.planner == PlannerSpec(72, 0.005, "optimal", 1e-9, 1.0, True)
+    assert scenario.planner == PlannerSpec(60, 0.001, "optimal", 1e-9, 1.0, True)
     resolved = tomllib.loads(scenario.to_toml())
     assert list(resolved) == list(TOP_LEVEL_KEYS)
     assert set(resolved["motion"]) == {a.name for a in dataclasses.fields(MotionSpec)}
@@ -139,7 +139,7 @@ def test_the_instrument_pose_and_planner_options_follow_the_specs() -> None:
     assert isinstance(options, PivotOptions)
     assert (options.psi_samples, options.psi_mode, options.elbow_up) == (36, "constant", True)
     assert options.limit_margin == pytest.approx(np.deg2rad(2.0), rel=1e-15)
-    assert (options.tolerance_m, options.smoothness) == (1e-9, 0.005)
+    assert (options.tolerance_m, options.smoothness) == (1e-9, 0.001)
 
 
 @pytest.mark.parametrize(

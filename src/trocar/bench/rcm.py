@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.kinematics import GLOBAL_CONFIGURATIONS, psi_feasible
+from trocar.kinematics import GLOBAL_CONFIGURATIONS, psi_feasible, warm_up
 from trocar.kinematics.redundancy import elbow_magnitude
 from trocar.rcm.frames import tool_in_flange
 from trocar.rcm.motion import ToolMotion
@@ -185,6 +185,7 @@ def run_rcm_benchmark(*, tasks: int = 1000, repeats: int = 20, seed: int = 0) ->
         repeats: Plans per path type for the median planning time.
         seed: Seed of the random tasks.
     """
+    warm_up()
     options = PivotOptions()
     setup = default_setup(1)
     per_type: dict[str, Any] = {}

@@ -62,6 +62,24 @@ class IKSolution:
         return "every configuration violates a joint limit at this arm angle"
 
 
+def _prepare(
+    X_BE: npt.ArrayLike, psi: npt.ArrayLike
+) -> tuple[FloatArray, FloatArray, tuple[int, ...]]:
+    """Validated flat copies (N, 4, 4), (N,) of poses and arm angles, and their common shape."""
+    X = as_float_array(X_BE, "X_BE", trailing=(4, 4))
+    psi_in = as_float_array(psi, "psi", trailing=())
+    try:
+        shape = np.broadcast_shapes(X.shape[:-2], psi_in.shape)
+    except ValueError as error:
+        raise ShapeError(
+            f"psi of shape {psi_in.shape} does not broadcast against X_BE of shape {X.shape}"
+        ) from error
+    # Writable C-contiguous copies keep the compiled kernel to a single signature.
+    flat_X = np.array(np.broadcast_to(X, (*shape, 4, 4)).reshape(-1, 4, 4), order="C")
+    flat_psi = np.array(np.broadcast_to(psi_in, shape).reshape(-1), order="C")
+    return flat_X, flat_psi, shape
+
+
 def ik(X_BE: npt.ArrayLike, psi: npt.ArrayLike = 0.0) -> IKSolution:
     """Solve the iiwa 14 inverse kinematics in closed form for all 8 global configurations.
 
@@ -77,28 +95,49 @@ def ik(X_BE: npt.ArrayLike, psi: npt.ArrayLike = 0.0) -> IKSolution:
         ShapeError: ``X_BE`` is not (..., 4, 4) or ``psi`` does not broadcast against it.
         NonFiniteError: An input holds NaN or infinity.
     """
-    X = as_float_array(X_BE, "X_BE", trailing=(4, 4))
-    psi_in = as_float_array(psi, "psi", trailing=())
-    try:
-        shape = np.broadcast_shapes(X.shape[:-2], psi_in.shape)
-    except ValueError as error:
-        raise ShapeError(
-            f"psi of shape {psi_in.shape} does not broadcast against X_BE of shape {X.shape}"
-        ) from error
-    X = np.broadcast_to(X, (*shape, 4, 4))
-    psi_b = np.broadcast_to(psi_in, shape)
-
-    # Writable C-contiguous copies keep the compiled kernel to a single signature.
-    flat_X = np.array(X.reshape(-1, 4, 4), order="C")
+    flat_X, flat_psi, shape = _prepare(X_BE, psi)
     n = flat_X.shape[0]
     q = np.empty((n, 8, 7))
     reachable = np.empty(n, dtype=np.bool_)
     within = np.empty((n, 8), dtype=np.bool_)
-    ik_kernel(flat_X, np.array(psi_b.reshape(-1), order="C"), q, reachable, within)
+    ik_kernel(flat_X, flat_psi, q, reachable, within, -1)
     return IKSolution(
         q=q.reshape(*shape, 8, 7),
         gc=GLOBAL_CONFIGURATIONS,
         within_limits=within.reshape(*shape, 8),
         reachable=reachable.reshape(shape),
-        psi=np.asarray(psi_b, dtype=np.float64),
+        psi=flat_psi.reshape(shape),
     )
+
+
+def ik_configuration(X_BE: npt.ArrayLike, psi: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
+    """The IK solution of one global configuration only (8x less work than :func:`ik`).
+
+    Args:
+        X_BE: Flange poses in the base frame, shape (..., 4, 4).
+        psi: Arm angles [rad], broadcastable against the poses.
+        gc: Signs of (q2, q4, q6), shape (3,), entries +-1.
+
+    Returns:
+        Joint positions [rad], shape (..., 7); NaN where the pose is out of reach. Equal to the
+        matching row of ``ik(X_BE, psi).q``.
+
+    Raises:
+        ShapeError: Wrong shapes or ``gc`` entries other than +-1.
+    """
+    signs = as_float_array(gc, "gc", trailing=(3,))
+    matches = np.flatnonzero((signs.reshape(1, 3) == GLOBAL_CONFIGURATIONS).all(axis=1))
+    if signs.shape != (3,) or matches.size != 1:
+        raise ShapeError(f"gc must be 3 signs +1 or -1, got {signs.tolist()}")
+    flat_X, flat_psi, shape = _prepare(X_BE, psi)
+    n = flat_X.shape[0]
+    q = np.empty((n, 1, 7))
+    ik_kernel(
+        flat_X,
+        flat_psi,
+        q,
+        np.empty(n, dtype=np.bool_),
+        np.empty((n, 1), dtype=np.bool_),
+        int(matches[0]),
+    )
+    return q.reshape(*shape, 7)

@@ -169,14 +169,15 @@ def ik_kernel(
     q: FloatArray,
     reachable: npt.NDArray[np.bool_],
     within: npt.NDArray[np.bool_],
+    only: int,
 ) -> None:
     """Solve poses ``X`` (N, 4, 4) at arm angles ``psi`` (N,) into preallocated outputs.
 
-    Fills ``q`` (N, 8, 7), ``reachable`` (N,) and ``within`` (N, 8), whether each row keeps all
-    joints inside :data:`Q_MIN`..:data:`Q_MAX`.
-
-    Row ``4 i2 + 2 i4 + i6`` holds the configuration with signs ``(g2, g4, g6)`` where
-    ``g = 1 - 2 i`` (the order of :data:`GLOBAL_CONFIGURATIONS`).
+    With ``only = -1`` fills ``q`` (N, 8, 7), ``reachable`` (N,) and ``within`` (N, 8), whether
+    each row keeps all joints inside :data:`Q_MIN`..:data:`Q_MAX`; row ``4 i2 + 2 i4 + i6`` holds
+    the configuration with signs ``(g2, g4, g6)`` where ``g = 1 - 2 i`` (the order of
+    :data:`GLOBAL_CONFIGURATIONS`). With ``only = k`` solves configuration k alone into
+    ``q`` (N, 1, 7) and ``within`` (N, 1).
     """
     coeff = np.empty((3, 3, 3))
     R0 = np.empty((3, 3))
@@ -192,9 +193,13 @@ def ik_kernel(
             continue
         s, c = math.sin(psi[n]), math.cos(psi[n])
         for i4 in range(2):
+            if only >= 0 and i4 != (only // 2) % 2:
+                continue
             q4 = q4_abs * (1.0 - 2.0 * i4)
             c4, s4 = math.cos(q4), math.sin(q4)
             for i2 in range(2):
+                if only >= 0 and i2 != only // 4:
+                    continue
                 g2 = 1.0 - 2.0 * i2
                 shoulder_coefficients_into(x_sw, q4, g2, coeff, R0)
                 for i in range(3):
@@ -211,8 +216,10 @@ def ik_kernel(
                     R47[1, k] = r1
                     R47[2, k] = -s4 * r0 + c4 * r2
                 for i6 in range(2):
+                    if only >= 0 and i6 != only % 2:
+                        continue
                     q5, q6, q7 = zyz(R47, 1.0 - 2.0 * i6, R0)
-                    row = 4 * i2 + 2 * i4 + i6
+                    row = 4 * i2 + 2 * i4 + i6 if only < 0 else 0
                     q[n, row, 0], q[n, row, 1], q[n, row, 2] = q1, q2, q3
                     q[n, row, 3] = q4
                     q[n, row, 4], q[n, row, 5], q[n, row, 6] = q5, q6, q7

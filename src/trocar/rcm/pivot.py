@@ -42,7 +42,7 @@ from scipy.interpolate import CubicHermiteSpline, PchipInterpolator, make_smooth
 from trocar.geometry.arrays import BoolArray, FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import wrap_angle
-from trocar.kinematics import GLOBAL_CONFIGURATIONS, dexterity, fk, ik
+from trocar.kinematics import GLOBAL_CONFIGURATIONS, dexterity, fk, ik, ik_configuration
 from trocar.kinematics.redundancy import elbow_magnitude
 from trocar.rcm.frames import flange_target
 from trocar.rcm.metrics import rcm_error
@@ -85,11 +85,11 @@ class PivotOptions:
         psi_mode: ``"optimal"`` (the objective above) or ``"constant"`` (the best single psi).
     """
 
-    psi_samples: int = 72
-    coarse_step_m: float = 0.005
+    psi_samples: int = 60
+    coarse_step_m: float = 0.0075
     min_coarse: int = 11
     fine_step_m: float = 0.002
-    smoothness: float = 0.005
+    smoothness: float = 0.001
     max_psi_step: float = np.deg2rad(20.0)
     limit_margin: float = np.deg2rad(1.0)
     singular_margin: float = np.deg2rad(2.0)
@@ -153,7 +153,7 @@ class PivotSolution:
         reason: Empty on success, else what failed and where.
         failure: Kind of failure (None on success).
         failure_s: Motion parameter where it failed (None on success).
-        objective: The value J of the chosen psi path (NaN on failure).
+        objective: J of the executed path, evaluated on its stored samples (NaN on failure).
         rcm_check_max_m: Largest RCM error of the interpolant on the 10x grid [m].
         planning_time_s: Wall time of the solve [s].
     """
@@ -316,6 +316,12 @@ def _dynamic_program(
     return totals, index
 
 
+def _objective(path: JointPath, options: PivotOptions) -> float:
+    """J of a joint path on its own samples: mean dexterity minus the arm-angle travel penalty."""
+    mean_dexterity = float(dexterity(path.q) @ _grid_weights(path.s))
+    return mean_dexterity - options.smoothness * float(np.abs(np.diff(path.psi)).sum())
+
+
 def _grid_weights(s: FloatArray) -> FloatArray:
     """Trapezoid weights of samples s in [0, 1]."""
     w = np.zeros_like(s)
@@ -419,13 +425,12 @@ def _solve(
     value = np.full(nodes.shape, -np.inf)
     value[nodes] = dexterity(q[:, :, usable][nodes])
     value = np.moveaxis(value, 2, 0)
-    if opts.psi_mode == "constant" and psi_start is None and psi_end is None:
-        sums = np.where(
-            np.isfinite(value).all(axis=1), (value * weights[:, None]).sum(axis=1), -np.inf
-        )
-        columns_best = np.argmax(sums, axis=1)
-        totals = sums[np.arange(len(usable)), columns_best]
-        index = np.repeat(columns_best[:, None], K, axis=1)
+    free_ends = psi_start is None and psi_end is None
+    sums = np.where(np.isfinite(value).all(axis=1), (value * weights[:, None]).sum(axis=1), -np.inf)
+    constant_index = np.argmax(sums, axis=1)
+    constant_totals = sums[np.arange(len(usable)), constant_index]
+    if opts.psi_mode == "constant" and free_ends:
+        totals, index = constant_totals, np.repeat(constant_index[:, None], K, axis=1)
     else:
         totals, index = _dynamic_program(value, psi, weights, opts)
     g = int(np.argmax(totals))
@@ -433,14 +438,25 @@ def _solve(
         return _failure(
             "no_continuous_path", 0.0, f"{motion.name}: {_REASONS['no_continuous_path']}", start
         )
-    best = (float(totals[g]), usable[g], index[g])
-    objective, column, index = best
-    psi_coarse = np.unwrap(psi[np.arange(K), index])
-    if psi_start is not None:
-        psi_coarse[0] = psi_start
-    if psi_end is not None:
-        psi_coarse[-1] = psi_end
-    return _refine(motion, setup, opts, s, psi_coarse, column, objective, start, psi_start, psi_end)
+
+    def refine(column: int, sequence: npt.NDArray[np.int64]) -> PivotSolution:
+        psi_coarse = np.unwrap(psi[np.arange(K), sequence])
+        if psi_start is not None:
+            psi_coarse[0] = psi_start
+        if psi_end is not None:
+            psi_coarse[-1] = psi_end
+        return _refine(motion, setup, opts, s, psi_coarse, column, start, psi_start, psi_end)
+
+    result = refine(usable[g], index[g])
+    # The DP works on coarse samples; on the executed path a constant arm angle can score
+    # better. Compare on the fine path and keep the better, so "optimal" is never worse.
+    c = int(np.argmax(constant_totals))
+    varies = np.ptp(index[g]) > 0 or c != g
+    if opts.psi_mode == "optimal" and free_ends and np.isfinite(constant_totals[c]) and varies:
+        constant = refine(usable[c], np.full(K, constant_index[c]))
+        if constant.success and (not result.success or constant.objective > result.objective):
+            result = constant
+    return result
 
 
 PsiFunction = Callable[[FloatArray], FloatArray]
@@ -476,7 +492,6 @@ def _refine(
     s_coarse: FloatArray,
     psi_coarse: FloatArray,
     column: int,
-    objective: float,
     start: float,
     psi_start: float | None,
     psi_end: float | None,
@@ -496,7 +511,8 @@ def _refine(
     for psi_of in _psi_candidates(s_coarse, psi_coarse, psi_start, psi_end):
 
         def solve_at(s_values: FloatArray, psi_of: PsiFunction = psi_of) -> FloatArray:
-            return ik(setup.flange_targets(motion, s_values), psi_of(s_values)).q[..., column, :]
+            targets = setup.flange_targets(motion, s_values)
+            return ik_configuration(targets, psi_of(s_values), GLOBAL_CONFIGURATIONS[column])
 
         q = solve_at(s)
         ok = np.isfinite(q).all(axis=1) & np.all((q >= lo_c) & (q <= hi_c), axis=1)
@@ -554,7 +570,7 @@ def _refine(
                 reason="",
                 failure=None,
                 failure_s=None,
-                objective=objective,
+                objective=_objective(path, opts),
                 rcm_check_max_m=float(error.max()),
                 planning_time_s=time.perf_counter() - start,
             )

@@ -176,8 +176,8 @@ class PlannerSpec:
         elbow_up: Require elbow-up configurations (``|q2| <= pi/2``).
     """
 
-    psi_samples: int = 72
-    smoothness: float = 0.005
+    psi_samples: int = 60
+    smoothness: float = 0.001
     psi_mode: Literal["optimal", "constant"] = "optimal"
     tolerance: float = 1e-9
     limit_margin_deg: float = 1.0

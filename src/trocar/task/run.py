@@ -20,7 +20,7 @@ import numpy as np
 from trocar import __version__
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
-from trocar.kinematics import fk
+from trocar.kinematics import fk, warm_up
 from trocar.planning.pivot_task import TaskLimits, TaskPlan, plan_pivot_task
 from trocar.planning.trajectory import SampledTrajectory, Trajectory
 from trocar.rcm.motion import ToolMotion
@@ -157,6 +157,7 @@ def run_scenario(
     write_json(run_dir / "summary.json", summary)
     stage = "planning"
     try:
+        summary["kernel_warmup_s"] = warm_up()
         wall_start = time.perf_counter()
         world = SceneModel()
         setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.X_WB, X_ET=scenario.instrument.X_ET)

@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from trocar.errors import TrocarError
-from trocar.geometry.arrays import FloatArray
 
 
 class RunDirectoryError(TrocarError, OSError):
@@ -108,18 +107,3 @@ def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, Sequ
     for k in range(n):
         writer.writerow([f[k] for f in formatted])
     write_atomic(path, gzip.compress(buffer.getvalue().encode(), compresslevel=6, mtime=0))
-
-
-def read_timeseries(path: Path) -> dict[str, FloatArray | np.ndarray]:
-    """Read a time series written by :func:`write_timeseries` (strings stay strings)."""
-    with gzip.open(path, "rt", newline="") as handle:
-        rows = list(csv.reader(handle))
-    header, body = rows[0], rows[1:]
-    out: dict[str, FloatArray | np.ndarray] = {}
-    for j, name in enumerate(header):
-        values = [r[j] for r in body]
-        try:
-            out[name] = np.array(values, dtype=np.float64)
-        except ValueError:
-            out[name] = np.array(values)
-    return out

@@ -47,5 +47,9 @@ def plane_basis(
             f"x_axis must not be parallel to the normal, got x_axis {reference.tolist()} and "
             f"normal {n.tolist()}"
         )
-    e1 = frozen(projected / size)
+    e1 = projected / size
+    # A second projection removes the rounding left by cancellation when the reference is
+    # nearly parallel to the normal (classical Gram-Schmidt, reorthogonalised).
+    e1 = e1 - float(e1 @ n) * n
+    e1 = frozen(e1 / np.linalg.norm(e1))
     return e1, frozen(np.cross(n, e1)), n

@@ -1,0 +1,100 @@
+"""The HTML report of a run directory: ``write_report(run_dir)`` -> ``run_dir/report.html``.
+
+It reads ``summary.json`` and ``timeseries.csv.gz`` as the main job wrote them (DESIGN.md, "The
+main job and its outputs"), draws the figures of :mod:`trocar.experiments.figures` into
+``run_dir/figures/`` and writes one self-contained HTML page (inline CSS, figures as relative
+links). A failed or interrupted run gets a report too: it shows what exists, says what is missing
+and puts the failed phase and its reason at the top. Every text taken from the files is escaped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from trocar.errors import TrocarError
+from trocar.experiments.figures import FIGURES
+from trocar.experiments.plotting import FigureOptions, write_figures
+from trocar.experiments.report_html import (
+    FIGURE_DIR,
+    SUMMARY,
+    TIMESERIES,
+    as_dict,
+    as_joint_vector,
+    as_number,
+    render_html,
+)
+from trocar.experiments.series import TimeSeries, read_timeseries
+from trocar.task.metrics import PAPER_TABLE_I
+
+REPORT = "report.html"
+
+
+class ReportError(TrocarError, ValueError):
+    """The run directory to report on does not exist or is not a directory."""
+
+
+def write_report(run_dir: Path) -> Path:
+    """Write ``run_dir/report.html`` and the PNG figures it embeds (``run_dir/figures/``).
+
+    Args:
+        run_dir: A run directory written by ``trocar run`` (complete, failed or interrupted).
+
+    Returns:
+        The path of the HTML report.
+
+    Raises:
+        ReportError: If ``run_dir`` does not exist or is not a directory.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ReportError(
+            f"run directory {str(run_dir)!r} does not exist or is not a directory; "
+            f"write_report needs the folder written by `trocar run` ({SUMMARY}, {TIMESERIES})"
+        )
+    summary, notes = read_summary(run_dir / SUMMARY)
+    ts: TimeSeries | None = None
+    if (run_dir / TIMESERIES).is_file():
+        ts, more = read_timeseries(run_dir / TIMESERIES)
+        notes += more
+    else:
+        notes.append(f"The time series {TIMESERIES} is missing: no figures could be drawn.")
+    figures = (
+        write_figures(ts, run_dir / FIGURE_DIR, FIGURES, figure_options(summary))
+        if ts is not None
+        else []
+    )
+    out = run_dir / REPORT
+    partial = out.with_name(REPORT + ".partial")
+    partial.write_text(render_html(summary, ts, figures, notes), encoding="utf-8")
+    os.replace(partial, out)
+    return out
+
+
+def read_summary(path: Path) -> tuple[dict[str, object], list[str]]:
+    """Read ``summary.json``; a missing or unreadable file gives ``{}`` and a note saying why."""
+    if not path.is_file():
+        return {}, [f"{path.name} is missing: the run ended before writing it."]
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return {}, [f"{path.name} could not be read ({exc})."]
+    if not isinstance(data, dict):
+        return {}, [f"{path.name} holds a {type(data).__name__}, not an object."]
+    return data, []
+
+
+def figure_options(summary: dict[str, object]) -> FigureOptions:
+    """The paper's reference values and the joint limits of ``summary.json``, where present."""
+    paper = {**PAPER_TABLE_I, **as_dict(summary.get("paper"))}
+    limits = as_dict(summary.get("limits"))
+    return FigureOptions(
+        paper_pivoting_mean_m=as_number(paper["pivoting_mean_m"])
+        or PAPER_TABLE_I["pivoting_mean_m"],
+        paper_still_mean_m=as_number(paper.get("still_mean_m")),
+        q_min=as_joint_vector(limits.get("joint_position_min")),
+        q_max=as_joint_vector(limits.get("joint_position_max")),
+        qd_max=as_joint_vector(limits.get("joint_speed_max")),
+        qd_datasheet=as_joint_vector(limits.get("joint_speed_datasheet")),
+    )

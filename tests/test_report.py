@@ -1,0 +1,300 @@
+"""The run report: HTML and figures from a synthetic run directory (complete, failed, partial)."""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from trocar import TrocarError
+from trocar.experiments.figures import FIGURES
+from trocar.experiments.plotting import format_length
+from trocar.experiments.report import ReportError, write_report
+from trocar.experiments.report_html import sig3
+from trocar.experiments.series import read_timeseries
+
+PHASES = (
+    ("approach", 500),
+    ("insertion", 300),
+    ("pivot", 700),
+    ("still", 300),
+    ("pivot_reverse", 700),
+    ("still", 200),
+    ("retraction", 300),
+)
+FULCRUM = np.array([0.6, 0.0, 0.3])
+Q_MAX = np.radians([170, 120, 170, 120, 170, 120, 175])
+QD_DATASHEET = np.radians([85, 85, 100, 75, 130, 135, 135])
+REASON = "pivot: joint 4 <limit> & q > q_max at s = 0.4"
+
+
+def _tip_offsets(phases: tuple[tuple[str, int], ...]) -> tuple[list[str], np.ndarray]:
+    """Tip positions relative to the fulcrum: down the port axis, then the rp3b line and back."""
+    names: list[str] = []
+    points: list[np.ndarray] = []
+    for name, n in phases:
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        above, start, end = np.array([0, 0, 0.15]), np.array([0, 0, -0.1]), np.array([0, 0.1, -0.1])
+        path = {
+            "approach": np.array([-0.3, 0.2, 0.6]) * (1 - s) + above * s,
+            "insertion": above * (1 - s) + start * s,
+            "pivot": start * (1 - s) + end * s,
+            "pivot_reverse": end * (1 - s) + start * s,
+            "retraction": start * (1 - s) + above * s,
+        }.get(name, np.repeat(points[-1][-1:] if points else above[None], n, axis=0))
+        names += [name] * n
+        points.append(path)
+    return names, np.vstack(points)
+
+
+def _known_rcm(names: list[str]) -> np.ndarray:
+    """Known RCM errors [m]: large on the approach, exactly 0 on insertion and retraction."""
+    values = {"approach": 1e-3, "insertion": 0.0, "pivot": 2e-12, "still": 3e-13}
+    e = np.array([values.get(name, 1e-12) for name in names])
+    e[np.array(names) == "pivot"] *= 1 + np.sin(np.linspace(0, 3, names.count("pivot")))
+    return e
+
+
+def write_timeseries(run_dir: Path, phases: tuple[tuple[str, int], ...] = PHASES) -> None:
+    names, rel = _tip_offsets(phases)
+    n = len(names)
+    t = np.arange(n) * 1e-3
+    axis = -rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    axis[rel[:, 2] < 0] *= -1  # inside the body the shaft points from the port to the tip
+    axis[rel[:, 2] >= 0] = [0.0, 0.0, -1.0]
+    tip = FULCRUM + rel
+    q = 0.6 * Q_MAX * np.sin(np.outer(t, np.arange(1, 8)) / 3 + np.arange(7))
+    columns: dict[str, np.ndarray] = {"t": t}
+    columns |= {f"q{i + 1}": q[:, i] for i in range(7)}
+    columns |= {f"qd{i + 1}": np.gradient(q[:, i], t) for i in range(7)}
+    for prefix, xyz in (("tip", tip), ("axis", axis), ("fulcrum", np.tile(FULCRUM, (n, 1)))):
+        columns |= {f"{prefix}_{c}": xyz[:, k] for k, c in enumerate("xyz")}
+    columns |= {f"flange_{c}": (tip - 0.45 * axis)[:, k] for k, c in enumerate("xyz")}
+    columns |= {f"tip_ref_{c}": tip[:, k] + 1e-7 for k, c in enumerate("xyz")}
+    e = _known_rcm(names)
+    columns |= {"tip_error": np.full(n, 1e-7), "e_rcm": e, "e_y": 0.6 * e, "e_z": -0.8 * e}
+    columns |= {"e_s": e, "wall_force": 500 * e, "manipulability": 0.1 + 0.02 * np.cos(t)}
+    text = io.StringIO()
+    writer = csv.writer(text)
+    header = ["t", "phase", *[k for k in columns if k != "t"]]
+    writer.writerow(header)
+    for i in range(n):
+        writer.writerow(
+            [repr(float(columns["t"][i])), names[i]]
+            + [repr(float(columns[k][i])) for k in header[2:]]
+        )
+    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
+        stream.write(text.getvalue())
+
+
+def summary(*, failed: bool = False) -> dict[str, object]:
+    stats = {"mean_m": 2.5e-12, "std_m": 1.25e-12, "max_m": 4.0e-12, "n": 1400}
+    done = ("approach", "insertion") if failed else tuple(name for name, _ in PHASES)
+    phases = [
+        {
+            "name": name,
+            "status": "success",
+            "planning_time_s": 0.0012,
+            "duration_s": n / 1e3,
+            "start_s": 0.0,
+            "samples": n,
+        }
+        for name, n in PHASES
+        if name in done
+    ]
+    if failed:
+        phases.append(
+            {
+                "name": "pivot",
+                "status": "failed",
+                "planning_time_s": 0.004,
+                "duration_s": 0.0,
+                "start_s": 0.8,
+                "samples": 0,
+            }
+        )
+    return {
+        "scenario": "rp3b",
+        "mode": "kinematic",
+        "status": "failed" if failed else "success",
+        "failure": {"phase": "pivot", "reason": REASON} if failed else None,
+        "created_utc": "2026-12-15T03:10:00Z",
+        "trocar_version": "0.1.0",
+        "seed": 0,
+        "phases": phases,
+        "rcm": {
+            "pivoting": stats,
+            "still": {"mean_m": 3e-13, "std_m": 0.0, "max_m": 3e-13, "n": 500},
+            "all": stats,
+            "per_phase": {"pivot": stats},
+        },
+        "manipulability": {"min": 0.08, "mean": 0.1},
+        "tip_error_max_m": 1.7e-7,
+        "wall_force_max_n": 2e-9,
+        "wall_stiffness_n_per_m": 500.0,
+        "limits": {
+            "joint_position_min": (-Q_MAX).tolist(),
+            "joint_position_max": Q_MAX.tolist(),
+            "joint_speed_max": (0.5 * QD_DATASHEET).tolist(),
+            "joint_speed_datasheet": QD_DATASHEET.tolist(),
+        },
+        "planner": {
+            "gc": [1, 1, -1],
+            "psi_mode": "optimal",
+            "objective": 1.234,
+            "rcm_check_max_m": 3e-13,
+            "samples": 512,
+        },
+        "paper": {
+            "pivoting_mean_m": 2.11e-6,
+            "pivoting_std_m": 1.61e-6,
+            "pivoting_n": 2309,
+            "still_mean_m": 2.9e-7,
+            "still_n": 2696,
+        },
+    }
+
+
+def make_run(tmp_path: Path, *, failed: bool = False) -> Path:
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    write_timeseries(run_dir, PHASES[:2] if failed else PHASES)
+    (run_dir / "summary.json").write_text(json.dumps(summary(failed=failed)))
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def complete_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    run_dir = make_run(tmp_path_factory.mktemp("complete"))
+    path = write_report(run_dir)
+    return run_dir, path.read_text(encoding="utf-8")
+
+
+def test_the_report_is_written_next_to_the_run_files(complete_run: tuple[Path, str]) -> None:
+    run_dir, html = complete_run
+    assert (run_dir / "report.html").is_file()
+    assert html.startswith("<!DOCTYPE html>")
+    assert "rp3b" in html
+    assert "kinematic" in html
+    assert "2026-12-15T03:10:00Z" in html
+
+
+def test_the_report_names_every_phase(complete_run: tuple[Path, str]) -> None:
+    _, html = complete_run
+    for name, _ in PHASES:
+        assert f"<td>{name}</td>" in html
+
+
+def test_rcm_statistics_are_in_micrometres_with_three_significant_digits(
+    complete_run: tuple[Path, str],
+) -> None:
+    _, html = complete_run
+    assert "2.50&times;10<sup>-6</sup>" in html  # pivoting mean 2.5e-12 m
+    assert "<td>2.11</td>" in html
+    assert "<td>1.61</td>" in html
+    assert "<td>2309</td>" in html
+    assert "<td>1400</td>" in html
+    assert "not from commanded values" in html
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [(2.11e-6, "2.11"), (2.1e-6, "2.10"), (2.5e-4, "250"), (1e-9, "0.00100"), (0.0, "0.00")],
+)
+def test_sig3_keeps_three_significant_digits(value: float, text: str) -> None:
+    assert sig3(value, 1e-6) == text
+
+
+def test_every_figure_is_a_valid_png_linked_from_the_report(complete_run: tuple[Path, str]) -> None:
+    run_dir, html = complete_run
+    for spec in FIGURES:
+        png = run_dir / "figures" / f"{spec.name}.png"
+        assert png.stat().st_size > 20_000
+        image = imread(png)
+        assert image.ndim == 3
+        assert image.shape[2] in (3, 4)
+        assert min(image.shape[:2]) >= 500  # 150 dpi on figures at least 4 inches high
+        assert f'src="figures/{spec.name}.png"' in html
+
+
+def test_the_time_series_reads_back_with_its_phases(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    ts, notes = read_timeseries(run_dir / "timeseries.csv.gz")
+    assert ts is not None
+    assert notes == []
+    assert len(ts) == sum(n for _, n in PHASES)
+    assert [s.name for s in ts.spans()] == [name for name, _ in PHASES]
+    assert ts.spans()[1].start_s == pytest.approx(0.5, abs=1e-12)
+    assert np.count_nonzero(ts["e_rcm"] == 0) == 300
+
+
+def test_a_failed_run_shows_its_phase_and_escaped_reason(tmp_path: Path) -> None:
+    html = write_report(make_run(tmp_path, failed=True)).read_text(encoding="utf-8")
+    assert "Run failed in phase <code>pivot</code>" in html
+    assert "joint 4 &lt;limit&gt; &amp; q &gt; q_max at s = 0.4" in html
+    assert "<limit>" not in html
+    assert html.index("Run failed") < html.index("<h2>Phases</h2>")
+    assert (tmp_path / "run" / "figures" / "rcm_distribution.png").is_file()
+
+
+def test_a_missing_time_series_is_reported_not_raised(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    (run_dir / "timeseries.csv.gz").unlink()
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert "time series timeseries.csv.gz is missing" in html
+    assert "<img" not in html
+
+
+def test_a_cut_short_time_series_keeps_the_rows_before_the_damage(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    data = (run_dir / "timeseries.csv.gz").read_bytes()
+    (run_dir / "timeseries.csv.gz").write_bytes(data[: len(data) // 2])
+    (run_dir / "summary.json").unlink()
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert "cut short or damaged" in html
+    assert "summary.json is missing" in html
+    assert "<td>approach</td>" in html  # phases from the time series
+    assert "computed from timeseries.csv.gz" in html
+
+
+def test_a_missing_run_directory_raises_a_trocar_error_naming_it(tmp_path: Path) -> None:
+    missing = tmp_path / "no-such-run"
+    with pytest.raises(ReportError, match="no-such-run") as info:
+        write_report(missing)
+    assert isinstance(info.value, TrocarError)
+    assert isinstance(info.value, ValueError)
+
+
+def test_an_unfinished_run_and_unlogged_columns_are_said_in_the_report(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    data = {**summary(), "status": "running"}
+    (run_dir / "summary.json").write_text(json.dumps(data))
+    with gzip.open(run_dir / "timeseries.csv.gz", "rt", newline="") as stream:
+        rows = list(csv.reader(stream))
+    keep = [j for j, name in enumerate(rows[0]) if name != "manipulability"]
+    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
+        csv.writer(stream).writerows([row[j] for j in keep] for row in rows)
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert "Run status running:" in html
+    assert "not drawn (columns manipulability not logged)" in html
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        (2.11e-6, "2.11 µm"),
+        (1.5e-3, "1.5 mm"),
+        (3e-13, "300 fm"),
+        (0.0, "0 m"),
+        (2.0, "2 m"),
+        (-4e-9, "-4 nm"),
+    ],
+)
+def test_lengths_are_written_in_a_readable_unit(value: float, text: str) -> None:
+    assert format_length(value) == text
