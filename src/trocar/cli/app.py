@@ -13,6 +13,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from trocar import __version__
@@ -25,10 +26,12 @@ app = typer.Typer(
     ),
     no_args_is_help=True,
     add_completion=False,
+    rich_markup_mode="markdown",
 )
 bench_app = typer.Typer(
     help="Benchmarks: measure speed and accuracy, print a table or one JSON object.",
     no_args_is_help=True,
+    rich_markup_mode="markdown",
 )
 app.add_typer(bench_app, name="bench")
 
@@ -162,7 +165,7 @@ def run(
             raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic")
         result = run_scenario(spec, mode="kinematic", out=out)
     except TrocarError as error:
-        console.print(f"[red]error:[/red] {error}")
+        console.print(f"[red]error:[/red] {escape(str(error))}")
         raise typer.Exit(2) from error
     report = write_report(result.run_dir)
     _print_run(console, result.summary)
@@ -196,10 +199,10 @@ def _print_run(console: Console, summary: dict[str, Any]) -> None:
             "-" if peak is None else f"{peak:.2e}",
         )
     console.print(table)
-    if summary.get("failure"):
-        console.print(
-            f"[red]failed in {summary['failure']['phase']}:[/red] {summary['failure']['reason']}"
-        )
+    failure = summary.get("failure")
+    if failure:
+        phase, reason = escape(str(failure["phase"])), escape(str(failure["reason"]))
+        console.print(f"[red]failed in {phase}:[/red] {reason}")
     rcm = summary.get("rcm", {})
     for group in ("pivoting", "still"):
         stats = rcm.get(group, {})
