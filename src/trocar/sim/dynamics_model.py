@@ -1,0 +1,140 @@
+"""The arm controller's own dynamics model: iiwa 14 + Barrett hand (+ payload) in MuJoCo.
+
+This is a second, separate MjModel/MjData built from the scene asset with the instruments removed,
+contacts disabled and a massless ``controller_payload`` body at the flange whose mass and inertia
+are set after a grasp. It never reads the simulated world's MjData; the world's state reaches it
+only as the joint values the controller measures.
+
+Dynamics of the 7 arm joints with the hand joints locked at :attr:`ArmDynamicsModel.hand_qpos`:
+
+    M(q) = M_rb(q) + diag(armature),   h(q, qd) = C(q, qd) qd + g(q) + diag(damping) qd
+
+with ``M_rb`` the rigid-body inertia of everything carried by the arm (``mj_makeM``), ``C qd + g``
+from recursive Newton-Euler (``mj_rne``), and rotor armature and viscous damping from the model's
+joints. :meth:`ArmDynamicsModel.inverse_dynamics` evaluates ``M(q) qdd + h(q, qd)`` with one RNE
+pass (no dense matrix).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from trocar.errors import ModelError, ShapeError, TrocarError
+from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.geometry.so3 import quaternion_from_matrix
+from trocar.robots import asset_path, bh282, iiwa14, scene
+
+#: Name of the payload body the controller model adds at the flange.
+PAYLOAD_BODY = "controller_payload"
+
+
+class ArmDynamicsModel:
+    """Implements :class:`trocar.control.ArmDynamics` on its own MuJoCo model of arm and hand.
+
+    Raises:
+        ModelError: The model does not compile.
+    """
+
+    def __init__(self) -> None:
+        """Build the controller's model (scene minus instruments, plus the payload body)."""
+        try:
+            spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
+            for name in scene.INSTRUMENT_NAMES:
+                spec.delete(spec.body(name))
+            flange = spec.site(iiwa14.FLANGE_SITE)
+            payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
+            payload.explicitinertial = True
+            payload.mass = 0.0
+            payload.inertia = [0.0, 0.0, 0.0]
+            spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+            self.model = spec.compile()
+        except (ValueError, KeyError) as error:
+            raise ModelError(
+                f"the controller's dynamics model does not compile: {error}"
+            ) from error
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._arm_q = np.array([m.joint(n).qposadr[0] for n in iiwa14.JOINT_NAMES])
+        self._arm_v = np.array([m.joint(n).dofadr[0] for n in iiwa14.JOINT_NAMES])
+        self._hand_q = np.array([m.joint(n).qposadr[0] for n in bh282.JOINT_NAMES])
+        self._armature = np.array(m.dof_armature[self._arm_v])
+        self._damping = np.array(m.dof_damping[self._arm_v])
+        self._payload = m.body(PAYLOAD_BODY).id
+        self._rne = np.zeros(m.nv)
+        self._M = np.zeros((m.nv, m.nv))
+
+    @property
+    def hand_qpos(self) -> FloatArray:
+        """Hand joint positions the model assumes, in ``bh282.JOINT_NAMES`` order [rad]."""
+        return np.array(self.data.qpos[self._hand_q])
+
+    def set_hand_qpos(self, q_hand: npt.ArrayLike) -> None:
+        """Lock the hand joints at ``q_hand`` (``bh282.JOINT_NAMES`` order) [rad]."""
+        value = as_float_array(q_hand, "q_hand", trailing=(len(bh282.JOINT_NAMES),))
+        self.data.qpos[self._hand_q] = value
+
+    def set_payload(
+        self,
+        mass: float,
+        *,
+        p_EC: npt.ArrayLike = (0.0, 0.0, 0.0),
+        I_C: npt.ArrayLike | None = None,
+    ) -> None:
+        """Set the payload rigidly held by the hand (e.g. after a grasp); ``mass = 0`` removes it.
+
+        Args:
+            mass: Payload mass [kg], >= 0.
+            p_EC: Its centre of mass in the flange frame E [m] (3,).
+            I_C: Its inertia about the centre of mass in E's axes (3, 3) [kg m^2]; default zero
+                (a point mass). Must be symmetric positive semi-definite.
+
+        Raises:
+            TrocarError: Negative mass or an inertia that is not symmetric PSD.
+        """
+        if not mass >= 0.0:
+            raise TrocarError(f"payload mass must be >= 0 kg, got {mass}")
+        p = as_float_array(p_EC, "p_EC", trailing=(3,)).reshape(3)
+        inertia = np.zeros((3, 3)) if I_C is None else as_float_array(I_C, "I_C", trailing=(3, 3))
+        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T, atol=1e-12):
+            raise ShapeError(f"I_C must be a symmetric (3, 3) matrix, got {inertia.tolist()}")
+        principal, axes = np.linalg.eigh(inertia)
+        if principal.min() < -1e-12:
+            raise TrocarError(f"I_C must be positive semi-definite, eigenvalues {principal}")
+        if np.linalg.det(axes) < 0.0:
+            axes[:, 0] = -axes[:, 0]
+        m, b = self.model, self._payload
+        m.body_mass[b] = mass
+        m.body_ipos[b] = p
+        m.body_inertia[b] = np.maximum(principal, 0.0)
+        m.body_iquat[b] = quaternion_from_matrix(axes)
+
+    def _kinematics(self, q: FloatArray, qd: FloatArray) -> None:
+        d = self.data
+        d.qpos[self._arm_q] = q
+        d.qvel[:] = 0.0
+        d.qvel[self._arm_v] = qd
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """Joint-space inertia ``M(q)`` of the arm joints (7, 7) [kg m^2], with armature."""
+        self._kinematics(q, np.zeros(iiwa14.N_JOINTS))
+        mujoco.mj_makeM(self.model, self.data)
+        mujoco.mj_fullM(self.model, self.data, self._M)
+        return np.array(self._M[np.ix_(self._arm_v, self._arm_v)])
+
+    def bias(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Bias ``h(q, qd) = C(q, qd) qd + g(q) + D qd`` (7,) [N m]."""
+        return self.inverse_dynamics(q, qd, np.zeros(iiwa14.N_JOINTS))
+
+    def inverse_dynamics(self, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
+        """``M(q) qdd + h(q, qd)`` (7,) [N m], hand joints locked (zero hand acceleration)."""
+        self._kinematics(q, qd)
+        mujoco.mj_comVel(self.model, self.data)
+        self.data.qacc[:] = 0.0
+        self.data.qacc[self._arm_v] = qdd
+        mujoco.mj_rne(self.model, self.data, 1, self._rne)
+        tau: FloatArray = self._rne[self._arm_v] + self._armature * qdd + self._damping * qd
+        return tau

@@ -1,0 +1,280 @@
+"""The physics world: the OR scene stepped by MuJoCo at a 1 ms control period.
+
+The arm is driven by its 7 torque motors (``iiwa_motor_1..7``, control range = the iiwa 14 torque
+limits) and the hand by its 4 position servos (``bh282.ACTUATOR_NAMES``). The instruments are free
+bodies: nothing but contacts ties them to the hand. Each :meth:`World.step` holds the commands for
+one control period and advances ``substeps`` physics steps of ``period / substeps`` each.
+
+Determinism: the same construction arguments, ``reset`` state and command sequence give
+bit-identical states (MuJoCo is deterministic on one machine). The only randomness is the
+tracker noise, drawn from a :class:`numpy.random.Generator` seeded by ``seed``.
+
+Sensor timing: joint positions, velocities and the tracker read the state after the last step;
+applied torques are those of the last step; tactile cells are MuJoCo ``touch`` sensors, evaluated
+at the start of the last physics step (at most one physics step old).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from trocar.errors import ShapeError, TrocarError, UnknownNameError
+from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.geometry.so3 import axis_angle, matrix_from_quaternion
+from trocar.robots import bh282, iiwa14, scene
+from trocar.sim.scene import SceneModel
+
+#: Control period of the arm [s] (the real iiwa's 1 kHz servo rate).
+CONTROL_PERIOD = 1e-3
+#: Simulated time the instruments are let settle on the table when the world is built [s].
+SETTLE_TIME = 0.5
+#: Simulated time the open hand's fingers are let settle under gravity at each reset [s].
+HAND_SETTLE_TIME = 0.2
+ARM_MOTORS = tuple(f"iiwa_motor_{i}" for i in range(1, iiwa14.N_JOINTS + 1))
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerNoise:
+    """Gaussian noise of the optical-tracker stand-in (default: none).
+
+    Attributes:
+        position_std: Standard deviation of each position component [m].
+        rotation_std: Standard deviation of each rotation-vector component of a left-multiplied
+            rotation error ``R_noise = exp([w]x)``, ``w ~ N(0, rotation_std^2 I)`` [rad].
+    """
+
+    position_std: float = 0.0
+    rotation_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Reject negative or non-finite deviations."""
+        for name in ("position_std", "rotation_std"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise TrocarError(f"tracker {name} must be a finite value >= 0, got {value}")
+
+
+class World:
+    """Owns the MjModel/MjData of the OR scene for physics.
+
+    Args:
+        seed: Seed of the tracker-noise generator.
+        tracker_noise: Noise of :meth:`tracker_pose`; default none.
+        substeps: Physics steps per control period (the physics step is ``1 ms / substeps``).
+        instrument_name: The instrument the task uses (default tracked body).
+
+    Raises:
+        TrocarError: ``substeps`` < 1.
+        UnknownNameError: ``instrument_name`` is not in the scene.
+    """
+
+    def __init__(
+        self,
+        *,
+        seed: int = 0,
+        tracker_noise: TrackerNoise | None = None,
+        substeps: int = 1,
+        instrument_name: str = "instrument_1",
+    ) -> None:
+        """Load the scene, set the physics step and let the instruments settle on the table."""
+        if substeps < 1:
+            raise TrocarError(f"substeps must be an integer >= 1, got {substeps}")
+        self.scene = SceneModel(instrument_name)
+        self.model = self.scene.model
+        self.model.opt.timestep = CONTROL_PERIOD / substeps
+        self.data: mujoco.MjData | None = mujoco.MjData(self.model)
+        self.substeps = substeps
+        self.tracker_noise = tracker_noise or TrackerNoise()
+        self._rng = np.random.default_rng(seed)
+        m = self.model
+        self._arm_q = np.array(self.scene.arm_qpos)
+        self._arm_v = np.array([m.joint(n).dofadr[0] for n in iiwa14.JOINT_NAMES])
+        self._arm_u = np.array([m.actuator(n).id for n in ARM_MOTORS])
+        self._hand_q = np.array([m.joint(n).qposadr[0] for n in bh282.JOINT_NAMES])
+        self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES])
+        self._hand_range = np.array(m.actuator_ctrlrange[self._hand_u])
+        self._tau_max = np.array(m.actuator_ctrlrange[self._arm_u, 1])
+        self._tactile = np.array([m.sensor_adr[m.sensor(n).id] for n in bh282.TACTILE_SENSORS])
+        self._instrument_q = {
+            name: int(m.jnt_qposadr[m.body(name).jntadr[0]]) for name in scene.INSTRUMENT_NAMES
+        }
+        self._rest_qpos = self._settled_qpos()
+        self.clipped_steps = 0
+        self.reset(np.zeros(iiwa14.N_JOINTS))
+
+    def _settled_qpos(self) -> FloatArray:
+        # The instruments start 0.5 mm above their resting depth in the table: let them settle once
+        # and keep the rested state for every reset.
+        d = self._live()
+        mujoco.mj_resetData(self.model, d)
+        self._settle_with_arm_pinned(SETTLE_TIME)
+        return np.array(d.qpos)
+
+    def _settle_with_arm_pinned(self, duration: float) -> None:
+        # Step with the arm held at its current pose and at rest (hand servos open). The arm
+        # motors cancel the world's own bias forces, so the fingers settle on a static arm rather
+        # than a falling one; re-pinning the joints removes what is left.
+        d = self._live()
+        q = np.array(d.qpos[self._arm_q])
+        d.qvel[self._arm_v] = 0.0
+        for _ in range(round(duration / self.model.opt.timestep)):
+            mujoco.mj_step1(self.model, d)
+            d.ctrl[self._arm_u] = d.qfrc_bias[self._arm_v]
+            mujoco.mj_step2(self.model, d)
+            d.qpos[self._arm_q] = q
+            d.qvel[self._arm_v] = 0.0
+        d.ctrl[:] = 0.0
+
+    def _live(self) -> mujoco.MjData:
+        if self.data is None:
+            raise TrocarError("the world is closed")
+        return self.data
+
+    def reset(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
+        """Reset time, warnings and state: arm at ``(q, qd)``, hand open, instruments at rest.
+
+        The open hand's fingers sag slightly under gravity against their servos (about 0.01 rad
+        for a vertical hand); they are let settle for :data:`HAND_SETTLE_TIME` with the arm pinned
+        at ``q``, so that the run starts at rest rather than with a finger transient that would
+        push the arm. The clock then restarts at 0.
+
+        Args:
+            q: Arm joint positions (7,) [rad], inside the joint limits.
+            qd: Arm joint velocities (7,) [rad/s]; default zero.
+
+        Raises:
+            ShapeError: Wrong shapes or non-finite values.
+            TrocarError: ``q`` outside the joint limits.
+        """
+        q_arr = as_float_array(q, "q", trailing=(iiwa14.N_JOINTS,)).reshape(iiwa14.N_JOINTS)
+        qd_arr = (
+            np.zeros(iiwa14.N_JOINTS) if qd is None else as_float_array(qd, "qd", trailing=(7,))
+        )
+        if np.any(q_arr < iiwa14.Q_MIN) or np.any(q_arr > iiwa14.Q_MAX):
+            raise TrocarError(f"q must lie inside the joint limits +-{np.round(iiwa14.Q_MAX, 4)}")
+        d = self._live()
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = self._rest_qpos
+        d.qpos[self._hand_q] = 0.0
+        d.qpos[self._arm_q] = q_arr
+        self._settle_with_arm_pinned(HAND_SETTLE_TIME)
+        warnings = [d.warning[i].number for i in range(len(d.warning))]
+        rested = np.array(d.qpos)
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = rested
+        d.qvel[self._arm_v] = qd_arr.reshape(iiwa14.N_JOINTS)
+        for i, number in enumerate(warnings):
+            d.warning[i].number = number
+        mujoco.mj_forward(self.model, d)
+        self.clipped_steps = 0
+
+    def step(self, tau_arm: npt.ArrayLike, hand_ctrl: npt.ArrayLike | None = None) -> bool:
+        """Advance one control period with arm torques and hand servo targets held.
+
+        Args:
+            tau_arm: Arm joint torques (7,) [N m]; clipped to the iiwa 14 limits.
+            hand_ctrl: Hand targets (4,) in ``bh282.ACTUATOR_NAMES`` order (spread, flex 1..3)
+                [rad]; clipped to their ranges; default: open (all zero).
+
+        Returns:
+            Whether any arm torque was clipped.
+
+        Raises:
+            ShapeError: Wrong shapes or non-finite values.
+        """
+        d = self._live()
+        tau = np.asarray(tau_arm, dtype=np.float64)
+        if tau.shape != (iiwa14.N_JOINTS,) or not np.all(np.isfinite(tau)):
+            raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
+        tau_c = np.clip(tau, -self._tau_max, self._tau_max)
+        clipped = bool(np.any(tau_c != tau))
+        d.ctrl[self._arm_u] = tau_c
+        if hand_ctrl is None:
+            d.ctrl[self._hand_u] = 0.0
+        else:
+            hand = np.asarray(hand_ctrl, dtype=np.float64)
+            if hand.shape != (len(self._hand_u),) or not np.all(np.isfinite(hand)):
+                raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
+            d.ctrl[self._hand_u] = np.clip(hand, self._hand_range[:, 0], self._hand_range[:, 1])
+        mujoco.mj_step(self.model, d, nstep=self.substeps)
+        self.clipped_steps += int(clipped)
+        return clipped
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset [s]."""
+        return float(self._live().time)
+
+    @property
+    def q(self) -> FloatArray:
+        """Arm joint positions (7,) [rad]."""
+        return np.array(self._live().qpos[self._arm_q])
+
+    @property
+    def qd(self) -> FloatArray:
+        """Arm joint velocities (7,) [rad/s]."""
+        return np.array(self._live().qvel[self._arm_v])
+
+    @property
+    def tau(self) -> FloatArray:
+        """Arm motor torques applied in the last step (7,) [N m] (after clipping)."""
+        return np.array(self._live().actuator_force[self._arm_u])
+
+    @property
+    def hand_qpos(self) -> FloatArray:
+        """Hand joint positions (8,) in ``bh282.JOINT_NAMES`` order [rad]."""
+        return np.array(self._live().qpos[self._hand_q])
+
+    def tactile(self) -> FloatArray:
+        """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm)."""
+        return np.array(self._live().sensordata[self._tactile])
+
+    def tracker_pose(self, name: str | None = None) -> FloatArray:
+        """Pose ``X_WI`` of an instrument body (4, 4) [m], with the tracker's Gaussian noise.
+
+        Args:
+            name: Instrument body name; default the world's ``instrument_name``.
+
+        Raises:
+            UnknownNameError: ``name`` is not an instrument of the scene.
+        """
+        key = self.scene.instrument_name if name is None else name
+        if key not in self._instrument_q:
+            allowed = ", ".join(self._instrument_q)
+            raise UnknownNameError(f"unknown instrument {key!r}; allowed: {allowed}")
+        a = self._instrument_q[key]
+        qpos = self._live().qpos
+        X = np.eye(4)
+        X[:3, :3] = matrix_from_quaternion(qpos[a + 3 : a + 7])
+        X[:3, 3] = qpos[a : a + 3]
+        noise = self.tracker_noise
+        if noise.position_std > 0.0:
+            X[:3, 3] += self._rng.normal(0.0, noise.position_std, 3)
+        if noise.rotation_std > 0.0:
+            w = self._rng.normal(0.0, noise.rotation_std, 3)
+            angle = float(np.linalg.norm(w))
+            if angle > 0.0:
+                X[:3, :3] = axis_angle(w / angle, angle) @ X[:3, :3]
+        return X
+
+    @property
+    def mujoco_warnings(self) -> int:
+        """Sum of MuJoCo's warning counters since the last reset (its settling included)."""
+        d = self._live()
+        return int(sum(d.warning[i].number for i in range(len(d.warning))))
+
+    def close(self) -> None:
+        """Release the simulation data; later use raises :class:`~trocar.TrocarError`."""
+        self.data = None
+
+    def __enter__(self) -> World:
+        """Use as a context manager that closes the world on exit."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close the world."""
+        self.close()
