@@ -1,0 +1,281 @@
+"""The adaptive RCM loop of the paper's Fig. 9: measured shaft axis -> PI -> corrected IK target.
+
+The planner assumes a tool-in-hand transform ``X_ET``; if the true one differs (a grasp error),
+the commanded flange poses put the real shaft beside the fulcrum. An outer loop at
+``1 / (decimation * control_period)`` (default 100 Hz) measures the shaft axis (point ``p`` and
+unit direction ``x`` in W, e.g. from the tracker) and the RCM error vector from the shaft to the
+fulcrum ``O_F`` (:func:`trocar.rcm.metrics.rcm_error_vector`),
+
+    e_k = (I - x x^T)(O_F - p),
+
+and runs a PI law on it, with an integral clamp (anti-windup) and an output clamp, both at
+``max_correction``:
+
+    I_k = clamp(I_{k-1} + k_i T e_k),   u_k = clamp(k_p e_k + I_k),   T = decimation * period.
+
+**Correction.** ``u`` is an *aim point offset*: the desired tool is turned so that its shaft
+passes through ``a = O_F + u`` instead of ``O_F``. With the planned tip ``p_T``, shaft direction
+``d`` and the planned depth of the tip past the fulcrum ``h = (p_T - O_F) . d``, the tool is
+rotated about the point ``c = p_T + max(L - h, 0) d`` on the planned shaft (``L``:
+:attr:`RcmLoop.lever`), i.e. about the tip itself once the tip is at least ``L`` past the
+fulcrum, by the minimal rotation ``S = Swing(d -> d')``, ``d' = (c - a) / |c - a|``:
+
+    R_WT' = S R_WT,   p_T' = c + S (p_T - c),   X_BE' = X_WB^-1 X_WT' X_ET^-1,
+    q_ref = ik_configuration(X_BE', psi, gc)   (the planned arm angle and configuration).
+
+Only the part of ``u`` normal to ``d`` matters (``O_F + alpha d`` lies on the planned shaft).
+Tip bound: for ``h >= L`` the commanded tip stays on the path (``p_T' = p_T``); for ``h < L`` it
+moves by ``|p_T' - p_T| = 2 (L - h) sin(theta / 2) <= (L - h) theta`` with
+``theta = angle(O_F - c, a - c) ~ |u| / L``, i.e. at most about ``|u| (L - h) / L`` (a pure
+sideways shift at ``h = 0``, where the tip is at the fulcrum). The *real* tip then lies where the
+grasp error puts it: ``|p_T,real - p_T| = |t|`` exactly for ``h >= L``, with ``t`` the true tip
+in the assumed tip frame -- the loop neither adds to it nor can remove it (it sees the axis only).
+
+**Closed-loop dynamics.** Near the fulcrum the real shaft moves with the aim point (gain 1 to
+first order), so against a static grasp error ``e_0`` the plant is ``e_{k+1} = e_0 - u_k`` (a
+correction computed at update k is seen at update k+1). Unclamped, this gives
+
+    e_{k+1} = (1 - k_p - k_i T) e_k + k_p e_{k-1},   poles: z^2 - (1 - k_p - k_i T) z - k_p = 0,
+
+and the error decays like ``rho^k`` per update with rho the largest pole modulus
+(:meth:`RcmGains.decay`). The defaults ``k_p = 0.2``, ``k_i = 40 / s`` at 100 Hz give poles
+0.690 and -0.290: the error falls tenfold in 6.2 updates (62 ms) and the static error is removed
+by the integral. ``k_i T = 1, k_p = 0`` would be dead-beat but passes tracker noise unfiltered.
+
+**Fulcrum source.** ``"known"`` uses the given fulcrum. ``"estimated"`` keeps the last ``window``
+measured axes and uses their least-squares nearest point (:func:`estimate_fulcrum`) once their
+directions spread enough (smallest eigenvalue of ``mean(I - x x^T)`` at least
+``min_spread^2``), and the given fulcrum as the prior until then (during a straight insertion the
+axes are parallel and the estimate is undefined). The estimate finds the point the real shaft
+pivots about, which is the incision where the abdominal wall holds the shaft: it serves to steer
+the commanded pivot onto the real one when the incision is not exactly where it was registered.
+
+Switched off (``enabled=False``) the loop returns the planned reference unchanged and only logs
+the measured error.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.errors import TrocarError
+from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.geometry.se3 import invert_pose, make_pose
+from trocar.kinematics import fk, ik_configuration
+from trocar.rcm.frames import swing, unit
+from trocar.rcm.fulcrum import estimate_fulcrum
+from trocar.rcm.metrics import rcm_error_vector
+
+
+@dataclass(frozen=True, slots=True)
+class RcmGains:
+    """Gains of the PI law on the RCM error vector.
+
+    Attributes:
+        kp: Proportional gain [-] (metres of aim offset per metre of error).
+        ki: Integral gain [1/s].
+        max_correction: Clamp of the integral and of the output ``|u|`` [m].
+    """
+
+    kp: float = 0.2
+    ki: float = 40.0
+    max_correction: float = 0.01
+
+    def __post_init__(self) -> None:
+        """Reject negative or non-finite gains."""
+        for name in ("kp", "ki", "max_correction"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise TrocarError(f"RCM gain {name} must be a finite value >= 0, got {value}")
+
+    def poles(self, period: float) -> FloatArray:
+        """Closed-loop poles of ``z^2 - (1 - kp - ki T) z - kp`` for an update period T [s]."""
+        return np.asarray(np.roots([1.0, -(1.0 - self.kp - self.ki * period), -self.kp]))
+
+    def decay(self, period: float) -> float:
+        """Predicted error ratio per update, the largest pole modulus [-] (< 1: stable)."""
+        return float(np.max(np.abs(self.poles(period))))
+
+
+@dataclass(frozen=True, slots=True)
+class RcmStep:
+    """One control tick of the loop.
+
+    Attributes:
+        q: Joint reference to track (7,) [rad].
+        error: Last measured RCM error vector, shaft to fulcrum (3,) [m] in W.
+        e_rcm: Its norm [m].
+        correction: Aim offset ``u`` in use (3,) [m] in W (zero when off).
+        fulcrum: Fulcrum in use, known or estimated (3,) [m] in W.
+        updated: Whether this tick ran an outer-loop update (measurement and PI).
+        success: False where the corrected pose had no IK solution; ``q`` is then the plan.
+    """
+
+    q: FloatArray
+    error: FloatArray
+    e_rcm: float
+    correction: FloatArray
+    fulcrum: FloatArray
+    updated: bool
+    success: bool
+
+
+class RcmLoop:
+    """The adaptive RCM loop (paper Fig. 9) between the planner and the joint controller.
+
+    Call :meth:`step` every control tick with the planned joint reference and the latest
+    measured shaft axis; it updates the PI law every ``decimation`` ticks (the first call
+    included) and corrects every tick's reference with the correction in use.
+
+    Args:
+        X_WB: Robot base pose in W (4, 4).
+        X_ET: Tool-in-hand transform the planner used (4, 4) (tip frame, z along the shaft).
+        fulcrum: Known (or prior) fulcrum in W (3,) [m].
+        gains: PI gains.
+        enabled: Whether the loop corrects the reference (False: it only logs the error).
+        fulcrum_source: ``"known"`` or ``"estimated"`` (see the module docstring).
+        decimation: Control ticks per outer update (>= 1).
+        control_period: Control tick period [s].
+        window: Number of recent axes the fulcrum is estimated from (>= 2).
+        min_spread: Angular spread of those axes the estimate needs [rad].
+        lever: Smallest distance ``L`` of the rotation centre past the fulcrum [m] (> 0).
+
+    Raises:
+        TrocarError: Invalid decimation, period, window, spread or lever.
+    """
+
+    def __init__(
+        self,
+        *,
+        X_WB: npt.ArrayLike,
+        X_ET: npt.ArrayLike,
+        fulcrum: npt.ArrayLike,
+        gains: RcmGains | None = None,
+        enabled: bool = True,
+        fulcrum_source: Literal["known", "estimated"] = "known",
+        decimation: int = 10,
+        control_period: float = 1e-3,
+        window: int = 50,
+        min_spread: float = np.deg2rad(2.0),
+        lever: float = 0.02,
+    ) -> None:
+        """Validate the options and start with zero correction."""
+        if decimation < 1 or window < 2:
+            raise TrocarError(f"need decimation >= 1 and window >= 2, got {decimation}, {window}")
+        for name, value in (("control_period", control_period), ("lever", lever)):
+            if not (np.isfinite(value) and value > 0.0):
+                raise TrocarError(f"{name} must be a finite value > 0, got {value}")
+        if not (np.isfinite(min_spread) and min_spread > 0.0):
+            raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {min_spread}")
+        if fulcrum_source not in ("known", "estimated"):
+            raise TrocarError(
+                f"fulcrum_source must be 'known' or 'estimated', got {fulcrum_source}"
+            )
+        self.X_WB = as_float_array(X_WB, "X_WB", trailing=(4, 4)).reshape(4, 4)
+        self.X_ET = as_float_array(X_ET, "X_ET", trailing=(4, 4)).reshape(4, 4)
+        self.prior = as_float_array(fulcrum, "fulcrum", trailing=(3,)).reshape(3)
+        self.gains = gains or RcmGains()
+        self.enabled = enabled
+        self.fulcrum_source = fulcrum_source
+        self.decimation = decimation
+        self.period = decimation * control_period
+        self.min_spread = float(min_spread)
+        self.lever = float(lever)
+        self._X_BW = invert_pose(self.X_WB)
+        self._X_TE = invert_pose(self.X_ET)
+        self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=window)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the PI state, forget the measured axes and restart the tick count."""
+        self._tick = 0
+        self._integral = np.zeros(3)
+        self._u = np.zeros(3)
+        self._error = np.zeros(3)
+        self._fulcrum = self.prior.copy()
+        self._axes.clear()
+
+    @property
+    def fulcrum(self) -> FloatArray:
+        """The fulcrum in use (3,) [m] in W: the known one, or the latest estimate."""
+        return self._fulcrum.copy()
+
+    def step(
+        self,
+        q_plan: npt.ArrayLike,
+        *,
+        psi: float,
+        gc: npt.ArrayLike,
+        axis_point: npt.ArrayLike,
+        axis_direction: npt.ArrayLike,
+    ) -> RcmStep:
+        """Advance one control tick: maybe update the PI law, then correct the reference.
+
+        Args:
+            q_plan: Planned joint reference of this tick (7,) [rad].
+            psi: Planned arm angle of this tick [rad].
+            gc: Global configuration signs of the plan (3,).
+            axis_point: Measured point on the shaft axis (3,) [m] in W.
+            axis_direction: Measured shaft direction toward the tip (3,) in W.
+
+        Returns:
+            The reference to track and the logged error.
+        """
+        q = as_float_array(q_plan, "q_plan", trailing=(7,)).reshape(7)
+        updated = self._tick % self.decimation == 0
+        self._tick += 1
+        if updated:
+            self._update(
+                as_float_array(axis_point, "axis_point", trailing=(3,)).reshape(3),
+                unit(axis_direction, "axis_direction").reshape(3),
+            )
+        success = True
+        if self.enabled:
+            corrected = self._correct(q, psi, gc)
+            success = bool(np.all(np.isfinite(corrected)))
+            q = corrected if success else q
+        return RcmStep(
+            q=np.array(q),
+            error=self._error.copy(),
+            e_rcm=float(np.linalg.norm(self._error)),
+            correction=self._u.copy(),
+            fulcrum=self._fulcrum.copy(),
+            updated=updated,
+            success=success,
+        )
+
+    def _update(self, p: FloatArray, x: FloatArray) -> None:
+        if self.fulcrum_source == "estimated":
+            self._axes.append((p, x))
+            directions = np.array([d for _, d in self._axes])
+            P = np.eye(3) - directions[:, :, None] * directions[:, None, :]
+            if len(self._axes) >= 2 and np.linalg.eigvalsh(P.mean(axis=0))[0] >= self.min_spread**2:
+                self._fulcrum = estimate_fulcrum(np.array([q for q, _ in self._axes]), directions)
+        self._error = np.asarray(rcm_error_vector(self._fulcrum, p, x)).reshape(3)
+        if self.enabled:
+            g = self.gains
+            self._integral = _clamp(
+                self._integral + g.ki * self.period * self._error, g.max_correction
+            )
+            self._u = _clamp(g.kp * self._error + self._integral, g.max_correction)
+
+    def _correct(self, q: FloatArray, psi: float, gc: npt.ArrayLike) -> FloatArray:
+        X_WT = self.X_WB @ fk(q) @ self.X_ET
+        R, tip = X_WT[:3, :3], X_WT[:3, 3]
+        d = R[:, 2]
+        h = float((tip - self._fulcrum) @ d)
+        c = tip + max(self.lever - h, 0.0) * d
+        S = swing(d, unit(c - (self._fulcrum + self._u), "shaft direction"))
+        X_WT_new = make_pose(S @ R, c + S @ (tip - c))
+        return ik_configuration(self._X_BW @ X_WT_new @ self._X_TE, psi, gc)
+
+
+def _clamp(v: FloatArray, limit: float) -> FloatArray:
+    """``v`` scaled down to norm ``limit`` if longer."""
+    norm = float(np.linalg.norm(v))
+    return v if norm <= limit else v * (limit / norm)

@@ -1,0 +1,161 @@
+"""Top-down grasp of an instrument's handle: palm poses and their joint configurations.
+
+Geometry (frames of DESIGN.md: W world, B robot base, E flange, H palm, I instrument). The
+instrument lies on the table with its handle block ``[-0.05, 0.05] x [-0.025, 0.025] x
+[-0.15, 0]`` in I. The hand comes from above: ``z_H`` points down (``-z_W``), ``y_H`` (the line
+along which fingers 1-2 and finger 3 close toward each other) is the handle's 0.10 m width
+``x_I`` made horizontal, and ``x_H = y_H x z_H`` runs along the handle, so fingers 1 and 2 touch
+one side face 50 mm apart along the handle and finger 3 the other side face between them.
+
+The Barrett knuckles put the proximal joints 0.05 m from the palm centre, exactly the handle's half
+width, so the links cannot lie flat on the side faces: the fingertips pinch the side faces
+(free-motion flex of about 1.1 rad), about 0.11 m below the palm face. The palm therefore stays
+:attr:`GraspGeometry.gap` (default 0.085 m) above the handle top so that the tips meet the side
+faces at about mid-height, and never touch the table. The grasp point is moved from the handle
+centre toward the instrument's centre of mass (``handle_offset``) to shrink the gravity torque the
+contacts must carry. Open fingers reach 0.164 m from the palm centre along ``y_H`` at palm height,
+well above the neighbouring instruments (0.2 m apart, tops at the same height as this one).
+
+Joint configurations come from the closed-form IK over the arm angle psi: the same global
+configuration and psi are used for the pregrasp, grasp and lift poses (continuity), restricted to
+elbow-up, in-limit solutions, and the one with the largest joint-limit margin (smallest over the
+three poses and the 7 joints, [rad]) wins; both hand yaws (``y_H = +-x_I``) are tried.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.kinematics import elbow_up, ik
+from trocar.robots import bh282, iiwa14, instrument, scene
+
+
+@dataclass(frozen=True, slots=True)
+class GraspGeometry:
+    """Options of the top-down handle grasp.
+
+    Attributes:
+        gap: Height of the palm face above the handle's top face at the grasp [m].
+        handle_offset: Grasp point along ``z_I`` from the handle centre toward the shaft [m]
+            (the fingers 1-2 pair spans +-0.0345 m about it, inside the 0.15 m handle).
+        pregrasp_height: Height of the pregrasp above the grasp [m].
+        lift_height: Height of the lift above the grasp [m].
+        min_margin: Smallest accepted joint-limit margin [rad].
+        n_psi: Arm angles tried, evenly spaced in [-pi, pi).
+    """
+
+    gap: float = 0.085
+    handle_offset: float = 0.04
+    pregrasp_height: float = 0.08
+    lift_height: float = 0.10
+    min_margin: float = 0.1
+    n_psi: int = 72
+
+
+@dataclass(frozen=True, slots=True)
+class GraspPlan:
+    """A planned top-down grasp; ``success`` False with a ``reason`` when no IK fits.
+
+    Attributes:
+        success: Whether joint configurations were found.
+        reason: Why not ("" on success).
+        X_WH: Palm poses at pregrasp, grasp and lift (3, 4, 4) [m].
+        X_BE: The matching flange poses in the base frame (3, 4, 4) [m].
+        q: Joint configurations at pregrasp, grasp and lift (3, 7) [rad] (NaN on failure).
+        psi: The arm angle used [rad].
+        gc: Signs of (q2, q4, q6) of the configuration used (3,).
+        margin: Smallest distance of any joint to its limit over the three poses [rad].
+    """
+
+    success: bool
+    reason: str
+    X_WH: FloatArray
+    X_BE: FloatArray
+    q: FloatArray
+    psi: float
+    gc: FloatArray
+    margin: float
+
+
+def palm_poses(X_WI: npt.ArrayLike, geometry: GraspGeometry, *, yaw_sign: float) -> FloatArray:
+    """Palm poses ``X_WH`` at pregrasp, grasp and lift for one of the two hand yaws.
+
+    Args:
+        X_WI: Instrument pose in the world (4, 4) [m].
+        geometry: Grasp options.
+        yaw_sign: +1 for ``y_H = x_I`` (horizontal part), -1 for ``y_H = -x_I``.
+
+    Returns:
+        Poses (3, 4, 4) [m].
+    """
+    X = as_float_array(X_WI, "X_WI", trailing=(4, 4))
+    R_WI, p_WI = X[:3, :3], X[:3, 3]
+    z_H = np.array([0.0, 0.0, -1.0])
+    y_H = yaw_sign * R_WI[:, 0] * np.array([1.0, 1.0, 0.0])
+    y_H /= np.linalg.norm(y_H)
+    x_H = np.cross(y_H, z_H)
+    p_grasp_I = instrument.P_I_HANDLE + np.array([0.0, 0.0, geometry.handle_offset])
+    p_W = R_WI @ p_grasp_I + p_WI
+    top = p_W[2] + 0.5 * float(np.abs(R_WI[2, :2]) @ instrument.HANDLE_SIZE[:2])
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    heights = (geometry.pregrasp_height, 0.0, geometry.lift_height)
+    for k, dz in enumerate(heights):
+        poses[k, :3, :3] = np.column_stack([x_H, y_H, z_H])
+        face = np.array([p_W[0], p_W[1], top + geometry.gap + dz])
+        poses[k, :3, 3] = face - bh282.PALM_FACE_Z * z_H
+    return poses
+
+
+def plan_top_down_grasp(X_WI: npt.ArrayLike, *, geometry: GraspGeometry | None = None) -> GraspPlan:
+    """Plan the top-down grasp of an instrument's handle (see the module docstring).
+
+    For each hand yaw, arm angle psi and global configuration, the three flange poses
+    ``X_BE = X_WB^-1 X_WH X_EH^-1`` are solved in closed form; a candidate is kept when all three
+    are inside the joint limits and elbow up, scored by its margin
+    ``min_k,i min(q_ki - q_min,i, q_max,i - q_ki)`` [rad].
+
+    Args:
+        X_WI: Instrument pose in the world (4, 4) [m] (e.g. ``World.tracker_pose``).
+        geometry: Grasp options; default :class:`GraspGeometry`.
+
+    Returns:
+        The plan; ``success`` False when no candidate has a margin >= ``geometry.min_margin``.
+    """
+    g = geometry or GraspGeometry()
+    psi = np.linspace(-np.pi, np.pi, g.n_psi, endpoint=False)
+    best: tuple[float, float, float, FloatArray, FloatArray, FloatArray] | None = None
+    X_HE = np.linalg.inv(bh282.X_EH)
+    X_BW = np.linalg.inv(scene.X_WB)
+    for yaw_sign in (1.0, -1.0):
+        X_WH = palm_poses(X_WI, g, yaw_sign=yaw_sign)
+        X_BE = X_BW @ X_WH @ X_HE
+        sol = ik(X_BE[:, None, :, :], psi[None, :])  # q: (3, n_psi, 8, 7)
+        ok = sol.within_limits.all(axis=0)  # (n_psi, 8)
+        q = sol.q
+        with np.errstate(invalid="ignore"):
+            margin = np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min(axis=(0, 3))
+            up = np.all(elbow_up(np.nan_to_num(q)), axis=0)
+        score = np.where(ok & up, margin, -np.inf)
+        i, k = np.unravel_index(int(np.argmax(score)), score.shape)
+        if best is None or score[i, k] > best[0]:
+            best = (float(score[i, k]), float(psi[i]), yaw_sign, X_WH, X_BE, q[:, i, k])
+    assert best is not None
+    margin_best, psi_best, _, X_WH, X_BE, q_best = best
+    gc_index = int(np.argmax(np.all(np.sign(q_best[1, [1, 3, 5]]) == sol.gc, axis=1)))
+    if not margin_best >= g.min_margin:
+        reason = (
+            "no elbow-up IK solution inside the joint limits for pregrasp, grasp and lift"
+            if not np.isfinite(margin_best)
+            else f"best joint-limit margin {margin_best:.3f} rad < {g.min_margin} rad"
+        )
+        return GraspPlan(
+            False, reason, X_WH, X_BE, np.full((3, 7), np.nan), psi_best, np.zeros(3), margin_best
+        )
+    return GraspPlan(True, "", X_WH, X_BE, q_best, psi_best, sol.gc[gc_index].copy(), margin_best)
+
+
+__all__ = ["GraspGeometry", "GraspPlan", "palm_poses", "plan_top_down_grasp"]

@@ -1,0 +1,173 @@
+"""The abdominal wall acting on a simulated instrument (REFERENCE section 4), in MuJoCo.
+
+The wall is a linear spring in the wall plane (through the fulcrum ``O_F``, normal ``z_F``): where
+the shaft axis crosses that plane, at ``c``, it pushes the shaft back toward the fulcrum with
+
+    f = lambda (O_F - c),   |f| = lambda e_s,   e_s = |O_F - c|,
+
+the geometry of :func:`trocar.rcm.metrics.wall_contact` (reused here, not re-derived). Exactly,
+``e_rcm = e_s sin(angle of O_F - c to the shaft)``; REFERENCE's ``e_s = e_rcm / cos(gamma)`` (gamma:
+angle of the error to the wall) is exact when the offset lies in the plane of the tilt. The force
+acts at ``c``, so about the instrument's centre of mass ``p_com`` it carries the torque
+``(c - p_com) x f``; :func:`mujoco.mj_applyFT` maps that wrench onto the generalised force of the
+instrument's free joint.
+
+The wall only acts while the shaft really passes through it: the crossing must lie on the shaft,
+between the handle (the ``instrument_<k>_axis`` site, where the shaft leaves the handle) and the
+tip (the ``instrument_<k>_tip`` site), and within ``capture_radius`` of the fulcrum (a crossing
+farther out is not in this port). Otherwise the force is zero.
+
+Ownership: :meth:`AbdominalWall.apply` *writes* (does not add to) the entries of
+``data.qfrc_applied`` that belong to the instrument's free joint; other forces on the instrument
+should go through ``data.xfrc_applied``. The force is held for the control period (all its physics
+substeps), like the arm torques of :class:`~trocar.sim.world.World`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from trocar.errors import TrocarError, UnknownNameError
+from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.rcm.metrics import wall_contact
+
+#: Default wall elasticity lambda [N/m] (the scenario's default).
+DEFAULT_STIFFNESS = 500.0
+#: Default largest wall offset e_s at which the shaft counts as being in the port [m].
+DEFAULT_CAPTURE_RADIUS = 0.03
+
+
+@dataclass(frozen=True, slots=True)
+class WallForce:
+    """What the wall did in one control tick (for logging).
+
+    Attributes:
+        active: Whether the shaft passes the wall within the capture radius (force applied).
+        crossing: Where the shaft axis crosses the wall plane (3,) [m] in W; NaN if parallel.
+        e_s: Distance of the crossing from the fulcrum [m]; NaN if the shaft is parallel.
+        depth: Position of the crossing along the shaft from the handle end of the shaft
+            (the axis site) toward the tip [m]; NaN if parallel.
+        force: Force applied to the instrument at the crossing (3,) [N] in W; zero if inactive.
+        torque: Its torque about the instrument's centre of mass (3,) [N m] in W.
+    """
+
+    active: bool
+    crossing: FloatArray
+    e_s: float
+    depth: float
+    force: FloatArray
+    torque: FloatArray
+
+    @property
+    def magnitude(self) -> float:
+        """``|f|`` [N] (``lambda e_s`` while active, else 0)."""
+        return float(np.linalg.norm(self.force))
+
+
+class AbdominalWall:
+    """The elastic wall of one port acting on one free instrument body.
+
+    Args:
+        model: The compiled scene (it must hold the instrument body, with a free joint and the
+            sites ``<instrument>_axis`` and ``<instrument>_tip``).
+        instrument: Instrument body name, e.g. ``"instrument_1"``.
+        X_WF: Port (fulcrum) pose in the world (4, 4); its z axis is the wall normal.
+        stiffness: Wall elasticity lambda [N/m], finite and >= 0 (scenario ``wall.stiffness``).
+        capture_radius: Largest ``e_s`` [m] at which the shaft counts as being in the port.
+
+    Raises:
+        UnknownNameError: ``instrument`` is not a free body with both sites; lists the valid ones.
+        TrocarError: ``stiffness`` or ``capture_radius`` is negative or not finite.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        instrument: str,
+        X_WF: npt.ArrayLike,
+        stiffness: float = DEFAULT_STIFFNESS,
+        capture_radius: float = DEFAULT_CAPTURE_RADIUS,
+    ) -> None:
+        """Resolve the instrument's body, joint and sites and validate the parameters."""
+        allowed = _instruments(model)
+        if instrument not in allowed:
+            raise UnknownNameError(
+                f"unknown instrument {instrument!r}; allowed: {', '.join(allowed) or 'none'}"
+            )
+        for name, value in (("stiffness", stiffness), ("capture_radius", capture_radius)):
+            if not (np.isfinite(value) and value >= 0.0):
+                raise TrocarError(f"wall {name} must be a finite value >= 0, got {value}")
+        X = as_float_array(X_WF, "X_WF", trailing=(4, 4)).reshape(4, 4)
+        self.model = model
+        self.instrument = instrument
+        self.O_F = np.array(X[:3, 3])
+        self.z_F = np.array(X[:3, 2])
+        self.stiffness = float(stiffness)
+        self.capture_radius = float(capture_radius)
+        body = model.body(instrument)
+        self._body = int(body.id)
+        dof = int(model.jnt_dofadr[body.jntadr[0]])
+        self._dofs = slice(dof, dof + 6)
+        self._axis = int(model.site(f"{instrument}_axis").id)
+        self._tip = int(model.site(f"{instrument}_tip").id)
+        self._qfrc = np.zeros(model.nv)
+
+    def apply(self, data: mujoco.MjData) -> WallForce:
+        """Compute the wall force for the current state and apply it for the next steps.
+
+        Refreshes the position-dependent quantities (``mj_kinematics``, ``mj_comPos``) so the
+        force acts at the crossing of the *current* shaft (after ``mj_step`` they date from the
+        start of the last step); the next ``mj_step`` recomputes them anyway.
+
+        Args:
+            data: The simulation data of :attr:`model`; its ``qfrc_applied`` entries of the
+                instrument's free joint are overwritten.
+
+        Returns:
+            The applied force, its point and torque, and ``e_s``.
+        """
+        m = self.model
+        mujoco.mj_kinematics(m, data)
+        mujoco.mj_comPos(m, data)
+        p = np.array(data.site_xpos[self._axis])
+        x = np.array(data.site_xmat[self._axis]).reshape(3, 3)[:, 2]
+        shaft = float((data.site_xpos[self._tip] - p) @ x)
+        contact = wall_contact(self.O_F, self.z_F, p, x, self.stiffness)
+        crossing = np.asarray(contact.crossing, dtype=np.float64).reshape(3)
+        e_s = float(contact.e_s)
+        depth = float((crossing - p) @ x)
+        active = bool(
+            np.all(np.isfinite(crossing)) and 0.0 <= depth <= shaft and e_s <= self.capture_radius
+        )
+        force = np.array(contact.force, dtype=np.float64).reshape(3) if active else np.zeros(3)
+        self._qfrc[:] = 0.0
+        if active:
+            mujoco.mj_applyFT(m, data, force, np.zeros(3), crossing, self._body, self._qfrc)
+        data.qfrc_applied[self._dofs] = self._qfrc[self._dofs]
+        com = np.array(data.xipos[self._body])
+        torque = np.cross(crossing - com, force) if active else np.zeros(3)
+        return WallForce(
+            active=active, crossing=crossing, e_s=e_s, depth=depth, force=force, torque=torque
+        )
+
+    def release(self, data: mujoco.MjData) -> None:
+        """Remove the wall force from ``data`` (zero the instrument's ``qfrc_applied``)."""
+        data.qfrc_applied[self._dofs] = 0.0
+
+
+def _instruments(model: mujoco.MjModel) -> list[str]:
+    """Names of the free bodies that carry both an ``_axis`` and a ``_tip`` site."""
+    sites = {model.site(i).name for i in range(model.nsite)}
+    names = []
+    for b in range(model.nbody):
+        body = model.body(b)
+        if body.jntnum[0] != 1 or model.jnt_type[body.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
+            continue
+        if f"{body.name}_axis" in sites and f"{body.name}_tip" in sites:
+            names.append(body.name)
+    return names

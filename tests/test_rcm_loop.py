@@ -1,0 +1,190 @@
+"""The adaptive RCM loop (paper Fig. 9) in closed loop with a kinematic plant and a grasp error."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicHermiteSpline
+
+from trocar.control.rcm_loop import RcmGains, RcmLoop
+from trocar.errors import TrocarError
+from trocar.geometry.se3 import make_pose
+from trocar.geometry.so3 import axis_angle
+from trocar.kinematics import fk
+from trocar.planning.pivot_task import plan_pivot_task
+from trocar.rcm.metrics import rcm_error
+from trocar.rcm.motion import ToolMotion
+from trocar.rcm.pivot import JointPath, PortSetup
+from trocar.robots import scene
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.task.run import task_limits
+
+X_WB = np.asarray(scene.X_WB)
+GAINS = RcmGains()
+PERIOD = 0.01  # the default outer-loop period [s] (10 ticks of 1 ms)
+#: The grasp error: the true tip frame in the assumed one, 1 mm sideways and 1 deg of tilt.
+GRASP_ERROR = make_pose(
+    axis_angle(np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), np.deg2rad(1.0)),
+    np.array([0.001, 0.0, 0.0]),
+)
+
+
+@pytest.fixture(scope="module")
+def task() -> tuple[dict[str, JointPath], np.ndarray, np.ndarray]:
+    scenario = load_scenario(resolve_scenario("rp3b"))
+    setup = PortSetup(scenario.port.X_WF, X_WB, scenario.instrument.X_ET)
+    plan = plan_pivot_task(
+        setup,
+        ToolMotion(scenario.path),
+        np.asarray(scenario.motion.start_q),
+        task_limits(scenario),
+        scenario.planner.options(),
+    )
+    assert plan.success
+    return plan.joint_paths, np.asarray(scenario.port.X_WF), np.asarray(scenario.instrument.X_ET)
+
+
+def real_tool(q: np.ndarray, X_ET: np.ndarray) -> np.ndarray:
+    """Kinematic plant: the arm reaches q exactly; the hand holds the tool with the grasp error."""
+    return np.asarray(X_WB @ fk(q) @ X_ET @ GRASP_ERROR)
+
+
+def loop_for(X_WF: np.ndarray, X_ET: np.ndarray, **options: object) -> RcmLoop:
+    return RcmLoop(X_WB=X_WB, X_ET=X_ET, fulcrum=X_WF[:3, 3], **options)  # type: ignore[arg-type]
+
+
+def run_static(loop: RcmLoop, path: JointPath, X_ET: np.ndarray, updates: int) -> list[float]:
+    """Hold one planned pose (mid-pivot) and return the measured e_rcm of each update."""
+    k = len(path.q) // 2
+    q_actual = path.q[k]
+    errors = []
+    for _ in range(updates * loop.decimation):
+        X = real_tool(q_actual, X_ET)
+        out = loop.step(
+            path.q[k], psi=path.psi[k], gc=path.gc, axis_point=X[:3, 3], axis_direction=X[:3, 2]
+        )
+        if out.updated:
+            errors.append(out.e_rcm)
+        q_actual = out.q
+    return errors
+
+
+def test_the_default_gains_decay_tenfold_in_about_six_updates() -> None:
+    poles = np.sort(GAINS.poles(PERIOD).real)
+    np.testing.assert_allclose(poles, [-0.2899, 0.6899], atol=1e-4)
+    assert GAINS.decay(PERIOD) ** 6.2 == pytest.approx(0.1, abs=0.002)
+
+
+def test_switched_off_the_loop_returns_the_plan_and_only_logs_the_error(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    loop = loop_for(X_WF, X_ET, enabled=False)
+    for k in range(0, len(path.q), 7):
+        X = real_tool(path.q[k], X_ET)
+        out = loop.step(
+            path.q[k], psi=path.psi[k], gc=path.gc, axis_point=X[:3, 3], axis_direction=X[:3, 2]
+        )
+        assert np.array_equal(out.q, path.q[k])
+        assert np.array_equal(out.correction, np.zeros(3))
+        if out.updated:
+            assert out.e_rcm == pytest.approx(float(rcm_error(X_WF[:3, 3], X[:3, 3], X[:3, 2])))
+    assert out.e_rcm > 1e-3  # the grasp error alone puts the shaft mm beside the port
+
+
+def test_a_grasp_error_is_driven_to_zero_at_the_rate_the_gains_predict(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    errors = np.array(run_static(loop_for(X_WF, X_ET), paths["pivot"], X_ET, updates=80))
+    assert errors[0] > 1e-3
+    assert errors[-1] < 1e-9
+    ratios = errors[16:40] / errors[15:39]  # once the fast pole (-0.29) has died out
+    np.testing.assert_allclose(ratios, GAINS.decay(PERIOD), rtol=2e-3)
+
+
+def test_along_the_moving_pivot_the_shaft_stays_on_the_port_and_the_tip_on_its_path(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    loop = loop_for(X_WF, X_ET)
+    spline = CubicHermiteSpline(path.sigma, path.q, path.dq_dsigma, axis=0)
+    sigma = np.linspace(0.0, path.length, round(path.length / 0.02 / 1e-3))  # 20 mm/s at 1 kHz
+    q_plan = spline(sigma)
+    psi = np.interp(sigma, path.sigma, path.psi)
+    q_actual = q_plan[0]
+    e_rcm, tip_error = [], []
+    for k in range(len(sigma)):
+        X = real_tool(q_actual, X_ET)
+        e_rcm.append(float(rcm_error(X_WF[:3, 3], X[:3, 3], X[:3, 2])))
+        planned_tip = (X_WB @ fk(q_plan[k]) @ X_ET)[:3, 3]
+        out = loop.step(
+            q_plan[k], psi=psi[k], gc=path.gc, axis_point=X[:3, 3], axis_direction=X[:3, 2]
+        )
+        assert out.success
+        commanded_tip = (X_WB @ fk(out.q) @ X_ET)[:3, 3]
+        # The tip is 0.1 m past the fulcrum (> lever): the correction turns about the tip.
+        assert np.linalg.norm(commanded_tip - planned_tip) < 1e-9
+        tip_error.append(float(np.linalg.norm(real_tool(out.q, X_ET)[:3, 3] - planned_tip)))
+        q_actual = out.q
+    e = np.array(e_rcm)
+    settled = sigma > 0.3 * 0.02  # after 0.3 s
+    assert e[0] > 1e-3
+    assert e[settled].max() < 2e-5  # the integral lags the slowly turning grasp error
+    # The real tip is off by exactly the grasp's tip offset, correction or not.
+    np.testing.assert_allclose(tip_error, np.linalg.norm(GRASP_ERROR[:3, 3]), atol=1e-9)
+
+
+def test_near_the_fulcrum_the_tip_moves_within_the_documented_bound(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["insertion"]
+    loop = loop_for(X_WF, X_ET, decimation=1)
+    O_F = X_WF[:3, 3]
+    q_actual = path.q[0]
+    moved = []
+    for k in range(len(path.q)):
+        X = real_tool(q_actual, X_ET)
+        out = loop.step(
+            path.q[k], psi=path.psi[k], gc=path.gc, axis_point=X[:3, 3], axis_direction=X[:3, 2]
+        )
+        planned = X_WB @ fk(path.q[k]) @ X_ET
+        tip, d = planned[:3, 3], planned[:3, 2]
+        h = float((tip - O_F) @ d)
+        c = tip + max(loop.lever - h, 0.0) * d
+        a = O_F + out.correction
+        theta = np.arccos(np.clip(unit(O_F - c) @ unit(a - c), -1.0, 1.0))
+        shift = float(np.linalg.norm((X_WB @ fk(out.q) @ X_ET)[:3, 3] - tip))
+        assert shift == pytest.approx(2.0 * max(loop.lever - h, 0.0) * np.sin(theta / 2), abs=1e-9)
+        moved.append(shift)
+        q_actual = out.q
+    assert max(moved) > 1e-4  # the insertion does exercise the shallow case
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v / np.linalg.norm(v))
+
+
+def test_the_fulcrum_estimate_recovers_a_known_pivot_point(task) -> None:  # type: ignore[no-untyped-def]
+    _, X_WF, X_ET = task
+    pivot = X_WF[:3, 3] + np.array([0.002, -0.003, 0.001])
+    loop = loop_for(X_WF, X_ET, fulcrum_source="estimated", enabled=False, decimation=1)
+    rng = np.random.default_rng(3)
+    R_WF = X_WF[:3, :3]
+    for i in range(12):
+        tilt, azimuth = np.deg2rad(rng.uniform(3.0, 30.0)), rng.uniform(-np.pi, np.pi)
+        d = R_WF @ np.array(
+            [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)]
+        )
+        out = loop.step(
+            np.zeros(7), psi=0.0, gc=[1, 1, 1], axis_point=pivot - 0.3 * d, axis_direction=d
+        )
+        if i == 0:  # one axis has no spread: the prior is kept
+            np.testing.assert_array_equal(out.fulcrum, X_WF[:3, 3])
+    np.testing.assert_allclose(loop.fulcrum, pivot, atol=1e-9)
+    assert out.e_rcm < 1e-9
+
+
+def test_invalid_options_are_rejected(task) -> None:  # type: ignore[no-untyped-def]
+    _, X_WF, X_ET = task
+    with pytest.raises(TrocarError, match="decimation"):
+        loop_for(X_WF, X_ET, decimation=0)
+    with pytest.raises(TrocarError, match="fulcrum_source"):
+        loop_for(X_WF, X_ET, fulcrum_source="guess")
+    with pytest.raises(TrocarError, match="ki"):
+        RcmGains(ki=-1.0)
