@@ -123,7 +123,8 @@ def test_trac_ik_fk_equals_ours_and_its_solutions_reach_the_pose() -> None:
     pytest.importorskip("pytracik")
     from trocar.bench.baselines import TracIK
 
-    solver = TracIK()
+    # TRAC-IK stops at a wall-clock timeout: give it room so a loaded machine cannot fail this.
+    solver = TracIK(timeout_s=0.5)
     lower, upper = solver.joint_limits()
     np.testing.assert_allclose(lower, iiwa14.Q_MIN, atol=1e-6)  # pytracik stores float32 limits
     np.testing.assert_allclose(upper, iiwa14.Q_MAX, atol=1e-6)

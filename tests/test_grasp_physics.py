@@ -49,10 +49,11 @@ def test_grasp_lifts_and_holds_the_instrument_with_force_closure(instrument: str
     assert result.epsilon > 0.1
     assert result.mujoco_warnings == 0
     assert result.lifted_height_m == pytest.approx(0.10, abs=0.01)
-    # Measured 4-6 mm / 40-60 mrad, nearly all of it the fingers' servo compliance under the
-    # gravity torque (the centre of mass is 40 mm from the grasp); the 0.1 mm goal is not met.
-    assert result.slip_max_m < 0.008
-    assert result.slip_max_rad < 0.08
+    # Measured 1.9-2.1 mm / 37-42 mrad for the four instruments: the instrument turns in the
+    # fingertip pinch under its own weight (its centre of mass is about 31 mm from the grasp).
+    # The 0.1 mm goal of the physics issue is not met yet.
+    assert result.slip_max_m < 0.003
+    assert result.slip_max_rad < 0.06
     held = result.phase == "hold"
     assert held.sum() == 1000
     assert np.all(result.forces[held] > 0.5)

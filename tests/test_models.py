@@ -144,26 +144,59 @@ def clearance(model: mujoco.MjModel, data: mujoco.MjData, geom: int, others: lis
     return min(mujoco.mj_geomDistance(model, data, geom, g, 0.05, fromto) for g in others)
 
 
-def test_a_10mm_shaft_passes_each_port_on_axis_and_touches_the_rim_2mm_off() -> None:
-    model, data, shaft, _, walls = probe_model()
-    for k in range(4):
-        R, p = scene.X_WF[k, :3, :3], scene.X_WF[k, :3, 3]
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, R.ravel())
-        data.mocap_quat[0] = quat
-        offsets = {0.0: None, 0.0005: None, 0.002: None}
-        for offset in offsets:
-            worst = np.inf
-            for phi in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
-                data.mocap_pos[0] = p + offset * (R[:, 0] * np.cos(phi) + R[:, 1] * np.sin(phi))
-                mujoco.mj_kinematics(model, data)
-                worst = min(worst, clearance(model, data, shaft, walls))
-            offsets[offset] = worst
-        port = scene.PORT_NAMES[k]
-        # A regular 12-gon of inradius 6 mm: 1 mm clearance on axis, 0.5 mm at 0.5 mm off.
-        assert offsets[0.0] == pytest.approx(0.001, abs=2e-6), port
-        assert offsets[0.0005] == pytest.approx(0.0005, abs=2e-6), port
-        assert offsets[0.002] < -0.0007, port
+def place_shaft(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    k: int,
+    *,
+    tilt: float,
+    azimuth: float,
+    offset: float,
+) -> None:
+    """Put the probe shaft through port k: tilted by ``tilt`` [rad] about the port site toward
+    ``azimuth`` [rad] (about z_F from x_F), or shifted by ``offset`` [m] toward it."""
+    R, p = scene.X_WF[k, :3, :3], scene.X_WF[k, :3, 3]
+    toward = np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
+    R_tilt = np.zeros(9)
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, np.cross([0.0, 0.0, 1.0], toward), tilt)
+    mujoco.mju_quat2Mat(R_tilt, quat)
+    mujoco.mju_mat2Quat(quat, (R @ R_tilt.reshape(3, 3)).ravel())
+    data.mocap_quat[0] = quat
+    data.mocap_pos[0] = p + offset * (R @ toward)
+    mujoco.mj_kinematics(model, data)
+
+
+def port_clearance(k: int, *, tilt: float = 0.0, offset: float = 0.0) -> float:
+    """Smallest distance [m] between the 10 mm probe shaft and the phantom over 48 azimuths."""
+    model, data, shaft, _, walls = PROBE
+    worst = np.inf
+    for azimuth in np.linspace(0.0, 2 * np.pi, 48, endpoint=False):
+        place_shaft(model, data, k, tilt=tilt, azimuth=azimuth, offset=offset)
+        worst = min(worst, clearance(model, data, shaft, walls))
+    return worst
+
+
+PROBE = probe_model()
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_a_10mm_shaft_passes_each_port_on_axis_and_touches_the_rim_4mm_off(k: int) -> None:
+    # The narrowest rim layer has inradius r(h) = 5 mm / cos(47 deg) + 1 mm tan(47 deg).
+    r_min = float(scene.port_rim_radii()[0])
+    assert r_min == pytest.approx(0.0084038, abs=1e-7)
+    assert port_clearance(k) == pytest.approx(r_min - 0.005, abs=2e-6)
+    assert port_clearance(k, offset=0.003) == pytest.approx(r_min - 0.008, abs=2e-6)
+    assert port_clearance(k, offset=0.004) < -0.0005
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_a_10mm_shaft_pivots_40_degrees_about_each_port_but_not_55(k: int) -> None:
+    assert port_clearance(k, tilt=np.deg2rad(40.0)) > 0.0003
+    assert port_clearance(k, tilt=np.deg2rad(55.0)) < -0.001
+    if scene.PORT_NAMES[k] != "F3":  # F3 is 19 mm from the phantom's top corner: see the report
+        assert port_clearance(k, tilt=np.deg2rad(45.0)) > 0.0002
+        assert port_clearance(k, tilt=np.deg2rad(48.0)) < 0.0
 
 
 def test_the_phantom_wall_is_solid_beside_each_port_and_its_surface_holds_the_port() -> None:
@@ -172,14 +205,14 @@ def test_the_phantom_wall_is_solid_beside_each_port_and_its_surface_holds_the_po
         R, p = scene.X_WF[k, :3, :3], scene.X_WF[k, :3, 3]
         for side in (R[:, 0], -R[:, 0], R[:, 1], -R[:, 1]):
             depths = {}
-            for depth in (-0.001, 0.001, 0.011, 0.013):  # along -z_F, into the body
+            for depth in (-0.001, 0.001, 0.009, 0.011):  # along -z_F, into the body
                 data.mocap_pos[1] = p + 0.02 * side - depth * R[:, 2]
                 mujoco.mj_kinematics(model, data)
                 depths[depth] = clearance(model, data, point, walls)
             assert depths[-0.001] > 0.0005  # outside, 1 mm above the surface
             assert depths[0.001] < 0.0  # inside the wall
-            assert depths[0.011] < 0.0  # still inside: the wall is 12 mm thick
-            assert depths[0.013] > 0.0  # through it, in the body cavity
+            assert depths[0.009] < 0.0  # still inside: the wall is 10 mm thick
+            assert depths[0.011] > 0.0  # through it, in the body cavity
 
 
 def test_instruments_are_free_bodies_with_tip_and_axis_sites() -> None:

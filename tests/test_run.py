@@ -100,6 +100,7 @@ def test_an_existing_run_directory_is_never_overwritten(tmp_path: Path) -> None:
     assert (tmp_path / "busy" / "keep.txt").read_text() == "data"
 
 
-def test_physics_mode_is_refused_with_the_allowed_modes(tmp_path: Path) -> None:
-    with pytest.raises(ModeError, match="allowed: 'kinematic'"):
-        run_scenario(load_scenario(resolve_scenario("rp3b")), mode="physics", out=tmp_path / "p")  # type: ignore[arg-type]
+def test_an_unknown_mode_is_refused_with_the_allowed_modes(tmp_path: Path) -> None:
+    with pytest.raises(ModeError, match="allowed: 'kinematic', 'physics'"):
+        run_scenario(load_scenario(resolve_scenario("rp3b")), mode="dynamic", out=tmp_path / "p")  # type: ignore[arg-type]
+    assert not (tmp_path / "p").exists()

@@ -137,7 +137,10 @@ def run(
         typer.Argument(help="Scenario TOML file, or the name of a shipped scenario (e.g. rp3b)."),
     ] = "rp3b",
     mode: Annotated[
-        str, typer.Option(help="Simulation mode: kinematic (trajectories played on the model).")
+        str,
+        typer.Option(
+            help="Simulation mode: kinematic (trajectories played on the model) or physics."
+        ),
     ] = "kinematic",
     out: Annotated[
         Path | None, typer.Option(help="Run directory (new or empty). Default runs/<UTC>-<name>.")
@@ -161,9 +164,9 @@ def run(
         spec = load_scenario(resolve_scenario(scenario))
         if seed is not None:
             spec = replace(spec, seed=seed)
-        if mode not in ("kinematic",):
-            raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic")
-        result = run_scenario(spec, mode="kinematic", out=out)
+        if mode not in ("kinematic", "physics"):
+            raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic, physics")
+        result = run_scenario(spec, mode="physics" if mode == "physics" else "kinematic", out=out)
     except TrocarError as error:
         console.print(f"[red]error:[/red] {escape(str(error))}")
         raise typer.Exit(2) from error

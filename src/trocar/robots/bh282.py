@@ -32,7 +32,9 @@ Actuation (4 actuators, the real hand's 4 motors)
 Tactile cells (96 MuJoCo ``touch`` sensors, order of :data:`TACTILE_SENSORS`)
     24 per finger on the inner (closing) face of the distal link, 8 rows along the link x 3
     columns across it; cell ``tactile_fk_{3 * row + col:02d}``, row 0 nearest the distal joint,
-    row 7 at the tip, column 0 on the -y side of the distal link frame. Then 24 on the palm's
+    row 7 at the tip, column 0 on the -y side of the distal link frame. The tip row and the side
+    columns reach :data:`FINGER_PAD_MARGIN` beyond the link's tip and sides, so that contacts on
+    its edges and corners are counted. Then 24 on the palm's
     grasping face, 4 rows (along y_H) x 6 columns (along x_H); cell ``tactile_palm_{6 * row +
     col:02d}``, row 0 at -y_H, column 0 at -x_H. The cells tile each pad without gaps, so a load
     resting on the pad is read in full. Values are normal forces [N] (the real hand reports
@@ -114,10 +116,12 @@ MASS_PROXIMAL = 0.07
 MASS_DISTAL = 0.035
 TOTAL_MASS = MASS_ADAPTER + MASS_PALM + N_FINGERS * (MASS_KNUCKLE + MASS_PROXIMAL + MASS_DISTAL)
 
-#: Coupling spring stiffness [N m/rad] and servo gains of the flex and spread actuators.
+#: Coupling spring stiffness [N m/rad] and servo gains of the flex and spread actuators. The flex
+#: servo gives the proximal joint 0.75^2 kp = 56 N m/rad and 0.75^2 kv = 0.34 N m s/rad, about
+#: critical damping for its 6e-4 kg m^2 (links and armature): a 20 ms period, stiff at 1 ms steps.
 COUPLING_STIFFNESS = 3.0
-FLEX_KP = 10.0
-FLEX_KV = 0.15
+FLEX_KP = 100.0
+FLEX_KV = 0.6
 FLEX_FORCE_MAX = 2.5
 SPREAD_KP = 20.0
 SPREAD_KV = 0.3
@@ -128,6 +132,9 @@ FINGER_PAD_GRID = (8, 3)
 PALM_PAD_GRID = (4, 6)
 #: Extent of the finger pad along the distal link, from the distal joint [m].
 FINGER_PAD_SPAN = (0.010, 0.058)
+#: How far the pad's cells reach beyond the distal link's tip and sides [m]: a touch sensor counts
+#: the contacts whose point lies inside its site, and a fingertip corner contact lies on the edge.
+FINGER_PAD_MARGIN = 0.001
 #: Finger link widths (across the link) and thicknesses of proximal and distal links [m].
 FINGER_WIDTH = 0.019
 PROXIMAL_THICKNESS = 0.016
@@ -218,13 +225,15 @@ def _finger_xml(k: int) -> str:
         spread = ""
     cells = []
     rows, cols = FINGER_PAD_GRID
-    s0, s1 = FINGER_PAD_SPAN
-    ds, dw = (s1 - s0) / rows, FINGER_WIDTH / cols
+    m = FINGER_PAD_MARGIN
+    s_edges = np.linspace(*FINGER_PAD_SPAN, rows + 1) + np.r_[np.zeros(rows), m]
+    v_edges = np.linspace(-w, w, cols + 1) + np.r_[-m, np.zeros(cols - 1), m]
     t = DISTAL_THICKNESS / 2
     for row in range(rows):
         for col in range(cols):
-            s = s0 + (row + 0.5) * ds
-            v = -w + (col + 0.5) * dw
+            s = (s_edges[row] + s_edges[row + 1]) / 2
+            v = (v_edges[col] + v_edges[col + 1]) / 2
+            ds, dw = s_edges[row + 1] - s_edges[row], v_edges[col + 1] - v_edges[col]
             # Cell centre on the inner face (local +z of the bent distal box).
             px = s * np.cos(beta) - t * np.sin(beta)
             pz = s * np.sin(beta) + t * np.cos(beta)

@@ -11,12 +11,20 @@ each port's edge is the line through the port perpendicular to its normal, neigh
 meet at their intersections, a flat top at z = 1.404 cuts the F2/F3 corner, and vertical side
 walls at y = 0.386 and y = -0.434 close it down to z = 0.994. Every edge is a solid slab of
 :data:`WALL_THICKNESS` inward from the outer surface (slabs overlap at the corners, so the shell
-has no slit). Each port's slab is split around a hole of :data:`PORT_HOLE_DIAMETER`: four boxes
-around a 20 mm square, and inside the square a ring of 12 boxes whose inner faces form a regular
-12-gon of inradius 6 mm centred on the port axis. A 10 mm shaft on the axis has 1 mm of clearance
-and one 2 mm off the axis touches the rim. Note for pivoting: a straight 12 mm hole through a
-12 mm wall lets a 10 mm shaft tilt only atan(1 / 6) = 9.5 deg about the middle of the wall, or
-atan(1 / 12) = 4.8 deg about the port site on the outer surface, before it touches the rim.
+has no slit). Each port's slab is split around an hourglass opening (a funnel, since the port site
+and its fulcrum plane z_F = 0 lie on the outer surface and the wall is on the -z_F side): four
+boxes around a square of half-size :data:`PORT_SQUARE_HALF`, and inside the square
+:data:`PORT_LAYERS` layers of 12 boxes each, whose inner faces form regular 12-gons centred on the
+port axis. The opening is the envelope of a 10 mm shaft (radius a = 5 mm) pivoting about the port
+site by up to :data:`PORT_TILT_MAX` (47 deg, 2 deg of margin over the 45 deg that RP3b pivots) in
+any direction: a point at depth d and distance rho from the axis is at distance
+rho cos(theta) - d sin(theta) from such a shaft's axis, so the shaft clears every point with
+rho >= r(d) = a / cos(theta_max) + d tan(theta_max). Each layer's inradius is r at its deeper
+face, so the staircase never enters the envelope: the shaft touches the rim at theta_max (toward
+a 12-gon face; a little later toward a corner) and not before. Its narrowest layer, at the
+surface, has an inradius of r(h) = 8.4 mm for layers h = 1 mm thick. No opening can give both
+1 mm of clearance on the axis and a 45 deg tilt: a shaft tilted by theta about a point of a
+circle's plane reaches a / cos(theta) from the point in that plane, 7.07 mm at 45 deg.
 Port site ``fulcrum_Fk`` sits at the port on the outer surface, its frame the pure rotation about
 world x of REFERENCE (z = outward normal), exactly.
 
@@ -41,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray, frozen
-from trocar.robots import asset_path, bh282
+from trocar.robots import asset_path, bh282, instrument
 from trocar.robots.bh282 import format_numbers as _n
 
 
@@ -89,11 +97,29 @@ FULCRUM_SITES = tuple(f"fulcrum_{name}" for name in PORT_NAMES)
 PHANTOM_X = frozen([0.33, 0.73])
 PHANTOM_Y = frozen([-0.434, 0.386])
 PHANTOM_Z = frozen([0.994, 1.404])
-WALL_THICKNESS = 0.012
-PORT_HOLE_DIAMETER = 0.012
-#: Half-size of the square cut out around each hole, and number of boxes in the rim ring.
-PORT_SQUARE_HALF = 0.010
+WALL_THICKNESS = 0.010
+#: Largest pivot angle of a shaft of :data:`PORT_SHAFT_DIAMETER` about the port site that the
+#: opening clears [rad], and the number of rim layers through the wall.
+PORT_TILT_MAX = float(np.deg2rad(47.0))
+PORT_SHAFT_DIAMETER = instrument.SHAFT_DIAMETER
+PORT_LAYERS = 10
+#: Half-size of the square cut out around each opening, and number of boxes per rim layer [m].
+PORT_SQUARE_HALF = 0.019
 PORT_RING_BOXES = 12
+
+
+def port_rim_radii() -> FloatArray:
+    """Inradius of each rim layer, from the outer surface inward (:data:`PORT_LAYERS`,) [m].
+
+    Layer i spans depths [i h, (i + 1) h] below the surface, h = T / :data:`PORT_LAYERS`, and has
+    the inradius r((i + 1) h) of its deeper face, r(d) = a / cos(theta_max) + d tan(theta_max)
+    (see the module docstring).
+    """
+    h = WALL_THICKNESS / PORT_LAYERS
+    depth = h * np.arange(1, PORT_LAYERS + 1)
+    a = PORT_SHAFT_DIAMETER / 2
+    return np.asarray(a / np.cos(PORT_TILT_MAX) + depth * np.tan(PORT_TILT_MAX))
+
 
 #: Instruments: names and poses X_WI of their body frames (see the module docstring).
 INSTRUMENT_NAMES = tuple(f"instrument_{k}" for k in range(1, 5))
@@ -175,6 +201,28 @@ def _slab_piece(
     return name, origin + R @ ((lo + hi) / 2), quat, (hi - lo) / 2
 
 
+def _rim_boxes(port: str, origin: FloatArray, R: FloatArray, quat: FloatArray) -> list[Box]:
+    """The rim layers of a port, as (name, centre in W, quat wxyz, half sizes) [m].
+
+    Box j of a layer spans its 12-gon sector from the layer's inradius out to the farthest point
+    of the square of :data:`PORT_SQUARE_HALF` in that sector.
+    """
+    a, n = PORT_SQUARE_HALF, PORT_RING_BOXES
+    h = WALL_THICKNESS / PORT_LAYERS
+    boxes: list[Box] = []
+    for j in range(n):
+        phi = 2.0 * np.pi * j / n
+        psi = phi + np.linspace(-np.pi / n, np.pi / n, 61)
+        r_out = float(np.max(a / np.maximum(np.abs(np.cos(psi)), np.abs(np.sin(psi))))) + 0.001
+        q_ring = _quat_mul(quat, np.array([np.cos(phi / 2), 0.0, 0.0, np.sin(phi / 2)]))
+        for i, r in enumerate(port_rim_radii()):
+            half = np.array([(r_out - r) / 2, r_out * np.tan(np.pi / n), h / 2])
+            rho, z = (r + r_out) / 2, -(i + 0.5) * h
+            centre = origin + R @ np.array([rho * np.cos(phi), rho * np.sin(phi), z])
+            boxes.append((f"phantom_{port}_rim_{i}_{j:02d}", centre, q_ring, half))
+    return boxes
+
+
 def _phantom_boxes() -> list[Box]:
     """Convex pieces of the phantom shell: (name, centre in W, quat wxyz, half sizes) [m]."""
     vertices, angles = phantom_profile()
@@ -216,17 +264,7 @@ def _phantom_boxes() -> list[Box]:
         )
         for i, (low, high) in enumerate(corners):
             boxes.append(_slab_piece(f"phantom_{port}_wall_{i}", frame, low, high))
-        r = PORT_HOLE_DIAMETER / 2
-        r_out = a * np.sqrt(2.0) + 0.001
-        n = PORT_RING_BOXES
-        half = np.array([(r_out - r) / 2, r_out * np.tan(np.pi / n), T / 2])
-        for j in range(n):
-            phi = 2.0 * np.pi * j / n
-            centre_local = np.array(
-                [(r + r_out) / 2 * np.cos(phi), (r + r_out) / 2 * np.sin(phi), -T / 2]
-            )
-            q_ring = _quat_mul(quat, np.array([np.cos(phi / 2), 0.0, 0.0, np.sin(phi / 2)]))
-            boxes.append((f"phantom_{port}_rim_{j:02d}", origin + R @ centre_local, q_ring, half))
+        boxes += _rim_boxes(port, origin, R, quat)
     return boxes
 
 

@@ -10,6 +10,7 @@ an interrupt leaves ``summary.json`` saying what happened.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -128,8 +129,9 @@ def run_scenario(
 
     Args:
         scenario: The validated scenario.
-        mode: ``"kinematic"`` (trajectories played on the model without dynamics). Physics mode
-            is not available in this version.
+        mode: ``"kinematic"`` (trajectories played on the model without dynamics) or
+            ``"physics"`` (torque control, grasp and wall on the MuJoCo world; see
+            :mod:`trocar.task.physics`).
         out: Run directory (must be new or empty); default ``root/<UTC stamp>-<scenario>``.
         root: Parent directory of default run directories.
 
@@ -138,11 +140,11 @@ def run_scenario(
         reason when a phase could not be planned.
 
     Raises:
-        ModeError: ``mode`` is not ``"kinematic"``.
+        ModeError: ``mode`` is not ``"kinematic"`` or ``"physics"``.
         RunDirectoryError: The run directory cannot be created.
     """
-    if mode != "kinematic":
-        raise ModeError(f"mode {mode!r} is not available in this version; allowed: 'kinematic'")
+    if mode not in ("kinematic", "physics"):
+        raise ModeError(f"mode {mode!r} is not available; allowed: 'kinematic', 'physics'")
     run_dir = create_run_dir(scenario.name, out, root)
     write_atomic(run_dir / "scenario.toml", scenario.to_toml().encode())
     summary: dict[str, Any] = {
@@ -158,6 +160,11 @@ def run_scenario(
     stage = "planning"
     try:
         summary["kernel_warmup_s"] = warm_up()
+        if mode == "physics":
+            from trocar.task.physics import run_physics
+
+            run_physics(scenario, run_dir, summary)
+            return RunResult(run_dir=run_dir, summary=summary)
         wall_start = time.perf_counter()
         world = SceneModel()
         setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.X_WB, X_ET=scenario.instrument.X_ET)
@@ -191,11 +198,13 @@ def run_scenario(
         )
         summary["columns"] = columns
     except KeyboardInterrupt:
+        stage = summary.pop("phase_in_progress", stage)
         summary.update(status="interrupted", failure={"phase": stage, "reason": "interrupted"})
         write_json(run_dir / "summary.json", summary)
         raise
     except Exception as error:
         reason = f"{type(error).__name__}: {error}"
+        stage = summary.pop("phase_in_progress", stage)
         summary.update(status="error", failure={"phase": stage, "reason": reason})
         write_json(run_dir / "summary.json", summary)
         raise
@@ -210,6 +219,7 @@ def _write_timeseries(
     fulcrum: FloatArray,
     tip_ref: FloatArray,
     metrics: Any,
+    extra: Mapping[str, Any] | None = None,
 ) -> list[str]:
     n = sampled.t.size
     data: dict[str, Any] = {"t": sampled.t, "phase": sampled.phase}
@@ -229,6 +239,7 @@ def _write_timeseries(
             data[f"{name}_{c}"] = values[:, j]
     for name in ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "manipulability"):
         data[name] = getattr(metrics, name)
+    data.update(extra or {})
     columns = list(data)
     write_timeseries(run_dir / "timeseries.csv.gz", columns, data)
     return columns

@@ -1,0 +1,158 @@
+"""`trocar run --mode physics` on rp3b: one shared run, checked against its own files.
+
+What the run shows today (measured, seed 0, RCM loop off): the grasp holds with force closure,
+the arm carries the instrument above port F2 (slip ~15 mm, the fingers' servo compliance as the
+instrument turns from horizontal to nearly vertical), the tool is measured again and the shaft
+starts the insertion within 1 mm of the port axis. During the insertion the instrument keeps
+turning slowly in the hand (about 0.03 rad in 3 s), the shaft drifts ~6 mm off the trocar
+point, meets the 12 mm port rim and is pushed out of the hand: the run ends "failed" in the
+insertion with the slip as the reason. The pivoting RCM goal (<= 1 um mean) is therefore not
+measurable yet; these tests pin what works and that the failure is reported honestly.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import trocar.task.physics as physics
+from trocar.planning.grasp import GraspPlan
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.sim import World
+from trocar.task import run_scenario
+
+pytestmark = pytest.mark.filterwarnings("error")
+
+
+def read(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
+        header = f.readline().strip().split(",")
+        rows = [line.strip().split(",") for line in f]
+    columns: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        values = [r[j] for r in rows]
+        columns[name] = np.array(values) if name == "phase" else np.array(values, dtype=np.float64)
+    return summary, columns
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any], Any]:
+    out = tmp_path_factory.mktemp("phys") / "rp3b"
+    run_scenario(load_scenario(resolve_scenario("rp3b")), mode="physics", out=out)
+    summary, ts = read(out)
+    return out, summary, ts
+
+
+def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-def]
+    out, summary, ts = run
+    assert {p.name for p in out.iterdir()} >= {"scenario.toml", "summary.json", "timeseries.csv.gz"}
+    assert summary["mode"] == "physics"
+    assert summary["status"] in ("success", "failed")
+    assert summary["columns"] == list(ts)
+    kinematic = ["t", "phase", "tip_x", "axis_x", "fulcrum_x", "flange_x", "tip_ref_x", "e_rcm"]
+    assert set(kinematic) <= set(ts)
+    assert {"wall_force", "slip_m", "slip_rad", *(f"tau{j}" for j in range(1, 8))} <= set(ts)
+    names = [row["name"] for row in summary["phases"]]
+    assert names[:3] == ["home", "pick", "transport"]
+    assert names[-2:] == ["place", "home"]
+    assert all(row["status"] == "skipped" for row in summary["phases"][-2:])
+    for key in ("controller_tick_p50_s", "controller_tick_p99_s", "real_time_factor"):
+        assert summary[key] > 0.0
+    assert summary["rcm_loop"] == "off"
+
+
+def test_the_summary_matches_the_time_series(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = run
+    for name in ("insertion", "pivot", "retraction"):
+        stats = summary["rcm"]["per_phase"][name]
+        e = ts["e_rcm"][ts["phase"] == name]
+        assert stats["n"] == e.size
+        assert stats["mean_m"] == pytest.approx(e.mean(), rel=1e-9)
+        assert stats["max_m"] == pytest.approx(e.max(), rel=1e-9)
+    constrained = np.isin(ts["phase"], physics.RCM_PHASES)
+    assert summary["wall_force_max_n"] == pytest.approx(ts["wall_force"][constrained].max())
+    assert summary["grasp"]["slip_max_m"] >= ts["slip_m"].max() - 1e-12
+    assert summary["duration_s"] == pytest.approx(ts["t"][-1])
+
+
+def test_the_instrument_is_held_only_by_contacts() -> None:
+    with World() as world:
+        m = world.model
+        body = m.body(physics.INSTRUMENT).id
+        assert m.body_parentid[body] == 0
+        assert m.jnt_type[m.body_jntadr[body]] == 0  # free joint
+        assert [m.equality(i).name for i in range(m.neq)] == ["bh_spread_mirror"]
+
+
+def test_the_grasp_succeeds_with_force_closure_and_no_warnings(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, _ = run
+    grasp = summary["grasp"]
+    assert grasp["success"]
+    assert grasp["force_closure"]
+    assert grasp["epsilon"] > 0.1  # measured 0.203
+    assert summary["mujoco_warnings"] == 0
+
+
+def test_the_shaft_starts_the_insertion_on_the_port_axis(run) -> None:  # type: ignore[no-untyped-def]
+    _, _, ts = run
+    # After the re-measurement above the port the shaft line passes 0.5 mm from the trocar point
+    # mid-approach and 1.24 mm at its end (measured: the instrument already creeps in the hand);
+    # the 15 mm transport slip itself is absorbed by the new X_ET.
+    e = ts["e_rcm"][ts["phase"] == "approach"]
+    assert np.isfinite(e).all()
+    assert e.min() < 1e-3
+    assert e[-1] < 2e-3
+
+
+def test_the_failure_in_the_port_is_reported_not_hidden(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = run
+    if summary["status"] == "success":  # once the grasp and port models hold the instrument
+        pivoting = summary["rcm"]["pivoting"]
+        assert np.isfinite(pivoting["max_m"])
+        return
+    assert summary["failure"]["phase"] == "insertion"
+    assert "instrument lost" in summary["failure"]["reason"]
+    assert ts["slip_m"].max() > physics.LOST_SLIP_M
+
+
+def test_the_wall_force_column_is_lambda_e_s_where_the_shaft_crosses_the_wall(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = run
+    active = ts["wall_active"] > 0.5
+    assert active.sum() > 100  # measured about 2 s of contact before the loss
+    stiffness = summary["wall_stiffness_n_per_m"]
+    np.testing.assert_allclose(ts["wall_force"][active], stiffness * ts["e_s"][active], rtol=1e-9)
+    assert np.all(ts["wall_force"][~active] == 0.0)
+
+
+def test_a_grasp_that_closes_on_nothing_fails_with_a_complete_run_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    plan = physics.plan_top_down_grasp
+
+    def missed(X_WI: np.ndarray) -> GraspPlan:
+        X = np.array(X_WI)
+        X[:3, 3] += (0.0, 0.15, 0.0)  # the fingers close 0.15 m beside the handle
+        return plan(X)
+
+    monkeypatch.setattr(physics, "plan_top_down_grasp", missed)
+    out = tmp_path / "missed"
+    result = run_scenario(load_scenario(resolve_scenario("rp3b")), mode="physics", out=out)
+    summary, ts = read(out)
+    assert result.status == "failed"
+    assert summary["status"] == "failed"
+    assert summary["failure"]["phase"] == "pick"
+    assert "no contact" in summary["failure"]["reason"]
+    assert not summary["grasp"]["success"]
+    assert summary["grasp"]["epsilon"] == 0.0
+    assert ts["t"].size == 0
+    assert summary["columns"] == list(ts)
+    assert (out / "scenario.toml").is_file()
+    statuses = {row["name"]: row["status"] for row in summary["phases"]}
+    assert statuses["pick"] == "failed"
+    assert statuses["pivot"] == "skipped"
