@@ -1,13 +1,15 @@
 """`trocar run --mode physics` on rp3b: one shared run, checked against its own files.
 
-What the run shows today (measured, seed 0, RCM loop off): the grasp holds with force closure,
-the arm carries the instrument above port F2 (slip ~15 mm, the fingers' servo compliance as the
-instrument turns from horizontal to nearly vertical), the tool is measured again and the shaft
-starts the insertion within 1 mm of the port axis. During the insertion the instrument keeps
-turning slowly in the hand (about 0.03 rad in 3 s), the shaft drifts ~6 mm off the trocar
-point, meets the 12 mm port rim and is pushed out of the hand: the run ends "failed" in the
-insertion with the slip as the reason. The pivoting RCM goal (<= 1 um mean) is therefore not
-measurable yet; these tests pin what works and that the failure is reported honestly.
+What the run shows today (measured, seed 0, RCM loop on, the default): the grasp holds with force
+closure, the arm carries the instrument above port F2 (slip ~15 mm, the fingers' servo compliance
+as the instrument turns from horizontal to nearly vertical), the tool is measured again and the
+shaft starts the insertion within 1 mm of the port axis. In the port the instrument keeps
+creeping in the hand (about 10 mm and 0.15 rad over the 25 s); the RCM loop re-measures the
+tool-in-hand transform from the tracker every 10 ms and an integral removes the rest, so every
+phase up to the retraction completes with the instrument held by contacts only: pivoting RCM
+error mean 2.3 um, max 10.3 um (the issue's goal, 1 um / 5 um, is not met yet). With the loop
+off the creep is not compensated: the shaft drifts ~6 mm off the trocar point in the insertion,
+meets the rim and the instrument is pushed out of the hand (not run here: another 25 s).
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-
     assert all(row["status"] == "skipped" for row in summary["phases"][-2:])
     for key in ("controller_tick_p50_s", "controller_tick_p99_s", "real_time_factor"):
         assert summary[key] > 0.0
-    assert summary["rcm_loop"] == "off"
+    assert summary["rcm_loop"] == "on"
 
 
 def test_the_summary_matches_the_time_series(run) -> None:  # type: ignore[no-untyped-def]
@@ -110,23 +112,52 @@ def test_the_shaft_starts_the_insertion_on_the_port_axis(run) -> None:  # type: 
     assert e[-1] < 2e-3
 
 
-def test_the_failure_in_the_port_is_reported_not_hidden(run) -> None:  # type: ignore[no-untyped-def]
+def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
-    if summary["status"] == "success":  # once the grasp and port models hold the instrument
-        pivoting = summary["rcm"]["pivoting"]
-        assert np.isfinite(pivoting["max_m"])
-        return
-    assert summary["failure"]["phase"] == "insertion"
-    assert "instrument lost" in summary["failure"]["reason"]
-    assert ts["slip_m"].max() > physics.LOST_SLIP_M
+    assert summary["status"] == "success", summary.get("failure")
+    run_rows = summary["phases"][:-2]  # place and home are not run yet (skipped, checked above)
+    assert [row["name"] for row in run_rows] == [
+        "home",
+        "pick",
+        "transport",
+        "approach",
+        "insertion",
+        "pivot",
+        "still",
+        "pivot_reverse",
+        "still",
+        "retraction",
+    ]
+    assert all(row["status"] == "success" for row in run_rows)
+    # Held: the slip stays far below the loss threshold (measured 15.3 mm, nearly all of it in
+    # the transport, before the tool is measured again above the port).
+    assert ts["slip_m"].max() < 0.4 * physics.LOST_SLIP_M
+    assert summary["rcm_loop_ik_failures"] == 0
+
+
+def test_the_pivoting_rcm_error_is_bounded(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = run
+    pivoting = summary["rcm"]["pivoting"]
+    # Measured (seed 0, deterministic): mean 2.27 um, max 10.3 um. The bounds leave a factor of
+    # about 2 for a change of platform or of the MuJoCo build; they sit two orders of magnitude
+    # under the 1.3-1.6 mm of the loop-off run and under the 1 mm of REFERENCE's alignment.
+    assert pivoting["mean_m"] < 5e-6
+    assert pivoting["max_m"] < 2e-5
+    # The wall barely needs to push: |f| = lambda e_s stays under 0.05 N in the pivot.
+    pivot = np.isin(ts["phase"], ["pivot", "pivot_reverse"])
+    assert ts["wall_force"][pivot].max() < 0.05
 
 
 def test_the_wall_force_column_is_lambda_e_s_where_the_shaft_crosses_the_wall(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     active = ts["wall_active"] > 0.5
-    assert active.sum() > 100  # measured about 2 s of contact before the loss
+    assert active.sum() > 100  # measured 28 s of the shaft in the wall
     stiffness = summary["wall_stiffness_n_per_m"]
-    np.testing.assert_allclose(ts["wall_force"][active], stiffness * ts["e_s"][active], rtol=1e-9)
+    # atol: with the loop on e_s is micrometres and the forces mN, where the CSV's digits of the
+    # two columns leave a relative rounding of up to 1e-8 (measured 7e-14 N absolute).
+    np.testing.assert_allclose(
+        ts["wall_force"][active], stiffness * ts["e_s"][active], rtol=1e-9, atol=1e-12
+    )
     assert np.all(ts["wall_force"][~active] == 0.0)
 
 

@@ -188,3 +188,76 @@ def test_invalid_options_are_rejected(task) -> None:  # type: ignore[no-untyped-
         loop_for(X_WF, X_ET, fulcrum_source="guess")
     with pytest.raises(TrocarError, match="ki"):
         RcmGains(ki=-1.0)
+    with pytest.raises(TrocarError, match="tool_bandwidth"):
+        loop_for(X_WF, X_ET, tool_bandwidth=-1.0)
+    with pytest.raises(TrocarError, match="tool_rate"):
+        loop_for(X_WF, X_ET, tool_bandwidth=4.0, tool_rate=(0.01, 0.0))
+    loop = loop_for(X_WF, X_ET, tool_bandwidth=4.0)
+    with pytest.raises(TrocarError, match="q_measured"):
+        loop.step(
+            np.zeros(7),
+            psi=0.0,
+            gc=[1, 1, 1],
+            axis_point=X_WF[:3, 3],
+            axis_direction=[0, 0, 1],
+            tool_pose=np.eye(4),
+        )
+
+
+def creep(t: float) -> np.ndarray:
+    """A grasp that creeps at a steady rate: 0.2 mm/s and 5 mrad/s on top of the grasp error."""
+    axis = np.array([0.0, 1.0, 0.0])
+    return np.asarray(GRASP_ERROR @ make_pose(axis_angle(axis, 0.005 * t), [2e-4 * t, 0.0, 0.0]))
+
+
+def test_the_measured_tool_in_hand_follows_a_creeping_grasp_without_lag(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    k = len(path.q) // 2
+    gains = RcmGains(kp=0.0, ki=0.0)  # the estimate alone
+    loop = loop_for(X_WF, X_ET, gains=gains, tool_bandwidth=4.0)
+    q_actual = path.q[k]
+    errors, estimate_error = [], []
+    for tick in range(4000):  # 4 s at 1 kHz
+        X_real = X_ET @ creep(tick * 1e-3)
+        X = X_WB @ fk(q_actual) @ X_real
+        out = loop.step(
+            path.q[k],
+            psi=path.psi[k],
+            gc=path.gc,
+            axis_point=X[:3, 3],
+            axis_direction=X[:3, 2],
+            tool_pose=X,
+            q_measured=q_actual,
+        )
+        assert out.success
+        if out.updated:
+            errors.append(out.e_rcm)
+            estimate_error.append(float(np.abs(loop.tool_in_hand - X_real).max()))
+        q_actual = out.q
+    e = np.array(errors)
+    assert e[0] > 1e-3  # the grasp error before the first correction
+    # A double pole at exp(-4 T): after 3 s (12 time constants) the ramp is followed without a
+    # steady lag (an alpha-beta estimate behind a constant rate), and between updates the
+    # correction extrapolates it with its rate; the residual is the one-tick delay of this
+    # kinematic plant (it reaches a reference one tick later), which tool_lead=0 ignores.
+    assert e[300:].max() < 1e-6  # measured 0.35 um
+    assert max(estimate_error[300:]) < 5e-6  # measured 2.2 um (entries of X_ET: m and -)
+
+
+def test_the_measured_tool_in_hand_is_off_unless_asked_for(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    loop = loop_for(X_WF, X_ET)  # tool_bandwidth 0: the planner's X_ET throughout
+    X = X_WB @ fk(path.q[0]) @ X_ET @ GRASP_ERROR
+    for _ in range(30):
+        loop.step(
+            path.q[0],
+            psi=path.psi[0],
+            gc=path.gc,
+            axis_point=X[:3, 3],
+            axis_direction=X[:3, 2],
+            tool_pose=X,
+            q_measured=path.q[0],
+        )
+    np.testing.assert_array_equal(loop.tool_in_hand, X_ET)

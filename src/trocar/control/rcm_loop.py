@@ -50,6 +50,38 @@ axes are parallel and the estimate is undefined). The estimate finds the point t
 pivots about, which is the incision where the abdominal wall holds the shaft: it serves to steer
 the commanded pivot onto the real one when the incision is not exactly where it was registered.
 
+**Measured tool in hand** (``tool_bandwidth > 0``). The PI law above assumes a *static* grasp
+error; a compliant grasp keeps changing (the instrument creeps and turns between the fingers), so
+the integral chases a moving target and its clamp ends the correction. With this option the loop
+also re-measures the tool-in-hand transform at every update from the measured tool pose
+``X_WT`` (a tracker) and the measured joints ``q_m`` (the arm's own kinematics),
+
+    X_ET,m = (X_WB fk(q_m))^-1 X_WT,
+
+and tracks it with a rate-limited alpha-beta estimate ``X_ET^`` (position and rate, so a grasp
+that creeps at a steady rate is followed without lag): per update, with the prediction
+``X_ET^- = X_ET^ exp(v T)`` and the residual ``r = log(X_ET^-^-1 X_ET,m)`` (tip position in E and
+rotation vector in T, taken separately),
+
+    X_ET^ <- X_ET^ exp(clamp(v T + a r)),   v <- clamp(v + b r / T),
+    a = 1 - p^2,   b = (1 - p)^2,   p = exp(-w T),
+
+a double pole at ``p`` (``w = tool_bandwidth`` [rad/s]); the clamps are ``tool_rate = (tip speed
+[m/s], angular speed [rad/s])`` on the rate and on each update's step. The corrected flange
+target is then solved with the estimate instead of the planner's transform,
+
+    X_BE' = X_WB^-1 X_WT' X_ET^^-1,
+
+so the *planned* tool pose ``X_WT'`` (the aim-point swing above on top, if the PI gains are not
+zero) is what the real tool reaches when the arm reaches the reference. ``X_ET,m`` does not depend
+on where the arm is (both poses are measured), so the arm's tracking lag does not enter this
+path for a rigid grasp: it is a feedforward of the measured grasp, not a loop around the arm. A
+*compliant* grasp closes a loop through the hand (the arm's motion shakes the instrument between
+the fingers, which the tracker sees), so ``w`` must stay well below the grasp's resonance and the
+arm's tracking bandwidth. What remains is the arm's tracking error and the estimate's lag behind a
+creep that changes its rate; the PI law (best integral only, ``kp = 0``, on a compliant grasp)
+removes the slow part of it.
+
 Switched off (``enabled=False``) the loop returns the planned reference unchanged and only logs
 the measured error.
 """
@@ -66,6 +98,7 @@ import numpy.typing as npt
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose, make_pose
+from trocar.geometry.so3 import axis_angle, rotation_vector
 from trocar.kinematics import fk, ik_configuration
 from trocar.rcm.frames import swing, unit
 from trocar.rcm.fulcrum import estimate_fulcrum
@@ -144,9 +177,14 @@ class RcmLoop:
         window: Number of recent axes the fulcrum is estimated from (>= 2).
         min_spread: Angular spread of those axes the estimate needs [rad].
         lever: Smallest distance ``L`` of the rotation centre past the fulcrum [m] (> 0).
+        tool_bandwidth: Bandwidth of the measured tool-in-hand estimate [rad/s] (>= 0; 0: the
+            planner's ``X_ET`` is used throughout). See the module docstring.
+        tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
+        tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
+            (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
 
     Raises:
-        TrocarError: Invalid decimation, period, window, spread or lever.
+        TrocarError: Invalid decimation, period, window, spread, lever or tool options.
     """
 
     def __init__(
@@ -163,13 +201,22 @@ class RcmLoop:
         window: int = 50,
         min_spread: float = np.deg2rad(2.0),
         lever: float = 0.02,
+        tool_bandwidth: float = 0.0,
+        tool_rate: tuple[float, float] = (0.01, 0.05),
+        tool_lead: float = 0.0,
     ) -> None:
         """Validate the options and start with zero correction."""
         if decimation < 1 or window < 2:
             raise TrocarError(f"need decimation >= 1 and window >= 2, got {decimation}, {window}")
+        if not (np.isfinite(tool_lead) and tool_lead >= 0.0):
+            raise TrocarError(f"tool_lead must be a finite value >= 0 [s], got {tool_lead}")
         for name, value in (("control_period", control_period), ("lever", lever)):
             if not (np.isfinite(value) and value > 0.0):
                 raise TrocarError(f"{name} must be a finite value > 0, got {value}")
+        if not (np.isfinite(tool_bandwidth) and tool_bandwidth >= 0.0):
+            raise TrocarError(f"tool_bandwidth must be a finite value >= 0, got {tool_bandwidth}")
+        if len(tool_rate) != 2 or not all(np.isfinite(r) and r > 0.0 for r in tool_rate):
+            raise TrocarError(f"tool_rate must be two finite values > 0, got {tool_rate}")
         if not (np.isfinite(min_spread) and min_spread > 0.0):
             raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {min_spread}")
         if fulcrum_source not in ("known", "estimated"):
@@ -186,6 +233,12 @@ class RcmLoop:
         self.period = decimation * control_period
         self.min_spread = float(min_spread)
         self.lever = float(lever)
+        self.tool_bandwidth = float(tool_bandwidth)
+        self.tool_rate = (float(tool_rate[0]), float(tool_rate[1]))
+        self.tool_lead = float(tool_lead)
+        self.control_period = float(control_period)
+        pole = float(np.exp(-self.tool_bandwidth * self.period))
+        self._ab = (1.0 - pole**2, (1.0 - pole) ** 2)
         self._X_BW = invert_pose(self.X_WB)
         self._X_TE = invert_pose(self.X_ET)
         self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=window)
@@ -199,6 +252,13 @@ class RcmLoop:
         self._error = np.zeros(3)
         self._fulcrum = self.prior.copy()
         self._axes.clear()
+        self._X_ET_hat = self.X_ET.copy()
+        self._tool_v = np.zeros(6)
+
+    @property
+    def tool_in_hand(self) -> FloatArray:
+        """The tool-in-hand transform the correction uses (4, 4): the estimate, else ``X_ET``."""
+        return self._X_ET_hat.copy()
 
     @property
     def fulcrum(self) -> FloatArray:
@@ -213,6 +273,8 @@ class RcmLoop:
         gc: npt.ArrayLike,
         axis_point: npt.ArrayLike,
         axis_direction: npt.ArrayLike,
+        tool_pose: npt.ArrayLike | None = None,
+        q_measured: npt.ArrayLike | None = None,
     ) -> RcmStep:
         """Advance one control tick: maybe update the PI law, then correct the reference.
 
@@ -222,6 +284,9 @@ class RcmLoop:
             gc: Global configuration signs of the plan (3,).
             axis_point: Measured point on the shaft axis (3,) [m] in W.
             axis_direction: Measured shaft direction toward the tip (3,) in W.
+            tool_pose: Measured tool (tip frame) pose ``X_WT`` (4, 4) [m]; with ``q_measured``
+                it updates the tool-in-hand estimate when ``tool_bandwidth > 0``.
+            q_measured: Measured joint positions of this tick (7,) [rad].
 
         Returns:
             The reference to track and the logged error.
@@ -234,6 +299,13 @@ class RcmLoop:
                 as_float_array(axis_point, "axis_point", trailing=(3,)).reshape(3),
                 unit(axis_direction, "axis_direction").reshape(3),
             )
+            if self.enabled and self.tool_bandwidth > 0.0 and tool_pose is not None:
+                if q_measured is None:
+                    raise TrocarError("tool_pose needs q_measured (the flange it is measured from)")
+                self._update_tool(
+                    as_float_array(tool_pose, "tool_pose", trailing=(4, 4)).reshape(4, 4),
+                    as_float_array(q_measured, "q_measured", trailing=(7,)).reshape(7),
+                )
         success = True
         if self.enabled:
             corrected = self._correct(q, psi, gc)
@@ -264,6 +336,29 @@ class RcmLoop:
             )
             self._u = _clamp(g.kp * self._error + self._integral, g.max_correction)
 
+    def _update_tool(self, X_WT: FloatArray, q: FloatArray) -> None:
+        X_ET = invert_pose(self.X_WB @ fk(q)) @ X_WT
+        hat, v, T = self._X_ET_hat, self._tool_v, self.period
+        a, b = self._ab
+        limits = self.tool_rate
+        R_pred = _exp(hat[:3, :3], v[3:] * T)
+        residual = np.concatenate(
+            [X_ET[:3, 3] - (hat[:3, 3] + v[:3] * T), rotation_vector(R_pred.T @ X_ET[:3, :3])]
+        )
+        step = v * T + a * residual
+        for part, limit in zip((slice(0, 3), slice(3, 6)), limits, strict=True):
+            step[part] = _clamp(step[part], limit * T)
+            v[part] = _clamp(v[part] + b * residual[part] / T, limit)
+        self._X_ET_hat = make_pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
+
+    def _tool_ahead(self) -> FloatArray:
+        """``X_ET^^-1`` extrapolated with its rate to this tick plus :attr:`tool_lead`."""
+        if not np.any(self._tool_v):
+            return invert_pose(self._X_ET_hat)
+        dt = ((self._tick - 1) % self.decimation) * self.control_period + self.tool_lead
+        hat, v = self._X_ET_hat, self._tool_v
+        return invert_pose(make_pose(_exp(hat[:3, :3], v[3:] * dt), hat[:3, 3] + v[:3] * dt))
+
     def _correct(self, q: FloatArray, psi: float, gc: npt.ArrayLike) -> FloatArray:
         X_WT = self.X_WB @ fk(q) @ self.X_ET
         R, tip = X_WT[:3, :3], X_WT[:3, 3]
@@ -272,7 +367,13 @@ class RcmLoop:
         c = tip + max(self.lever - h, 0.0) * d
         S = swing(d, unit(c - (self._fulcrum + self._u), "shaft direction"))
         X_WT_new = make_pose(S @ R, c + S @ (tip - c))
-        return ik_configuration(self._X_BW @ X_WT_new @ self._X_TE, psi, gc)
+        return ik_configuration(self._X_BW @ X_WT_new @ self._tool_ahead(), psi, gc)
+
+
+def _exp(R: FloatArray, w: FloatArray) -> FloatArray:
+    """``R exp([w]x)``: ``R`` turned by the rotation vector ``w`` [rad] in its own frame."""
+    angle = float(np.linalg.norm(w))
+    return R @ axis_angle(w / angle, angle) if angle > 0.0 else R.copy()
 
 
 def _clamp(v: FloatArray, limit: float) -> FloatArray:

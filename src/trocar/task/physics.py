@@ -15,8 +15,11 @@ Sequence (one :class:`~trocar.sim.world.World` seeded by the scenario, 1 ms cont
    by :func:`~trocar.planning.pivot_task.plan_pivot_task` with that ``X_ET`` from the current arm
    configuration and executed tick by tick with computed torque; the hand servos hold the targets
    the grasp ended with; the abdominal wall (:class:`~trocar.sim.wall.AbdominalWall`) pushes every
-   tick; the adaptive RCM loop (:class:`~trocar.control.rcm_loop.RcmLoop`, 100 Hz, tracker axis)
-   corrects the joint reference during the RCM phases unless switched off.
+   tick; the adaptive RCM loop (:class:`~trocar.control.rcm_loop.RcmLoop`, 100 Hz, tracker pose)
+   corrects the joint reference during the RCM phases unless switched off: it re-measures the
+   tool-in-hand transform from the tracker and the arm's joints every update (an alpha-beta
+   estimate, :data:`RCM_TOOL_BANDWIDTH`), re-solves the IK with it, and an integral on the
+   measured shaft-to-fulcrum error removes the rest.
 5. ``place`` and ``home`` (put the instrument back, return to the start) are not run yet: they
    are listed as skipped with the reason.
 
@@ -68,14 +71,30 @@ PICK_SPEED_FRACTION = 0.2
 PICK_SETTLE_S = 0.3
 #: Settling time above the port before the tool is measured again [s].
 TRANSPORT_SETTLE_S = 0.5
-#: RCM loop gains on the torque-controlled arm. The defaults (kp 0.2, ki 40/s) assume the arm
-#: reaches a corrected reference within one 10 ms update; the computed-torque arm (40 rad/s)
-#: lags several updates, and with them the loop diverged in the first 0.1 s of the insertion
-#: (measured on rp3b). A slower integral keeps it stable against that lag.
-RCM_GAINS = RcmGains(kp=0.1, ki=10.0, max_correction=0.005)
+#: RCM loop gains on the torque-controlled arm: integral only (crossover ~10 rad/s, a quarter of
+#: the arm's ~40 rad/s tracking bandwidth). Measured on rp3b (seed 0): the loop's defaults
+#: (kp 0.2, ki 40/s) diverge in the first 0.1 s of the insertion; any proportional path (kp 0.1)
+#: feeds the 100 Hz updates straight into the ~16 Hz wobble of the instrument in the compliant
+#: grasp while the arm is near its elbow singularity at the start of the insertion (the shaft
+#: oscillated 2 mm, joints 0.02 rad); ki 20/s with kp 0 loses the instrument there, ki 10/s is
+#: stable (a gain margin of about 2) and ki 5/s doubles the pivoting error.
+RCM_GAINS = RcmGains(kp=0.0, ki=10.0, max_correction=0.005)
 #: Lever of the loop's correction [m]: with the default 0.02 m a 1 mm error at the start of the
 #: insertion (tip 0.05 m above the port) turned the tool by 0.05 rad and swung the flange 25 mm.
 RCM_LEVER = 0.1
+#: Bandwidth of the loop's measured tool-in-hand estimate [rad/s] (0: off). The instrument creeps
+#: in the hand all through the task (on rp3b 10 mm and 0.15 rad over the 25 s in the port); the
+#: integral alone chases that ramp into its clamp (the correction saturated at 5 mm in the
+#: pivot), the estimate follows it. Measured pivoting RCM mean / max with ki 10/s: 2.3 / 10 um at
+#: 4 rad/s, 2.0 / 11 um at 6 rad/s (with 0.05 mm in the insertion); the estimate alone (no
+#: integral) 31 / 54 um.
+RCM_TOOL_BANDWIDTH = 4.0
+#: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (the creep: ~0.5 mm/s, 0.01 rad/s).
+RCM_TOOL_RATE = (0.01, 0.05)
+#: Lead of that estimate [s] (see :class:`~trocar.control.rcm_loop.RcmLoop`).
+RCM_TOOL_LEAD = 0.0
+#: The tip frame in the instrument body frame.
+_I_T = translation(instrument.P_IT)
 #: Slip beyond which the instrument counts as lost from the hand [m].
 LOST_SLIP_M = 0.05
 #: Why the phases after the retraction are not run.
@@ -88,13 +107,14 @@ class PhysicsOptions:
 
     Attributes:
         rcm_loop: Whether the adaptive RCM loop corrects the reference (False: it only logs).
-            Off by default: on rp3b with the arm's real lag it has not been made stable yet
-            (with :data:`RCM_GAINS` the correction saturates within 1.5 s of the insertion).
+            On by default. Off, the instrument's creep in the hand is not compensated: on rp3b
+            the shaft drifts ~6 mm off the trocar point during the insertion, meets the rim and
+            the instrument is pushed out of the hand (the run fails in the insertion).
         grasp_pose_error: Added to the ground-truth instrument position the grasp is planned
             from (3,) [m] in W (a stand-in for a perception error; tests use it to miss).
     """
 
-    rcm_loop: bool = False
+    rcm_loop: bool = True
     grasp_pose_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
@@ -217,6 +237,9 @@ def _execute(
         gains=RCM_GAINS,
         enabled=options.rcm_loop,
         lever=RCM_LEVER,
+        tool_bandwidth=RCM_TOOL_BANDWIDTH,
+        tool_rate=RCM_TOOL_RATE,
+        tool_lead=RCM_TOOL_LEAD,
     )
     psi = arm_angle(sampled.q) if n else np.zeros(0)
     constrained = np.isin(sampled.phase, RCM_PHASES) & np.any(gc != 0.0, axis=1)
@@ -253,6 +276,8 @@ def _execute(
                 gc=gc[k],
                 axis_point=X_WI[:3, 3],
                 axis_direction=X_WI[:3, 2],
+                tool_pose=X_WI @ _I_T,
+                q_measured=q,
             )
             ik_failures += int(not step.success)
             q_ref = step.q
