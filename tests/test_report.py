@@ -14,10 +14,13 @@ from matplotlib.image import imread
 
 from trocar import TrocarError
 from trocar.experiments.figures import FIGURES
+from trocar.experiments.physics_figures import PHYSICS_FIGURES
 from trocar.experiments.plotting import format_length
 from trocar.experiments.report import ReportError, write_report
 from trocar.experiments.report_html import sig3
 from trocar.experiments.series import read_timeseries
+from trocar.robots import bh282
+from trocar.robots.iiwa14 import TAU_MAX
 
 PHASES = (
     ("approach", 500),
@@ -61,7 +64,22 @@ def _known_rcm(names: list[str]) -> np.ndarray:
     return e
 
 
-def write_timeseries(run_dir: Path, phases: tuple[tuple[str, int], ...] = PHASES) -> None:
+def physics_columns(n: int) -> dict[str, np.ndarray]:
+    """The physics mode's extra columns: slip, torques, joint error, RCM correction, wall on/off."""
+    t = np.arange(n) * 1e-3
+    columns = {"slip_m": 2e-5 * t, "slip_rad": 1e-4 * t}
+    columns |= {f"tau{i + 1}": 0.3 * TAU_MAX[i] * np.sin(t + i) for i in range(7)}
+    columns |= {"q_error_max": np.full(n, 1e-4), "rcm_correction": np.full(n, 1e-6)}
+    columns["wall_active"] = (t >= 0.5).astype(np.float64)
+    return columns
+
+
+def write_timeseries(
+    run_dir: Path,
+    phases: tuple[tuple[str, int], ...] = PHASES,
+    *,
+    physics: bool = False,
+) -> None:
     names, rel = _tip_offsets(phases)
     n = len(names)
     t = np.arange(n) * 1e-3
@@ -80,6 +98,8 @@ def write_timeseries(run_dir: Path, phases: tuple[tuple[str, int], ...] = PHASES
     e = _known_rcm(names)
     columns |= {"tip_error": np.full(n, 1e-7), "e_rcm": e, "e_y": 0.6 * e, "e_z": -0.8 * e}
     columns |= {"e_s": e, "wall_force": 500 * e, "manipulability": 0.1 + 0.02 * np.cos(t)}
+    if physics:
+        columns |= physics_columns(n)
     text = io.StringIO()
     writer = csv.writer(text)
     header = ["t", "phase", *[k for k in columns if k != "t"]]
@@ -213,7 +233,7 @@ def test_sig3_keeps_three_significant_digits(value: float, text: str) -> None:
 
 def test_every_figure_is_a_valid_png_linked_from_the_report(complete_run: tuple[Path, str]) -> None:
     run_dir, html = complete_run
-    for spec in FIGURES:
+    for spec in (spec for spec in FIGURES if spec.listed is None):
         png = run_dir / "figures" / f"{spec.name}.png"
         assert png.stat().st_size > 20_000
         image = imread(png)
@@ -298,3 +318,151 @@ def test_an_unfinished_run_and_unlogged_columns_are_said_in_the_report(tmp_path:
 )
 def test_lengths_are_written_in_a_readable_unit(value: float, text: str) -> None:
     assert format_length(value) == text
+
+
+# --- physics runs -------------------------------------------------------------------------------
+
+EPSILON = 0.20324575482132984
+FINGER_FORCES = [4.423578, 3.618944, 8.008209]
+
+
+def tactile_cells() -> list[float]:
+    """96 cells: two fingertip-corner cells per finger carry its force, one palm cell 0.5 N."""
+    cells = np.zeros((4, bh282.N_TACTILE_PER_PAD))
+    for k, force in enumerate(FINGER_FORCES):
+        cells[k, [21, 23]] = 0.5 * force  # row 7 (the tip), columns 0 and 2
+    cells[3, 6 * 2 + 3] = 0.5  # palm row 2, column 3
+    return [float(v) for v in cells.ravel()]
+
+
+def physics_summary(**grasp: object) -> dict[str, object]:
+    data = summary()
+    data.update(
+        mode="physics",
+        rcm_loop="on",
+        mujoco_warnings=0,
+        controller_tick_p50_s=2.215e-4,
+        controller_tick_p99_s=5.8e-4,
+        real_time_factor=2.136,
+        real_time_factor_note="simulated over wall time of the task, one process",
+        saturated_ticks=0,
+        torque_max_fraction=0.249,
+        grasp={
+            "success": True,
+            "reason": "",
+            "epsilon": EPSILON,
+            "force_closure": True,
+            "finger_forces_n": FINGER_FORCES,
+            "contacts": 6,
+            "slip_max_m": 0.0153,
+            "slip_max_rad": 0.192,
+            "slip_max_m_in_grasp": 0.00189,
+            "mujoco_warnings": 0,
+            "tactile_n": tactile_cells(),
+        }
+        | grasp,
+    )
+    return data
+
+
+def make_physics_run(tmp_path: Path, **grasp: object) -> Path:
+    run_dir = tmp_path / "physics_run"
+    run_dir.mkdir()
+    write_timeseries(run_dir, physics=True)
+    (run_dir / "summary.json").write_text(json.dumps(physics_summary(**grasp)))
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def physics_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    run_dir = make_physics_run(tmp_path_factory.mktemp("physics"))
+    return run_dir, write_report(run_dir).read_text(encoding="utf-8")
+
+
+def test_a_physics_run_gets_every_figure_as_a_valid_png(physics_run: tuple[Path, str]) -> None:
+    run_dir, html = physics_run
+    assert {spec.name for spec in PHYSICS_FIGURES} == {"wall_contact", "slip", "torques", "tactile"}
+    for spec in FIGURES:
+        png = run_dir / "figures" / f"{spec.name}.png"
+        image = imread(png)
+        assert image.ndim == 3
+        assert min(image.shape[:2]) >= 500
+        assert f'src="figures/{spec.name}.png"' in html
+    assert "not drawn" not in html
+    assert f"<b>Figure {len(FIGURES)}. Tactile cells at the grasp.</b>" in html
+
+
+def test_a_kinematic_run_has_no_physics_figure_or_table(complete_run: tuple[Path, str]) -> None:
+    run_dir, html = complete_run
+    for spec in PHYSICS_FIGURES:
+        assert not (run_dir / "figures" / f"{spec.name}.png").exists()
+        assert spec.title not in html
+    assert "<h2>Grasp</h2>" not in html
+    assert "<h2>Physics simulation</h2>" not in html
+    kinematic = [spec for spec in FIGURES if spec.listed is None]
+    assert f"<b>Figure {len(kinematic)}. " in html
+    assert f"<b>Figure {len(kinematic) + 1}. " not in html
+
+
+def test_the_grasp_table_shows_epsilon_forces_and_slip(physics_run: tuple[Path, str]) -> None:
+    _, html = physics_run
+    grasp = html[html.index("<h2>Grasp</h2>") : html.index("<h2>Physics simulation</h2>")]
+    assert "<td>Ferrari-Canny epsilon (l1, after closing)</td><td>0.203</td>" in grasp
+    assert str(EPSILON) not in html
+    assert "<td>force closure</td><td>yes</td>" in grasp
+    assert "<td>4.42, 3.62, 8.01 N</td>" in grasp
+    assert "<td>slip max (whole run)</td><td>15.3 mm</td>" in grasp
+    assert "<td>192 mrad</td>" in grasp
+    assert '<span class="success">success</span>' in grasp
+
+
+def test_the_physics_keys_are_tabled(physics_run: tuple[Path, str]) -> None:
+    _, html = physics_run
+    assert "<td>RCM tracking loop</td><td>on</td>" in html
+    assert "<td>MuJoCo warnings (whole run)</td><td>0</td>" in html
+    assert "<td>controller tick compute time p50</td><td>222 µs</td>" in html
+    assert "<td>controller tick compute time p99</td><td>580 µs</td>" in html
+    assert "<td>real-time factor (simulated / wall time)</td><td>2.14</td>" in html
+
+
+def test_the_physics_captions_say_what_is_plotted(physics_run: tuple[Path, str]) -> None:
+    _, html = physics_run
+    assert "measured in the simulation" in html
+    assert "slip position" not in html  # legends stay in the PNG
+    assert "maximum 0.06 mm at t = 3.00 s" in html  # slip_m = 2e-5 t, t up to 2.999 s
+    assert "96 in all: the issue&#x27;s 120 is a miscount" in html
+    assert "finger 3 8.01 N, palm 0.50 N" in html
+    assert "320, 320, 176, 176, 110, 40, 40 N m" in html
+
+
+def test_the_tactile_heat_map_decodes_and_shows_the_loaded_cells(
+    physics_run: tuple[Path, str],
+) -> None:
+    run_dir, _ = physics_run
+    image = imread(run_dir / "figures" / "tactile.png")[..., :3]
+    assert image.shape[0] >= 500
+    assert image.shape[1] > 2 * image.shape[0]  # four pads side by side
+    # YlOrRd: the most loaded cells are dark red (high red, low green and blue).
+    dark_red = (image[..., 0] > 0.4) & (image[..., 1] < 0.15) & (image[..., 2] < 0.2)
+    assert np.count_nonzero(dark_red) > 500
+
+
+def test_tactile_cells_of_the_wrong_length_leave_out_the_heat_map(tmp_path: Path) -> None:
+    run_dir = make_physics_run(tmp_path, tactile_n=[0.0] * 120)
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert not (run_dir / "figures" / "tactile.png").exists()
+    assert "Tactile cells at the grasp" not in html
+    assert (run_dir / "figures" / "slip.png").is_file()
+
+
+def test_a_failed_grasp_with_no_rows_still_gets_the_heat_map(tmp_path: Path) -> None:
+    run_dir = make_physics_run(tmp_path, success=False, reason="no force closure: epsilon 0")
+    with gzip.open(run_dir / "timeseries.csv.gz", "rt", newline="") as stream:
+        header = next(csv.reader(stream))
+    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
+        csv.writer(stream).writerow(header)
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert imread(run_dir / "figures" / "tactile.png").ndim == 3
+    assert "<td>reason</td><td>no force closure: epsilon 0</td>" in html
+    assert '<span class="failed">failed</span>' in html
+    assert "Slip of the instrument in the hand: not drawn (no rows logged)" in html

@@ -118,6 +118,44 @@ def bench_rcm(
     Console().print(types)
 
 
+@bench_app.command("sim")
+def bench_sim(
+    runs: Annotated[int, typer.Option(min=1, help="Seeded physics runs of rp3b.")] = 10,
+    processes: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 2,
+    seed: Annotated[int, typer.Option(help="First seed (runs use seed .. seed + runs - 1).")] = 0,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of a table.")
+    ] = False,
+) -> None:
+    """Physics: seeded rp3b runs with the RCM loop on, and the same seeds with it off.
+
+    Each seed offsets the position the grasp is planned from by a few mm, so the runs differ.
+    Reports the grasp success rate, RCM error while pivoting and still (pooled over the runs),
+    slip, wall force, MuJoCo warnings, the real-time factor and the controller's tick time,
+    against the paper's Table I and the issue's goals. About 30-40 s per run and process.
+    """
+    from trocar.bench.sim import run_sim_benchmark
+
+    result = run_sim_benchmark(runs=runs, processes=processes, seed=seed)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    _print_table(f"trocar bench sim ({runs} runs, seeds from {seed})", result)
+    per_run = Table(title="per run")
+    for column in ("seed", "RCM loop", "status", "pivot RCM mean [m]", "pivot RCM max [m]"):
+        per_run.add_column(column)
+    for row in result["per_run"]:
+        pivot = row["pivoting"]
+        per_run.add_row(
+            str(row["seed"]),
+            "on" if row["rcm_loop"] else "off",
+            row["status"],
+            "-" if pivot.get("mean_m") is None else f"{pivot['mean_m']:.2e}",
+            "-" if pivot.get("max_m") is None else f"{pivot['max_m']:.2e}",
+        )
+    Console().print(per_run)
+
+
 def _print_table(title: str, result: dict[str, object]) -> None:
     table = Table(title=title)
     table.add_column("metric")

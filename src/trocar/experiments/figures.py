@@ -15,6 +15,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # type: ignore[import-untyped]
 
+from trocar.experiments.physics_figures import PHYSICS_FIGURES
 from trocar.experiments.plotting import (
     FLOOR_M,
     TOLERANCE_M,
@@ -316,5 +317,6 @@ FIGURES: tuple[FigureSpec, ...] = (
     ),
     FigureSpec("rcm_components", "Signed RCM error components", ("e_y", "e_z"), rcm_components),
     FigureSpec("tip_error", "Tip tracking error", ("tip_error",), tip_error),
+    *PHYSICS_FIGURES,
 )
-"""The report's figures in order."""
+"""The report's figures in order (the physics ones, last, only for a run with physics data)."""

@@ -124,6 +124,10 @@ class FigureOptions:
         q_max: Upper joint position limits [rad] (7,), if known.
         qd_max: The scenario's joint speed limits [rad/s] (7,), if known.
         qd_datasheet: The data-sheet joint speed limits [rad/s] (7,), if known.
+        tau_max: Joint torque limits [N m] (7,), if known.
+        tau_max_source: Where ``tau_max`` comes from, for the caption.
+        tactile_n: The hand's 96 tactile cells [N] at the end of the grasp closing
+            (``trocar.robots.bh282.TACTILE_SENSORS`` order), if logged.
     """
 
     paper_pivoting_mean_m: float = PAPER_PIVOTING_MEAN_M
@@ -132,6 +136,9 @@ class FigureOptions:
     q_max: FloatArray | None = None
     qd_max: FloatArray | None = None
     qd_datasheet: FloatArray | None = None
+    tau_max: FloatArray | None = None
+    tau_max_source: str = "from the iiwa 14 data sheet (trocar.robots.iiwa14.TAU_MAX)"
+    tactile_n: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -154,16 +161,24 @@ class FigureFile:
 
 
 Drawer = Callable[[TimeSeries, FigureOptions], tuple[Figure, str]]
+Listed = Callable[[TimeSeries, FigureOptions], bool]
 
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """How to draw one figure: its name, title, the columns it needs and the drawing function."""
+    """How to draw one figure: its name, title, the columns it needs and the drawing function.
+
+    ``listed`` (None: always) says whether the run has the kind of data the figure is about (the
+    physics figures for a physics run); a figure not listed is left out of the report without a
+    word, while one listed whose ``needs`` are missing is reported as not drawn. A figure that
+    needs no columns is drawn even from a time series without rows.
+    """
 
     name: str
     title: str
     needs: tuple[str, ...]
     draw: Drawer
+    listed: Listed | None = None
 
 
 def write_figures(
@@ -178,13 +193,15 @@ def write_figures(
         options: Reference values and limits.
 
     Returns:
-        One :class:`FigureFile` per spec, in order.
+        One :class:`FigureFile` per listed spec, in order.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     files: list[FigureFile] = []
     for spec in specs:
+        if spec.listed is not None and not spec.listed(ts, options):
+            continue
         missing = [name for name in spec.needs if not ts.has(name)]
-        if len(ts) == 0 or missing:
+        if (len(ts) == 0 and spec.needs) or missing:
             why = f"columns {', '.join(missing)} not logged" if missing else "no rows logged"
             files.append(FigureFile(spec.name, spec.title, "", reason=why))
             continue

@@ -13,6 +13,8 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
+
 from trocar.errors import TrocarError
 from trocar.experiments.figures import FIGURES
 from trocar.experiments.plotting import FigureOptions, write_figures
@@ -26,6 +28,8 @@ from trocar.experiments.report_html import (
     render_html,
 )
 from trocar.experiments.series import TimeSeries, read_timeseries
+from trocar.geometry.arrays import FloatArray
+from trocar.robots import bh282, iiwa14
 from trocar.task.metrics import PAPER_TABLE_I
 
 REPORT = "report.html"
@@ -86,9 +90,14 @@ def read_summary(path: Path) -> tuple[dict[str, object], list[str]]:
 
 
 def figure_options(summary: dict[str, object]) -> FigureOptions:
-    """The paper's reference values and the joint limits of ``summary.json``, where present."""
+    """The paper's reference values, joint limits and grasp tactile cells of ``summary.json``.
+
+    The torque limits are ``limits.joint_torque_max`` where the summary has them, else the iiwa 14
+    data-sheet limits (:data:`trocar.robots.iiwa14.TAU_MAX`, the motors' limits in the model).
+    """
     paper = {**PAPER_TABLE_I, **as_dict(summary.get("paper"))}
     limits = as_dict(summary.get("limits"))
+    tau_max = as_joint_vector(limits.get("joint_torque_max"))
     return FigureOptions(
         paper_pivoting_mean_m=as_number(paper["pivoting_mean_m"])
         or PAPER_TABLE_I["pivoting_mean_m"],
@@ -97,4 +106,20 @@ def figure_options(summary: dict[str, object]) -> FigureOptions:
         q_max=as_joint_vector(limits.get("joint_position_max")),
         qd_max=as_joint_vector(limits.get("joint_speed_max")),
         qd_datasheet=as_joint_vector(limits.get("joint_speed_datasheet")),
+        tau_max=np.array(iiwa14.TAU_MAX) if tau_max is None else tau_max,
+        tau_max_source=(
+            f"from the iiwa 14 data sheet (trocar.robots.iiwa14.TAU_MAX; {SUMMARY} lists none)"
+            if tau_max is None
+            else f"{SUMMARY} limits.joint_torque_max"
+        ),
+        tactile_n=_tactile(as_dict(summary.get("grasp")).get("tactile_n")),
     )
+
+
+def _tactile(value: object) -> FloatArray | None:
+    """``grasp.tactile_n`` as a float array (96,) if it is a list of 96 finite numbers."""
+    numbers = [as_number(v) for v in value] if isinstance(value, list) else []
+    if len(numbers) != len(bh282.TACTILE_SENSORS) or any(v is None for v in numbers):
+        return None
+    cells = np.array(numbers, dtype=np.float64)
+    return cells if bool(np.isfinite(cells).all()) else None

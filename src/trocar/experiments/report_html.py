@@ -234,6 +234,93 @@ _METRIC_UNITS = {
 }
 
 
+def _grasp(summary: dict[str, object]) -> str:
+    """The grasp table of a physics run (``summary.json`` ``grasp``), empty when there is none."""
+    grasp = as_dict(summary.get("grasp"))
+    if not grasp:
+        return ""
+    rows: list[list[str]] = []
+
+    def add(label: str, text: str | None) -> None:
+        if text is not None:
+            rows.append([_e(label), text])
+
+    def yes_no(key: str) -> str | None:
+        value = grasp.get(key)
+        return None if not isinstance(value, bool) else ("yes" if value else "no")
+
+    def number(key: str, scale: float = 1.0, unit: str = "") -> str | None:
+        value = as_number(grasp.get(key))
+        return None if value is None else sig3(value, scale) + unit
+
+    def length(key: str) -> str | None:
+        value = as_number(grasp.get(key))
+        return None if value is None else _e(format_length(value))
+
+    success = grasp.get("success")
+    if isinstance(success, bool):
+        add("success", _status("success" if success else "failed"))
+    if grasp.get("reason"):
+        add("reason", _e(grasp.get("reason")))
+    add("force closure", yes_no("force_closure"))
+    add("Ferrari-Canny epsilon (l1, after closing)", number("epsilon"))
+    forces = grasp.get("finger_forces_n")
+    values = [as_number(v) for v in forces] if isinstance(forces, list) else []
+    if values and all(v is not None for v in values):
+        text = ", ".join(f"{v:.3g}" for v in values if v is not None)
+        add("finger forces after closing (fingers 1, 2, 3)", _e(text) + " N")
+    add("contacts after closing", _e(grasp["contacts"]) if "contacts" in grasp else None)
+    add("slip max (whole run)", length("slip_max_m"))
+    add("slip rotation max (whole run)", number("slip_max_rad", 1e-3, " mrad"))
+    add("slip max during the grasp (lift and hold)", length("slip_max_m_in_grasp"))
+    add("slip range while in the port", length("slip_in_port_range_m"))
+    add("lifted height", length("lifted_height_m"))
+    add("grasp duration", number("duration_s", unit=" s"))
+    warnings = as_number(grasp.get("mujoco_warnings"))
+    add("MuJoCo warnings during the grasp", None if warnings is None else f"{warnings:.0f}")
+    if not rows:
+        return ""
+    return (
+        f"<h2>Grasp</h2><p>The grasp of the instrument by the hand, from {SUMMARY}, measured in "
+        "the simulation from the tactile cells and the contacts of the hand with the instrument "
+        "(slip: the instrument's pose in the palm frame against the one at the end of closing)."
+        "</p>\n" + _table(["quantity", "value"], rows)
+    )
+
+
+_PHYSICS_KEYS = (
+    ("mujoco_warnings", "MuJoCo warnings (whole run)", 1.0, ""),
+    ("controller_tick_p50_s", "controller tick compute time p50", 1e-6, " µs"),
+    ("controller_tick_p99_s", "controller tick compute time p99", 1e-6, " µs"),
+    ("real_time_factor", "real-time factor (simulated / wall time)", 1.0, ""),
+    ("simulated_time_s", "simulated time", 1.0, " s"),
+    ("saturated_ticks", "ticks with a saturated torque", 1.0, ""),
+    ("torque_max_fraction", "largest |torque| / torque limit", 1.0, ""),
+    ("joint_error_max_rad", "joint tracking error max", 1e-3, " mrad"),
+    ("rcm_loop_ik_failures", "RCM loop IK failures", 1.0, ""),
+)
+
+
+def _physics(summary: dict[str, object]) -> str:
+    """The physics keys of ``summary.json`` (simulation health, timing, RCM loop), if present."""
+    rows: list[list[str]] = []
+    loop = summary.get("rcm_loop")
+    if isinstance(loop, str):
+        rows.append(["RCM tracking loop", _e(loop)])
+    for key, label, scale, unit in _PHYSICS_KEYS:
+        value = as_number(summary.get(key))
+        if value is not None:
+            text = f"{value:.0f}" if scale == 1.0 and value == int(value) else sig3(value, scale)
+            rows.append([_e(label), text + unit])
+    note = summary.get("real_time_factor_note")
+    if not rows:
+        return ""
+    extra = f" Real-time factor: {_e(note)}." if isinstance(note, str) else ""
+    return f"<h2>Physics simulation</h2><p>From {SUMMARY}.{extra}</p>\n" + _table(
+        ["quantity", "value"], rows
+    )
+
+
 def _limits(summary: dict[str, object]) -> str:
     limits = as_dict(summary.get("limits"))
     vectors = [as_joint_vector(limits.get(key)) for key in _LIMIT_KEYS]
@@ -282,6 +369,8 @@ def render_html(
         _phases(summary, ts),
         _rcm(summary, ts),
         _metrics(summary),
+        _grasp(summary),
+        _physics(summary),
         _key_values("Planner", summary.get("planner")),
         _limits(summary),
         _figures(figures),

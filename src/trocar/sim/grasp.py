@@ -94,6 +94,7 @@ class GraspResult:
         force_closure: Whether those contacts are force closure.
         contacts: The contacts after closing.
         finger_forces: Tactile force per finger after closing (3,) [N].
+        tactile: The 96 tactile cells after closing [N] (``bh282.TACTILE_SENSORS`` order).
         slip_max_m: Largest slip position after closing [m].
         slip_max_rad: Largest slip rotation after closing [rad].
         lifted_height_m: Rise of the instrument's origin from the end of closing to the end [m].
@@ -113,6 +114,7 @@ class GraspResult:
     force_closure: bool
     contacts: GraspContacts
     finger_forces: FloatArray
+    tactile: FloatArray
     slip_max_m: float
     slip_max_rad: float
     lifted_height_m: float
@@ -292,6 +294,7 @@ def execute_grasp(
     X_HI0 = np.linalg.inv(_pose(d, palm)) @ _pose(d, body)
     z0 = float(d.xpos[body][2])
     closed_forces = forces.copy()
+    closed_cells = world.tactile().copy()
     epsilon, closure = 0.0, False
     if contacts.positions.shape[0] > 0:
         com = d.xipos[body]
@@ -332,6 +335,7 @@ def execute_grasp(
         force_closure=closure,
         contacts=contacts,
         finger_forces=closed_forces,
+        tactile=closed_cells,
         X_palm_instrument=X_HI0,
     )
 

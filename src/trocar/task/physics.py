@@ -112,10 +112,16 @@ class PhysicsOptions:
             the instrument is pushed out of the hand (the run fails in the insertion).
         grasp_pose_error: Added to the ground-truth instrument position the grasp is planned
             from (3,) [m] in W (a stand-in for a perception error; tests use it to miss).
+        grasp_jitter_m: Standard deviation [m] of a seeded horizontal offset (x, y in W, drawn
+            from ``numpy.random.default_rng(scenario.seed)``) added to that position as well, so
+            that runs with different seeds grasp the handle a few mm apart and differ
+            (``trocar bench sim``); 0 (the default): no offset, and the run does not depend on
+            the seed (no tracker noise by default).
     """
 
     rcm_loop: bool = True
     grasp_pose_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    grasp_jitter_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -418,6 +424,10 @@ def run_physics(
     summary["phase_in_progress"] = "pick"
     X_WI = world.tracker_pose(INSTRUMENT)
     X_WI[:3, 3] += np.asarray(o.grasp_pose_error)
+    if o.grasp_jitter_m > 0.0:
+        jitter = np.random.default_rng(scenario.seed).normal(0.0, o.grasp_jitter_m, 2)
+        X_WI[:2, 3] += jitter
+        summary["grasp_jitter_offset_m"] = [float(v) for v in jitter]
     grasp_plan: GraspPlan = plan_top_down_grasp(X_WI)
     t_pick = 0.0
     if grasp_plan.success:
@@ -426,6 +436,7 @@ def run_physics(
         warnings_pick = world.mujoco_warnings
         grasp = execute_grasp(world, grasp_plan, name=INSTRUMENT)
         summary["grasp"] = _grasp_summary(grasp)
+        summary["grasp"]["tactile_n"] = [float(v) for v in grasp.tactile]
         reason = grasp.reason
     else:
         warnings_pick, reason = 0, f"grasp planning: {grasp_plan.reason}"
