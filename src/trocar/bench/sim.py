@@ -21,25 +21,23 @@ medians over runs: each run is one process on one core.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import tempfile
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from trocar import __version__
 from trocar.bench.ik import machine_info
-from trocar.kinematics import warm_up
 from trocar.scenario import load_scenario, resolve_scenario
 from trocar.task.metrics import PAPER_TABLE_I
-from trocar.task.physics import PhysicsOptions, run_physics
-from trocar.task.rundir import write_atomic, write_json
+from trocar.task.physics import PhysicsOptions
+from trocar.task.run import run_scenario
 
 #: The benchmarked scenario (shipped name).
 SCENARIO = "rp3b"
@@ -93,30 +91,12 @@ def _run_one(seed: int, rcm_loop: bool) -> dict[str, Any]:
     options = PhysicsOptions(rcm_loop=rcm_loop, grasp_jitter_m=GRASP_JITTER_M)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"trocar-bench-sim-{seed}-") as tmp:
-        run_dir = Path(tmp)
-        write_atomic(run_dir / "scenario.toml", scenario.to_toml().encode())
-        summary: dict[str, Any] = {
-            "scenario": scenario.name,
-            "mode": "physics",
-            "status": "running",
-            "failure": None,
-            "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "trocar_version": __version__,
-            "seed": seed,
-        }
-        write_json(run_dir / "summary.json", summary)
-        try:
-            summary["kernel_warmup_s"] = warm_up()
-            run_physics(scenario, run_dir, summary, options=options)
-        except Exception as error:  # reported, not raised: one bad seed must not end the bench
-            stage = summary.pop("phase_in_progress", "unknown")
-            reason = f"{type(error).__name__}: {error}"
-            summary.update(status="error", failure={"phase": stage, "reason": reason})
-        # Round-trip through JSON: plain values only (the summary holds numpy arrays).
-        summary = json.loads((run_dir / "summary.json").read_text()) | {
-            "status": summary["status"],
-            "failure": summary["failure"],
-        }
+        run_dir = Path(tmp) / "run"
+        # One bad seed must not end the benchmark: run_scenario writes status "error" and the
+        # reason into summary.json before it raises.
+        with contextlib.suppress(Exception):
+            run_scenario(scenario, mode="physics", out=run_dir, physics_options=options)
+        summary = json.loads((run_dir / "summary.json").read_text())
     rcm = summary.get("rcm", {})
     grasp = summary.get("grasp", {})
     return {

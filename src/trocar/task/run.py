@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from trocar.scenario import Scenario
 from trocar.sim import KinematicReplay, SceneModel
 from trocar.task.metrics import PAPER_TABLE_I, RCM_PHASES, rcm_summary, sample_metrics
 from trocar.task.rundir import create_run_dir, write_atomic, write_json, write_timeseries
+
+if TYPE_CHECKING:
+    from trocar.task.physics import PhysicsOptions
 
 Mode = Literal["kinematic", "physics"]
 #: Control and logging period [s].
@@ -124,6 +127,7 @@ def run_scenario(
     mode: Mode = "kinematic",
     out: Path | None = None,
     root: Path = Path("runs"),
+    physics_options: PhysicsOptions | None = None,
 ) -> RunResult:
     """Run a scenario and write its run directory.
 
@@ -134,6 +138,8 @@ def run_scenario(
             :mod:`trocar.task.physics`).
         out: Run directory (must be new or empty); default ``root/<UTC stamp>-<scenario>``.
         root: Parent directory of default run directories.
+        physics_options: Settings of the physics mode (default
+            :class:`~trocar.task.physics.PhysicsOptions`).
 
     Returns:
         The :class:`RunResult`; ``summary["status"]`` is ``"failed"`` with the phase and the
@@ -163,7 +169,7 @@ def run_scenario(
         if mode == "physics":
             from trocar.task.physics import run_physics
 
-            run_physics(scenario, run_dir, summary)
+            run_physics(scenario, run_dir, summary, options=physics_options)
             return RunResult(run_dir=run_dir, summary=summary)
         wall_start = time.perf_counter()
         world = SceneModel()
