@@ -52,15 +52,22 @@ from trocar.planning.pivot_task import TaskPlan, plan_pivot_task
 from trocar.planning.trajectory import SampledTrajectory, Trajectory, joint_move, still
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import PortSetup
-from trocar.robots import bh282, iiwa14, instrument, scene
+from trocar.robots import bh282, iiwa14, instrument
 from trocar.scenario import Scenario
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.grasp import GraspResult, execute_grasp
 from trocar.sim.kinematic import GroundTruth
 from trocar.sim.wall import AbdominalWall
 from trocar.sim.world import CONTROL_PERIOD, World
-from trocar.task.metrics import RCM_PHASES, sample_metrics
-from trocar.task.run import _planned_tips, _results, _write_timeseries, task_limits
+from trocar.task.metrics import RCM_PHASES
+from trocar.task.run import (
+    _planned_tips,
+    _results,
+    _write_timeseries,
+    measure,
+    task_limits,
+    true_fulcrum,
+)
 from trocar.task.rundir import write_json
 
 #: The instrument the task picks.
@@ -545,10 +552,7 @@ def run_physics(
         qdd=np.concatenate([sampled1.qdd, sampled2.qdd]),
     )
     log = _concat(log1, log2)
-    if scenario.port.name in scene.PORT_NAMES:
-        fulcrum = world.scene.fulcrum(scenario.port.name)
-    else:
-        fulcrum = scenario.port.X_WF[:3, 3].copy()
+    fulcrum = true_fulcrum(world.scene, scenario)
     truth = GroundTruth(tip=log.tip, axis=log.axis, flange=log.flange, R_WT=log.R_WT)
     tip_ref = np.concatenate(
         [
@@ -556,16 +560,7 @@ def run_physics(
             _planned_tips(plan.trajectory, sampled2, setup),
         ]
     )
-    metrics = sample_metrics(
-        q=log.q,
-        tip=log.tip,
-        axis=log.axis,
-        R_WT=log.R_WT,
-        X_WF=scenario.port.X_WF,
-        fulcrum=fulcrum,
-        tip_ref=tip_ref,
-        stiffness=scenario.wall.stiffness,
-    )
+    metrics = measure(scenario, log.q, truth, fulcrum, tip_ref)
     metrics = replace(metrics, wall_force=log.wall_force)  # what the wall model applied
     extra: dict[str, Any] = {"slip_m": log.slip_m, "slip_rad": log.slip_rad}
     for j in range(7):

@@ -28,8 +28,14 @@ from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import PortSetup
 from trocar.robots import iiwa14, scene
 from trocar.scenario import Scenario
-from trocar.sim import KinematicReplay, SceneModel
-from trocar.task.metrics import PAPER_TABLE_I, RCM_PHASES, rcm_summary, sample_metrics
+from trocar.sim import GroundTruth, KinematicReplay, SceneModel
+from trocar.task.metrics import (
+    PAPER_TABLE_I,
+    RCM_PHASES,
+    SampleMetrics,
+    rcm_summary,
+    sample_metrics,
+)
 from trocar.task.rundir import create_run_dir, write_atomic, write_json, write_timeseries
 
 if TYPE_CHECKING:
@@ -73,6 +79,29 @@ def task_limits(scenario: Scenario) -> TaskLimits:
         joint_acceleration=np.full(iiwa14.N_JOINTS, m.joint_acceleration),
         approach_height=m.approach_height,
         dwell=m.dwell,
+    )
+
+
+def true_fulcrum(world: SceneModel, scenario: Scenario) -> FloatArray:
+    """The true trocar point [m]: the scene's ``fulcrum_<port>`` site, or a custom port's pose."""
+    if scenario.port.name in scene.PORT_NAMES:
+        return world.fulcrum(scenario.port.name)
+    return np.asarray(scenario.port.X_WF[:3, 3], dtype=np.float64).copy()
+
+
+def measure(
+    scenario: Scenario, q: FloatArray, truth: GroundTruth, fulcrum: FloatArray, tip_ref: FloatArray
+) -> SampleMetrics:
+    """Per-sample metrics of a run from the simulated instrument and the true trocar point."""
+    return sample_metrics(
+        q=q,
+        tip=truth.tip,
+        axis=truth.axis,
+        R_WT=truth.R_WT,
+        X_WF=scenario.port.X_WF,
+        fulcrum=fulcrum,
+        tip_ref=tip_ref,
+        stiffness=scenario.wall.stiffness,
     )
 
 
@@ -182,21 +211,9 @@ def run_scenario(
         stage = "execution"
         sampled = plan.trajectory.sample(PERIOD_S)
         truth = KinematicReplay(world, setup.X_ET).replay(sampled.q)
-        if scenario.port.name in scene.PORT_NAMES:
-            fulcrum = world.fulcrum(scenario.port.name)
-        else:
-            fulcrum = scenario.port.X_WF[:3, 3].copy()
+        fulcrum = true_fulcrum(world, scenario)
         tip_ref = _planned_tips(plan.trajectory, sampled, setup)
-        metrics = sample_metrics(
-            q=sampled.q,
-            tip=truth.tip,
-            axis=truth.axis,
-            R_WT=truth.R_WT,
-            X_WF=scenario.port.X_WF,
-            fulcrum=fulcrum,
-            tip_ref=tip_ref,
-            stiffness=scenario.wall.stiffness,
-        )
+        metrics = measure(scenario, sampled.q, truth, fulcrum, tip_ref)
         stage = "writing"
         columns = _write_timeseries(run_dir, sampled, truth, fulcrum, tip_ref, metrics)
         summary.update(
