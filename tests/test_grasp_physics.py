@@ -5,10 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from trocar.control.computed_torque import ComputedTorqueController
+from trocar.geometry.se3 import invert_pose
 from trocar.planning.grasp import plan_top_down_grasp
-from trocar.robots import bh282
+from trocar.planning.trajectory import joint_move
+from trocar.robots import bh282, instrument, scene
+from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.grasp import GraspResult, execute_grasp
-from trocar.sim.world import World
+from trocar.sim.world import CONTROL_PERIOD, World
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -49,11 +53,11 @@ def test_grasp_lifts_and_holds_the_instrument_with_force_closure(instrument: str
     assert result.epsilon > 0.1
     assert result.mujoco_warnings == 0
     assert result.lifted_height_m == pytest.approx(0.10, abs=0.01)
-    # Measured 1.9-2.1 mm / 37-42 mrad for the four instruments: the instrument turns in the
-    # fingertip pinch under its own weight (its centre of mass is about 31 mm from the grasp).
-    # The 0.1 mm goal of the physics issue is not met yet.
-    assert result.slip_max_m < 0.003
-    assert result.slip_max_rad < 0.06
+    # Measured 0.16-0.17 mm / 3.6-3.9 mrad for the four instruments: the instrument turns a little
+    # in the fingertip pinch under its own weight as it is lifted (its centre of mass is about
+    # 31 mm from the grasp).
+    assert result.slip_max_m < 0.0003
+    assert result.slip_max_rad < 0.006
     held = result.phase == "hold"
     assert held.sum() == 1000
     assert np.all(result.forces[held] > 0.5)
@@ -72,3 +76,56 @@ def test_closing_on_nothing_fails_with_a_reason() -> None:
     assert result.contacts.positions.shape == (0, 3)
     assert result.epsilon == 0.0
     assert not result.force_closure
+
+
+def _palm_instrument(world: World) -> np.ndarray:
+    d = world.data
+    assert d is not None
+    poses = []
+    for name in (bh282.PALM_BODY, "instrument_1"):
+        X = np.eye(4)
+        body = world.model.body(name).id
+        X[:3, :3], X[:3, 3] = d.xmat[body].reshape(3, 3), d.xpos[body]
+        poses.append(X)
+    return invert_pose(poses[0]) @ poses[1]
+
+
+def _turn_wrist(world: World, controller: ComputedTorqueController, angle: float) -> float:
+    """Turn joint 6 by ``angle`` in 4 s with the grip held; the tangential slip [m] it caused."""
+    assert world.data is not None
+    hand = np.array(world.data.ctrl[[world.model.actuator(n).id for n in bh282.ACTUATOR_NAMES]])
+    q0 = world.q
+    q1 = q0.copy()
+    q1[5] += angle
+    move = joint_move("turn", q0, q1, joint_speed=np.full(7, 0.5), joint_acceleration=np.full(7, 1))
+    X0 = _palm_instrument(world)
+    for t in np.arange(0.0, move.duration, CONTROL_PERIOD):
+        q, qd, qdd = (a[0] for a in move.sample(np.array([t])))
+        assert isinstance(controller.dynamics, ArmDynamicsModel)
+        controller.dynamics.set_hand_qpos(world.hand_qpos)
+        world.step(controller.update(world.q, world.qd, q, qd, qdd).tau, hand)
+    shift = (invert_pose(X0) @ _palm_instrument(world))[:3, 3]
+    return float(np.linalg.norm(shift[1:]))  # the pinch normal is the handle's x
+
+
+def test_the_grip_does_not_creep_when_the_arm_turns_the_instrument() -> None:
+    # MuJoCo's velocity-level friction, with the centripetal term left out of the constraint,
+    # lets a held body creep outward while it is turned (see scene.GRIP_SOLREFFRICTION). The grip
+    # pairs' 2 ms friction reference holds it; MuJoCo's default 20 ms, restored here on the way
+    # back, lets it creep thirty times as far. Measured: 0.087 mm, then 2.8 mm.
+    with World() as world:
+        plan = plan_top_down_grasp(world.tracker_pose())
+        result = execute_grasp(world, plan)
+        assert result.success, result.reason
+        dynamics = ArmDynamicsModel()
+        X_EI = np.linalg.inv(bh282.X_EH) @ result.X_palm_instrument
+        dynamics.set_payload(instrument.MASS, p_EC=X_EI[:3, :3] @ instrument.P_I_COM + X_EI[:3, 3])
+        controller = ComputedTorqueController(dynamics)
+        m = world.model
+        assert m.npair == len(scene.INSTRUMENT_NAMES) * 2 * 11
+        assert np.allclose(m.pair_solreffriction, scene.GRIP_SOLREFFRICTION)
+        held = _turn_wrist(world, controller, 1.2)
+        m.pair_solreffriction[:] = (0.02, 1.0)
+        crept = _turn_wrist(world, controller, -1.2)
+    assert held < 0.2e-3
+    assert crept > 5.0 * held

@@ -378,6 +378,50 @@ def _children(root: ET.Element, section: str) -> list[ET.Element]:
 #: parent filter for link 1; the link 5 capsule reaches past the wrist centre into link 7).
 ARM_EXCLUDES = (("iiwa_base", "iiwa_link_1"), ("iiwa_link_5", "iiwa_link_7"))
 
+#: Contact parameters of every hand-instrument geom pair (explicit ``<pair>`` elements): condim 4
+#: and the friction MuJoCo would take by default (the larger of the hand's 1.0 and the
+#: instrument's 0.8, torsional 0.005 m, rolling 1e-4), the default normal ``solref``/``solimp``,
+#: and :data:`GRIP_SOLREFFRICTION`.
+GRIP_FRICTION = (1.0, 1.0, 0.005, 0.0001, 0.0001)
+#: Reference of the friction rows of the hand-instrument contacts (time constant [s], damping
+#: ratio). MuJoCo's friction is a velocity-level constraint: its reference acceleration is
+#: ``-b v`` with ``b = 2 / (d_max t_c)``, and the constraint acceleration it enforces leaves out
+#: the centripetal term ``J_dot qdot``. When the arm turns a held instrument at ``omega`` about an
+#: axis ``r`` away, that term (``~omega^2 r``) is balanced by a steady slip ``v = omega^2 r / b``:
+#: the instrument creeps outward through a grip far inside its friction cone (measured on rp3b:
+#: 13 mm over the transport with the default ``t_c`` = 0.02 s, independent of the grip force,
+#: the friction coefficient, ``impratio``, the solver and the time step). 2 ms is the smallest
+#: time constant MuJoCo allows at the 1 ms step (2 steps) and gives ``b`` 10 times larger; the
+#: normal rows keep the default 0.02 s.
+GRIP_SOLREFFRICTION = (0.002, 1.0)
+#: Impedance of the hand-instrument contacts (MuJoCo ``solimp``: d0, d_width, width [m], midpoint,
+#: power).
+GRIP_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+
+
+def _grip_pairs(hand: ET.Element, tool: ET.Element) -> list[ET.Element]:
+    """``<pair>`` elements between every hand geom and every geom of every instrument."""
+    hand_geoms = [g.get("name", "") for g in hand.iterfind("worldbody//geom")]
+    tool_geoms = [g.get("name", "") for g in tool.iterfind("worldbody//geom")]
+    if not all(hand_geoms + tool_geoms):
+        raise ValueError("every geom of bh282.xml and instrument.xml needs a name")
+    pairs = []
+    for name in INSTRUMENT_NAMES:
+        for tool_geom in tool_geoms:
+            for hand_geom in hand_geoms:
+                pairs.append(
+                    ET.Element(
+                        "pair",
+                        geom1=hand_geom,
+                        geom2=name + tool_geom[len("instrument") :],
+                        condim="4",
+                        friction=_n(*GRIP_FRICTION),
+                        solreffriction=_n(*GRIP_SOLREFFRICTION),
+                        solimp=_n(*GRIP_SOLIMP),
+                    )
+                )
+    return pairs
+
 
 def _missing_arm_excludes(contact: list[ET.Element]) -> list[ET.Element]:
     """Exclude elements for the pairs of :data:`ARM_EXCLUDES` that the arm model lacks."""
@@ -467,7 +511,7 @@ def mjcf() -> str:
     for section in ("contact", "equality", "tendon", "actuator", "sensor"):
         children = [child for model in models for child in _children(model, section)]
         if section == "contact":
-            children += _missing_arm_excludes(children)
+            children += _missing_arm_excludes(children) + _grip_pairs(hand, tool)
         if children:
             _el(root, section).extend(children)
     ET.indent(root, space="  ")
