@@ -1,15 +1,12 @@
 """`trocar run --mode physics` on rp3b: one shared run, checked against its own files.
 
-What the run shows today (measured, seed 0, RCM loop on, the default): the grasp holds with force
-closure, the arm carries the instrument above port F2 (slip ~15 mm, the fingers' servo compliance
-as the instrument turns from horizontal to nearly vertical), the tool is measured again and the
-shaft starts the insertion within 1 mm of the port axis. In the port the instrument keeps
-creeping in the hand (about 10 mm and 0.15 rad over the 25 s); the RCM loop re-measures the
-tool-in-hand transform from the tracker every 10 ms and an integral removes the rest, so every
-phase up to the retraction completes with the instrument held by contacts only: pivoting RCM
-error mean 2.3 um, max 10.3 um (the issue's goal, 1 um / 5 um, is not met yet). With the loop
-off the creep is not compensated: the shaft drifts ~6 mm off the trocar point in the insertion,
-meets the rim and the instrument is pushed out of the hand (not run here: another 25 s).
+What the run shows (measured, seed 0, RCM loop on, the default): the grasp holds with force
+closure, the arm carries the instrument above port F2 (the instrument shifts 0.6 mm in the hand as
+it turns from horizontal to nearly vertical), the tool is measured again and the shaft starts the
+insertion 8 um from the port axis. The RCM loop re-measures the tool-in-hand transform from the
+tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.20 um, max
+0.92 um; still 0.23 um. The instrument is then put back 0.95 mm from where it was picked and the
+arm returns home, with the hand clear of it.
 """
 
 from __future__ import annotations
@@ -63,7 +60,6 @@ def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-
     names = [row["name"] for row in summary["phases"]]
     assert names[:3] == ["home", "pick", "transport"]
     assert names[-2:] == ["place", "home"]
-    assert all(row["status"] == "skipped" for row in summary["phases"][-2:])
     for key in ("controller_tick_p50_s", "controller_tick_p99_s", "real_time_factor"):
         assert summary[key] > 0.0
     assert summary["rcm_loop"] == "on"
@@ -79,7 +75,9 @@ def test_the_summary_matches_the_time_series(run) -> None:  # type: ignore[no-un
         assert stats["max_m"] == pytest.approx(e.max(), rel=1e-9)
     constrained = np.isin(ts["phase"], physics.RCM_PHASES)
     assert summary["wall_force_max_n"] == pytest.approx(ts["wall_force"][constrained].max())
-    assert summary["grasp"]["slip_max_m"] >= ts["slip_m"].max() - 1e-12
+    assert summary["grasp"]["slip_max_m"] >= np.nanmax(ts["slip_m"]) - 1e-12
+    for name, value in summary["grasp"]["slip_max_m_per_phase"].items():
+        assert value == pytest.approx(np.nanmax(ts["slip_m"][ts["phase"] == name]))
     assert summary["duration_s"] == pytest.approx(ts["t"][-1])
 
 
@@ -103,19 +101,18 @@ def test_the_grasp_succeeds_with_force_closure_and_no_warnings(run) -> None:  # 
 
 def test_the_shaft_starts_the_insertion_on_the_port_axis(run) -> None:  # type: ignore[no-untyped-def]
     _, _, ts = run
-    # After the re-measurement above the port the shaft line passes 0.5 mm from the trocar point
-    # mid-approach and 1.24 mm at its end (measured: the instrument already creeps in the hand);
-    # the 15 mm transport slip itself is absorbed by the new X_ET.
+    # After the re-measurement above the port the shaft line passes 7.6 um from the trocar point
+    # at the end of the approach (measured; 0.9 mm at its start); the transport's shift of the
+    # instrument in the hand is absorbed by the new X_ET.
     e = ts["e_rcm"][ts["phase"] == "approach"]
     assert np.isfinite(e).all()
-    assert e.min() < 1e-3
-    assert e[-1] < 2e-3
+    assert e[-1] < 5e-5
 
 
 def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     assert summary["status"] == "success", summary.get("failure")
-    run_rows = summary["phases"][:-2]  # place and home are not run yet (skipped, checked above)
+    run_rows = summary["phases"]
     assert [row["name"] for row in run_rows] == [
         "home",
         "pick",
@@ -127,25 +124,50 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
         "pivot_reverse",
         "still",
         "retraction",
+        "place",
+        "home",
     ]
     assert all(row["status"] == "success" for row in run_rows)
-    # Held: the slip stays far below the loss threshold (measured 15.3 mm, nearly all of it in
-    # the transport, before the tool is measured again above the port).
-    assert ts["slip_m"].max() < 0.4 * physics.LOST_SLIP_M
+    # Held from the end of closing to the release: slip is logged until then and NaN after.
+    held = np.isfinite(ts["slip_m"])
+    release = int(np.argmin(held))
+    assert held[:release].all()
+    assert not held[release:].any()
+    assert set(ts["phase"][release:]) == {"place", "home"}
+    # Measured: 0.6 mm in the transport, 0.35 mm of range in the port, 1.35 mm on the way back
+    # to the table (the arm turns the instrument back at the scenario's joint speeds).
+    assert np.nanmax(ts["slip_m"]) < 3e-3
+    assert summary["grasp"]["slip_in_port_range_m"] < 1e-3
     assert summary["rcm_loop_ik_failures"] == 0
 
 
 def test_the_pivoting_rcm_error_is_bounded(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     pivoting = summary["rcm"]["pivoting"]
-    # Measured (seed 0, deterministic): mean 2.27 um, max 10.3 um. The bounds leave a factor of
-    # about 2 for a change of platform or of the MuJoCo build; they sit two orders of magnitude
-    # under the 1.3-1.6 mm of the loop-off run and under the 1 mm of REFERENCE's alignment.
-    assert pivoting["mean_m"] < 5e-6
-    assert pivoting["max_m"] < 2e-5
-    # The wall barely needs to push: |f| = lambda e_s stays under 0.05 N in the pivot.
+    # Measured (seed 0, deterministic): mean 0.20 um, max 0.92 um; still 0.23 um. The bounds
+    # leave a factor of about 2.5 for a change of platform or of the MuJoCo build.
+    assert pivoting["mean_m"] < 5e-7
+    assert pivoting["max_m"] < 2.5e-6
+    assert summary["rcm"]["still"]["mean_m"] < 6e-7
+    # The wall barely needs to push: |f| = lambda e_s stays under 1 mN in the pivot (0.46 mN).
     pivot = np.isin(ts["phase"], ["pivot", "pivot_reverse"])
-    assert ts["wall_force"][pivot].max() < 0.05
+    assert ts["wall_force"][pivot].max() < 1e-3
+
+
+def test_the_instrument_is_put_back_where_it_was_picked(run) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = run
+    place = summary["place"]
+    assert place["success"], place["reason"]
+    # Measured 0.95 mm (the slip it gathered in the hand is measured and planned for; what it
+    # gathers on the way down is not), 7e-6 rad; resting at its height on the table.
+    assert place["position_error_m"] < 2e-3
+    assert place["rotation_error_rad"] < 0.01
+    assert abs(place["height_error_m"]) < 2e-4
+    assert place["hand_contacts_at_home"] == 0
+    # The arm is back at the scenario's start.
+    q_end = np.array([ts[f"q{j}"][-1] for j in range(1, 8)])
+    start_q = np.array(load_scenario(resolve_scenario("rp3b")).motion.start_q)
+    assert np.abs(q_end - start_q).max() < 2e-3
 
 
 def test_the_wall_force_column_is_lambda_e_s_where_the_shaft_crosses_the_wall(run) -> None:  # type: ignore[no-untyped-def]

@@ -227,9 +227,13 @@ def _print_run(console: Console, summary: dict[str, Any]) -> None:
         "RCM max [m]",
     ):
         table.add_column(column)
+    from trocar.task.metrics import RCM_PHASES
+
     per_phase = summary.get("rcm", {}).get("per_phase", {})
     for row in summary.get("phases", []):
-        stats = per_phase.get(row["name"], {})
+        # The RCM error of a phase whose tool is not in (or at) the port says nothing.
+        near_port = row["name"] in (*RCM_PHASES, "approach") and row.get("samples")
+        stats = per_phase.get(row["name"], {}) if near_port else {}
         mean, peak = stats.get("mean_m"), stats.get("max_m")
         table.add_row(
             row["name"],

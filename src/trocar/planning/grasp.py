@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.kinematics import elbow_up, ik
 from trocar.robots import bh282, iiwa14, instrument, scene
@@ -126,36 +127,125 @@ def plan_top_down_grasp(X_WI: npt.ArrayLike, *, geometry: GraspGeometry | None =
         The plan; ``success`` False when no candidate has a margin >= ``geometry.min_margin``.
     """
     g = geometry or GraspGeometry()
-    psi = np.linspace(-np.pi, np.pi, g.n_psi, endpoint=False)
-    best: tuple[float, float, float, FloatArray, FloatArray, FloatArray] | None = None
-    X_HE = np.linalg.inv(bh282.X_EH)
-    X_BW = np.linalg.inv(scene.X_WB)
+    best: tuple[_Candidate, FloatArray] | None = None
     for yaw_sign in (1.0, -1.0):
         X_WH = palm_poses(X_WI, g, yaw_sign=yaw_sign)
-        X_BE = X_BW @ X_WH @ X_HE
-        sol = ik(X_BE[:, None, :, :], psi[None, :])  # q: (3, n_psi, 8, 7)
-        ok = sol.within_limits.all(axis=0)  # (n_psi, 8)
-        q = sol.q
-        with np.errstate(invalid="ignore"):
-            margin = np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min(axis=(0, 3))
-            up = np.all(elbow_up(np.nan_to_num(q)), axis=0)
-        score = np.where(ok & up, margin, -np.inf)
-        i, k = np.unravel_index(int(np.argmax(score)), score.shape)
-        if best is None or score[i, k] > best[0]:
-            best = (float(score[i, k]), float(psi[i]), yaw_sign, X_WH, X_BE, q[:, i, k])
+        candidate = _best_configuration(X_WH, g.n_psi)
+        if best is None or candidate.margin > best[0].margin:
+            best = (candidate, X_WH)
     assert best is not None
-    margin_best, psi_best, _, X_WH, X_BE, q_best = best
-    gc_index = int(np.argmax(np.all(np.sign(q_best[1, [1, 3, 5]]) == sol.gc, axis=1)))
-    if not margin_best >= g.min_margin:
-        reason = (
-            "no elbow-up IK solution inside the joint limits for pregrasp, grasp and lift"
-            if not np.isfinite(margin_best)
-            else f"best joint-limit margin {margin_best:.3f} rad < {g.min_margin} rad"
-        )
-        return GraspPlan(
-            False, reason, X_WH, X_BE, np.full((3, 7), np.nan), psi_best, np.zeros(3), margin_best
-        )
-    return GraspPlan(True, "", X_WH, X_BE, q_best, psi_best, sol.gc[gc_index].copy(), margin_best)
+    c, X_WH = best
+    reason = _margin_reason(c.margin, g.min_margin, "pregrasp, grasp and lift")
+    q = np.full((3, 7), np.nan) if reason else c.q
+    gc = np.zeros(3) if reason else c.gc
+    return GraspPlan(not reason, reason, X_WH, c.X_BE, q, c.psi, gc, c.margin)
 
 
-__all__ = ["GraspGeometry", "GraspPlan", "palm_poses", "plan_top_down_grasp"]
+@dataclass(frozen=True, slots=True)
+class PlacePlan:
+    """A planned put-down of the held instrument; ``success`` False with a ``reason`` if no IK.
+
+    Attributes:
+        success: Whether joint configurations were found.
+        reason: Why not ("" on success).
+        X_WI: The instrument's pose at the release (4, 4) [m] (the target raised by
+            ``release_height``).
+        X_WH: Palm poses above the release, at the release and after it (3, 4, 4) [m].
+        q: Joint configurations of those poses (3, 7) [rad] (NaN on failure).
+        margin: Smallest distance of any joint to its limit over the three poses [rad].
+    """
+
+    success: bool
+    reason: str
+    X_WI: FloatArray
+    X_WH: FloatArray
+    q: FloatArray
+    margin: float
+
+
+def plan_place(
+    X_WI_target: npt.ArrayLike,
+    X_HI: npt.ArrayLike,
+    *,
+    release_height: float = 0.002,
+    geometry: GraspGeometry | None = None,
+) -> PlacePlan:
+    """Plan putting the held instrument down at ``X_WI_target`` (e.g. where it was picked).
+
+    The release pose holds the instrument ``release_height`` above the target with the grasp
+    ``X_HI`` it has now (measured, so the slip so far is accounted for); the hand comes down to it
+    from ``geometry.lift_height`` above and, opened, leaves ``geometry.pregrasp_height`` straight
+    up. The three poses share one arm angle and global configuration, chosen as in
+    :func:`plan_top_down_grasp`.
+
+    Args:
+        X_WI_target: Resting pose of the instrument to put it back at (4, 4) [m].
+        X_HI: The instrument's pose in the palm frame now (4, 4) [m].
+        release_height: Height above the target at which the hand opens [m] (>= 0).
+        geometry: Heights and IK options; default :class:`GraspGeometry`.
+
+    Returns:
+        The plan.
+    """
+    g = geometry or GraspGeometry()
+    X_target = as_float_array(X_WI_target, "X_WI_target", trailing=(4, 4)).reshape(4, 4)
+    X_hand = as_float_array(X_HI, "X_HI", trailing=(4, 4)).reshape(4, 4)
+    if not (np.isfinite(release_height) and release_height >= 0.0):
+        raise TrocarError(f"release_height must be a finite value >= 0 [m], got {release_height}")
+    X_release = X_target.copy()
+    X_release[2, 3] += release_height
+    X_WH = np.tile(X_release @ np.linalg.inv(X_hand), (3, 1, 1))
+    X_WH[0, 2, 3] += g.lift_height
+    X_WH[2, 2, 3] += g.pregrasp_height
+    c = _best_configuration(X_WH, g.n_psi)
+    reason = _margin_reason(c.margin, g.min_margin, "above, at and after the release")
+    q = np.full((3, 7), np.nan) if reason else c.q
+    return PlacePlan(not reason, reason, X_release, X_WH, q, c.margin)
+
+
+@dataclass(frozen=True, slots=True)
+class _Candidate:
+    margin: float
+    psi: float
+    q: FloatArray
+    gc: FloatArray
+    X_BE: FloatArray
+
+
+def _best_configuration(X_WH: FloatArray, n_psi: int) -> _Candidate:
+    """The arm angle and configuration with the largest joint-limit margin over palm poses.
+
+    For each arm angle psi and global configuration, the flange poses
+    ``X_BE = X_WB^-1 X_WH X_EH^-1`` are solved in closed form; a candidate counts when all are
+    inside the joint limits and elbow up, scored by ``min_k,i min(q_ki - q_min,i, q_max,i - q_ki)``
+    [rad] (``-inf`` when none counts).
+    """
+    psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
+    X_BE = np.linalg.inv(scene.X_WB) @ X_WH @ np.linalg.inv(bh282.X_EH)
+    sol = ik(X_BE[:, None, :, :], psi[None, :])  # q: (poses, n_psi, 8, 7)
+    ok = sol.within_limits.all(axis=0)  # (n_psi, 8)
+    q = sol.q
+    with np.errstate(invalid="ignore"):
+        margin = np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min(axis=(0, 3))
+        up = np.all(elbow_up(np.nan_to_num(q)), axis=0)
+    score = np.where(ok & up, margin, -np.inf)
+    i, k = np.unravel_index(int(np.argmax(score)), score.shape)
+    return _Candidate(float(score[i, k]), float(psi[i]), q[:, i, k], sol.gc[k].copy(), X_BE)
+
+
+def _margin_reason(margin: float, min_margin: float, poses: str) -> str:
+    if margin >= min_margin:
+        return ""
+    if not np.isfinite(margin):
+        return f"no elbow-up IK solution inside the joint limits for {poses}"
+    return f"best joint-limit margin {margin:.3f} rad < {min_margin} rad"
+
+
+__all__ = [
+    "GraspGeometry",
+    "GraspPlan",
+    "PlacePlan",
+    "palm_poses",
+    "plan_place",
+    "plan_top_down_grasp",
+]

@@ -30,6 +30,8 @@ from trocar.control.fingers import FingerForceControl, finger_forces
 from trocar.control.grasp_quality import grasp_quality
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
+from trocar.geometry.se3 import invert_pose
+from trocar.geometry.so3 import rotation_distance
 from trocar.planning.grasp import GraspPlan
 from trocar.planning.trajectory import joint_move
 from trocar.robots import bh282, iiwa14, instrument
@@ -128,13 +130,6 @@ class GraspResult:
     mujoco_warnings: int
 
 
-def _pose(data: mujoco.MjData, body: int) -> FloatArray:
-    X = np.eye(4)
-    X[:3, :3] = data.xmat[body].reshape(3, 3)
-    X[:3, 3] = data.xpos[body]
-    return X
-
-
 def hand_instrument_contacts(world: World, name: str) -> GraspContacts:
     """Contacts between any hand geom and the instrument ``name`` in the world's current state.
 
@@ -183,10 +178,15 @@ def _data(world: World) -> mujoco.MjData:
     return world.data
 
 
-def _slip(X0: FloatArray, X: FloatArray) -> tuple[float, float]:
-    dp = float(np.linalg.norm(X[:3, 3] - X0[:3, 3]))
-    cos = (np.trace(X0[:3, :3].T @ X[:3, :3]) - 1.0) / 2.0
-    return dp, float(np.arccos(np.clip(cos, -1.0, 1.0)))
+def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
+    """Slip of the grasp ``X_HI`` against ``X_HI0``: (position [m], rotation angle [rad])."""
+    dp = float(np.linalg.norm(X_HI[:3, 3] - X_HI0[:3, 3]))
+    return dp, float(rotation_distance(X_HI0[:3, :3], X_HI[:3, :3]))
+
+
+def palm_instrument(world: World, body: int | str) -> FloatArray:
+    """The grasp transform ``X_HI``: the instrument body's pose in the palm frame (4, 4) [m]."""
+    return invert_pose(world.body_pose(bh282.PALM_BODY)) @ world.body_pose(body)
 
 
 def execute_grasp(
@@ -211,7 +211,7 @@ def execute_grasp(
     o = options or GraspOptions()
     key = world.scene.instrument_name if name is None else name
     m = world.model
-    body, palm = m.body(key).id, m.body(bh282.PALM_BODY).id
+    body = m.body(key).id
     dynamics = ArmDynamicsModel()
     controller = ComputedTorqueController(dynamics)
     fingers = FingerForceControl()
@@ -244,15 +244,14 @@ def execute_grasp(
         q = world.q
         out = controller.update(q, world.qd, q_ref, qd_ref, qdd_ref)
         world.step(out.tau, hand)
-        d = _data(world)
         forces = finger_forces(world.tactile())
-        slip = (0.0, 0.0)
+        slip_now = (0.0, 0.0)
         if X_HI0 is not None:
-            slip = _slip(X_HI0, np.linalg.inv(_pose(d, palm)) @ _pose(d, body))
+            slip_now = slip(X_HI0, palm_instrument(world, body))
         log_t.append(world.time)
         log_phase.append(phase)
         log_f.append(forces)
-        log_slip.append(slip)
+        log_slip.append(slip_now)
         log_err.append(float(np.abs(q_ref - q).max()))
         return forces
 
@@ -291,7 +290,7 @@ def execute_grasp(
             break
     d = _data(world)
     contacts = hand_instrument_contacts(world, key)
-    X_HI0 = np.linalg.inv(_pose(d, palm)) @ _pose(d, body)
+    X_HI0 = palm_instrument(world, body)
     z0 = float(d.xpos[body][2])
     closed_forces = forces.copy()
     closed_cells = world.tactile().copy()
@@ -314,21 +313,21 @@ def execute_grasp(
         for _ in range(round(o.hold_s / CONTROL_PERIOD)):
             forces = tick("hold", plan.q[2], zero, zero, state[0].ctrl)
             state[0] = fingers.step(state[0].state, force=forces, reference=reference(forces))
-    slip = np.array(log_slip)
+    slips = np.array(log_slip)
     lifted = float(_data(world).xpos[body][2]) - z0
-    if not reason and slip[:, 0].max() > o.max_slip_m:
-        reason = f"instrument dropped: slip {1e3 * slip[:, 0].max():.1f} mm after lift"
+    if not reason and slips[:, 0].max() > o.max_slip_m:
+        reason = f"instrument dropped: slip {1e3 * slips[:, 0].max():.1f} mm after lift"
     return GraspResult(
         success=not reason,
         reason=reason,
-        slip_max_m=float(slip[:, 0].max()),
-        slip_max_rad=float(slip[:, 1].max()),
+        slip_max_m=float(slips[:, 0].max()),
+        slip_max_rad=float(slips[:, 1].max()),
         lifted_height_m=lifted,
         t=np.array(log_t),
         phase=np.array(log_phase),
         forces=np.array(log_f),
-        slip_m=slip[:, 0].copy(),
-        slip_rad=slip[:, 1].copy(),
+        slip_m=slips[:, 0].copy(),
+        slip_rad=slips[:, 1].copy(),
         q_error=np.array(log_err),
         mujoco_warnings=world.mujoco_warnings - warnings0,
         epsilon=epsilon,
@@ -346,4 +345,6 @@ __all__ = [
     "GraspResult",
     "execute_grasp",
     "hand_instrument_contacts",
+    "palm_instrument",
+    "slip",
 ]

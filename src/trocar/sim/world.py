@@ -229,6 +229,15 @@ class World:
         """Hand joint positions (8,) in ``bh282.JOINT_NAMES`` order [rad]."""
         return np.array(self._live().qpos[self._hand_q])
 
+    def body_pose(self, body: int | str) -> FloatArray:
+        """Pose ``X_W<body>`` (4, 4) [m] of a body (id or name) in the current kinematics."""
+        d = self._live()
+        index = self.model.body(body).id
+        X = np.eye(4)
+        X[:3, :3] = d.xmat[index].reshape(3, 3)
+        X[:3, 3] = d.xpos[index]
+        return X
+
     def tactile(self) -> FloatArray:
         """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm)."""
         return np.array(self._live().sensordata[self._tactile])
