@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from trocar.cli.app import app
+from trocar.errors import TrocarError
 
 runner = CliRunner()
 
@@ -47,9 +49,25 @@ def test_bench_ik_prints_one_json_object() -> None:
 
 def test_run_writes_the_report_and_says_where(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = runner.invoke(app, ["run", "port_F2", "--out", str(out)])
+    result = runner.invoke(app, ["run", "port_F2", "--mode", "kinematic", "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert (out / "report.html").is_file()
     assert "report:" in result.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "success"
+
+
+def test_run_defaults_to_physics(monkeypatch: pytest.MonkeyPatch) -> None:
+    import trocar.task
+
+    modes: list[str] = []
+
+    def recorded(scenario: object, *, mode: str, out: object) -> None:
+        modes.append(mode)
+        raise TrocarError("stopped before running")
+
+    monkeypatch.setattr(trocar.task, "run_scenario", recorded)
+    result = runner.invoke(app, ["run", "rp3b"])
+    assert result.exit_code == 2
+    assert "stopped before running" in result.output
+    assert modes == ["physics"]

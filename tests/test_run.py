@@ -22,7 +22,7 @@ from trocar.task.rundir import RunDirectoryError
 @pytest.fixture(scope="module")
 def rp3b_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("runs") / "rp3b"
-    result = run_scenario(load_scenario(resolve_scenario("rp3b")), out=out)
+    result = run_scenario(load_scenario(resolve_scenario("rp3b")), mode="kinematic", out=out)
     assert result.status == "success", result.summary.get("failure")
     return out
 
@@ -81,7 +81,7 @@ def test_kinematic_rp3b_keeps_the_true_rcm_error_below_a_nanometre(rp3b_run: Pat
 def test_a_failing_pivot_leaves_a_complete_directory_with_the_reason(tmp_path: Path) -> None:
     scenario = load_scenario(resolve_scenario("rp3b"))
     wide = replace(scenario, path=Circle([0.0, 0.0, -0.1], 0.1))
-    result = run_scenario(wide, out=tmp_path / "wide")
+    result = run_scenario(wide, mode="kinematic", out=tmp_path / "wide")
     summary = json.loads((tmp_path / "wide" / "summary.json").read_text())
     assert result.status == "failed"
     assert summary["status"] == "failed"
@@ -96,7 +96,9 @@ def test_an_existing_run_directory_is_never_overwritten(tmp_path: Path) -> None:
     (tmp_path / "busy").mkdir()
     (tmp_path / "busy" / "keep.txt").write_text("data")
     with pytest.raises(RunDirectoryError, match="already exists and is not empty"):
-        run_scenario(load_scenario(resolve_scenario("rp3b")), out=tmp_path / "busy")
+        run_scenario(
+            load_scenario(resolve_scenario("rp3b")), mode="kinematic", out=tmp_path / "busy"
+        )
     assert (tmp_path / "busy" / "keep.txt").read_text() == "data"
 
 

@@ -177,9 +177,10 @@ def run(
     mode: Annotated[
         str,
         typer.Option(
-            help="Simulation mode: kinematic (trajectories played on the model) or physics."
+            help="Simulation mode: physics (torque control, grasp and wall in MuJoCo) or "
+            "kinematic (the planned trajectories played on the model)."
         ),
-    ] = "kinematic",
+    ] = "physics",
     out: Annotated[
         Path | None, typer.Option(help="Run directory (new or empty). Default runs/<UTC>-<name>.")
     ] = None,
@@ -187,8 +188,9 @@ def run(
 ) -> None:
     """Run one complete surgical task headless and write its run directory.
 
-    Phases: approach, insertion, pivot, still, pivot_reverse, still, retraction. The run
-    directory holds scenario.toml (resolved), summary.json, timeseries.csv.gz (1 kHz) and
+    Phases in physics (the default): home, pick, transport, approach, insertion, pivot, still,
+    pivot_reverse, still, retraction, place, home; in kinematic mode the task from approach to
+    retraction with the instrument fixed in the hand. The run directory holds scenario.toml (resolved), summary.json, timeseries.csv.gz (1 kHz) and
     report.html with its figures. Exit code 0 on success, 1 when a phase fails (the directory
     then says which and why), 2 on bad input.
     """

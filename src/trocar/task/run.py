@@ -153,7 +153,7 @@ def _phase_table(plan: TaskPlan, sampled: SampledTrajectory) -> list[dict[str, A
 def run_scenario(
     scenario: Scenario,
     *,
-    mode: Mode = "kinematic",
+    mode: Mode = "physics",
     out: Path | None = None,
     root: Path = Path("runs"),
     physics_options: PhysicsOptions | None = None,
@@ -162,9 +162,9 @@ def run_scenario(
 
     Args:
         scenario: The validated scenario.
-        mode: ``"kinematic"`` (trajectories played on the model without dynamics) or
-            ``"physics"`` (torque control, grasp and wall on the MuJoCo world; see
-            :mod:`trocar.task.physics`).
+        mode: ``"physics"`` (the default: torque control, grasp and wall on the MuJoCo world;
+            see :mod:`trocar.task.physics`) or ``"kinematic"`` (the planned trajectories played
+            on the model without dynamics, the instrument fixed in the hand).
         out: Run directory (must be new or empty); default ``root/<UTC stamp>-<scenario>``.
         root: Parent directory of default run directories.
         physics_options: Settings of the physics mode (default
