@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,8 @@ from trocar.rcm.motion import MotionError, ToolMotion
 from trocar.rcm.paths import Circle, Line, rp3b_line
 from trocar.rcm.pivot import PivotOptions, PortSetup, solve_motion
 from trocar.robots import iiwa14, scene
+from trocar.scenario import load_scenario, resolve_scenario, shipped_scenarios
+from trocar.task.run import task_limits
 
 
 @pytest.fixture(scope="module")
@@ -160,3 +164,25 @@ def test_task_plan_failure_keeps_the_phases_before_it(setup: PortSetup, limits: 
     assert statuses[:3] == ["success", "success", "failed"]
     assert set(statuses[3:]) == {"skipped"}
     assert {s.phase for s in plan.trajectory.segments} == {"approach", "insertion"}
+
+
+@pytest.mark.parametrize("name", list(shipped_scenarios()))
+def test_every_shipped_task_plan_joins_its_segments_without_a_jump(name: str) -> None:
+    # A path that starts off the port axis gets a lead-in, which must end in the pose the pivot
+    # starts from (with a roll profile, at the pivot's start roll: port_F1 once jumped 3.3 rad).
+    scenario = load_scenario(resolve_scenario(name))
+    setup = PortSetup(
+        X_WF=scenario.port.X_WF, X_WB=np.asarray(scene.X_WB), X_ET=scenario.instrument.X_ET
+    )
+    motion = ToolMotion(scenario.path, roll=scenario.roll, name="pivot")
+    plan = plan_pivot_task(
+        setup,
+        motion,
+        np.asarray(scenario.motion.start_q),
+        task_limits(scenario),
+        scenario.planner.options(),
+    )
+    assert plan.success, plan.reason
+    segments = plan.trajectory.segments
+    for a, b in itertools.pairwise(segments):
+        np.testing.assert_allclose(a.q_end, b.q_start, atol=1e-9, err_msg=f"{a.phase} -> {b.phase}")

@@ -190,9 +190,10 @@ def run(
 
     Phases in physics (the default): home, pick, transport, approach, insertion, pivot, still,
     pivot_reverse, still, retraction, place, home; in kinematic mode the task from approach to
-    retraction with the instrument fixed in the hand. The run directory holds scenario.toml (resolved), summary.json, timeseries.csv.gz (1 kHz) and
-    report.html with its figures. Exit code 0 on success, 1 when a phase fails (the directory
-    then says which and why), 2 on bad input.
+    retraction with the instrument fixed in the hand. The run directory holds scenario.toml
+    (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures. Exit
+    code 0 on success, 1 when a phase fails (the directory then says which and why), 2 on bad
+    input.
     """
     from trocar.errors import TrocarError
     from trocar.experiments.report import write_report

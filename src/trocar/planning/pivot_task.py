@@ -28,7 +28,7 @@ from trocar.geometry.arrays import FloatArray
 from trocar.planning.timing import fit_time_law
 from trocar.planning.trajectory import Segment, Trajectory, joint_move, still
 from trocar.rcm.motion import ToolMotion
-from trocar.rcm.paths import Line
+from trocar.rcm.paths import Line, RollProfile
 from trocar.rcm.pivot import JointPath, PivotOptions, PivotSolution, PortSetup, solve_motion
 
 PHASES = ("approach", "insertion", "pivot", "still", "pivot_reverse", "still", "retraction")
@@ -127,12 +127,17 @@ def _cartesian_segment(
 
 
 def _lead_in(pivot: ToolMotion) -> ToolMotion | None:
-    """Straight line from the port axis at the start depth to the path's start, if needed."""
+    """Straight line from the port axis at the start depth to the path's start, if needed.
+
+    It keeps the pivot's start roll: the roll profile belongs to the pivot, and the lead-in must
+    end in the pose the pivot starts from.
+    """
     p0 = pivot.tip(0.0)
     on_axis = np.array([0.0, 0.0, p0[2]])
     if np.linalg.norm(p0 - on_axis) < _ON_AXIS_M:
         return None
-    return ToolMotion(Line(on_axis, p0), roll=pivot.roll, name="lead_in")
+    roll = RollProfile.constant(float(pivot.roll.roll(0.0)))
+    return ToolMotion(Line(on_axis, p0), roll=roll, name="lead_in")
 
 
 def plan_pivot_task(
