@@ -63,6 +63,9 @@ def test_one_physics_run_reports_every_key() -> None:
     assert result["still_n"] > 1000
     assert 0.0 < result["still_rcm_mean_m"] < 1e-3
     assert 0.0 <= result["max_slip_m"] < 0.05
+    assert 0.0 <= result["max_slip_m_to_retraction"] <= result["max_slip_m"]
+    assert result["place_success_rate"] == 1.0
+    assert 0.0 <= result["max_place_error_m"] < 5e-3
     assert 0.0 <= result["max_wall_force_n"] < 10.0
     assert result["mujoco_warnings"] == 0
     assert result["real_time_factor"] > 0.0

@@ -21,7 +21,7 @@ import pytest
 
 import trocar.task.physics as physics
 from trocar.planning.grasp import GraspPlan
-from trocar.scenario import load_scenario, resolve_scenario
+from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
 from trocar.sim import World
 from trocar.task import run_scenario
 
@@ -209,3 +209,32 @@ def test_a_grasp_that_closes_on_nothing_fails_with_a_complete_run_directory(
     statuses = {row["name"]: row["status"] for row in summary["phases"]}
     assert statuses["pick"] == "failed"
     assert statuses["pivot"] == "skipped"
+
+
+def test_a_task_the_measured_grasp_cannot_reach_fails_in_the_transport(tmp_path: Path) -> None:
+    # A port 2.5 m from the robot: no roll of the tip frame brings the insertion start into reach.
+    far = scenario_from_text(
+        """
+        name = "far"
+        [port]
+        name = "custom"
+        position = [2.5, 0.0, 1.2]
+        [path]
+        kind = "line"
+        p1 = [0.0, 0.0, -0.1]
+        p2 = [0.0, 0.05, -0.1]
+        """
+    )
+    out = tmp_path / "far"
+    result = run_scenario(far, mode="physics", out=out)
+    summary, ts = read(out)
+    assert result.status == "failed"
+    assert summary["failure"]["phase"] == "transport"
+    assert "cannot be planned with the measured grasp" in summary["failure"]["reason"]
+    assert summary["grasp"]["success"]
+    statuses = {row["name"]: row["status"] for row in summary["phases"]}
+    assert statuses["pick"] == "success"
+    assert statuses["transport"] == "failed"
+    assert statuses["place"] == "skipped"
+    assert ts["t"].size == 0
+    assert summary["columns"] == list(ts)

@@ -99,6 +99,9 @@ def _run_one(seed: int, rcm_loop: bool) -> dict[str, Any]:
         summary = json.loads((run_dir / "summary.json").read_text())
     rcm = summary.get("rcm", {})
     grasp = summary.get("grasp", {})
+    place = summary.get("place", {})
+    per_phase = grasp.get("slip_max_m_per_phase", {})
+    carried = [v for name, v in per_phase.items() if name not in ("place", "home")]
     return {
         "seed": seed,
         "rcm_loop": rcm_loop,
@@ -108,7 +111,10 @@ def _run_one(seed: int, rcm_loop: bool) -> dict[str, Any]:
         "grasp_epsilon": grasp.get("epsilon"),
         "grasp_jitter_offset_m": summary.get("grasp_jitter_offset_m"),
         "slip_max_m": grasp.get("slip_max_m"),
+        "slip_max_m_to_retraction": max(carried) if carried else None,
         "slip_in_port_range_m": grasp.get("slip_in_port_range_m"),
+        "place_success": bool(place.get("success", False)),
+        "place_error_m": place.get("position_error_m"),
         "pivoting": rcm.get("pivoting", {"n": 0}),
         "still": rcm.get("still", {"n": 0}),
         "wall_force_max_n": summary.get("wall_force_max_n"),
@@ -224,12 +230,17 @@ def run_sim_benchmark(
         "still_rcm_max_m": still_stats["max_m"],
         "still_n": still_stats["n"],
         "max_slip_m": _largest(on, "slip_max_m"),
+        "max_slip_m_note": "largest slip of any run from the end of closing to the release "
+        "(max_slip_m_to_retraction: up to the end of the retraction)",
+        "max_slip_m_to_retraction": _largest(on, "slip_max_m_to_retraction"),
         "max_slip_in_port_range_m": _largest(on, "slip_in_port_range_m"),
+        "place_success_rate": sum(r["place_success"] for r in on) / runs,
+        "max_place_error_m": _largest(on, "place_error_m"),
         "max_wall_force_n": _largest(on, "wall_force_max_n"),
         "mujoco_warnings": int(sum(warnings)),
         "real_time_factor": _median(on, "real_time_factor"),
-        "real_time_factor_note": "median over runs of simulated / wall time of the transport and "
-        "task execution in one process (the grasp and planning not included)",
+        "real_time_factor_note": "median over runs of simulated / wall time of the ticks from "
+        "the transport to home in one process (the grasp and planning not included)",
         "controller_tick_p50_s": _median(on, "controller_tick_p50_s"),
         "controller_tick_p99_s": _median(on, "controller_tick_p99_s"),
         "controller_tick_p99_s_worst": _largest(on, "controller_tick_p99_s"),

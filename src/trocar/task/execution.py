@@ -24,6 +24,7 @@ from trocar.control.computed_torque import ComputedTorqueController
 from trocar.control.rcm_loop import RcmGains, RcmLoop
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import translation
+from trocar.geometry.so3 import rot_z
 from trocar.kinematics import arm_angle
 from trocar.planning.pivot_task import TaskPlan
 from trocar.planning.trajectory import SampledTrajectory
@@ -52,8 +53,18 @@ RCM_LEVER = 0.1
 RCM_TOOL_BANDWIDTH = 4.0
 #: Largest speed of that estimate, (tip [m/s], rotation [rad/s]).
 RCM_TOOL_RATE = (0.01, 0.05)
-#: The tip frame in the instrument body frame.
-_I_T = translation(instrument.P_IT)
+
+
+def tip_frame(roll: float = 0.0) -> FloatArray:
+    """The tip frame T in the instrument body frame (4, 4): at the tip, turned by ``roll``.
+
+    ``z_T`` is the shaft (the body's z). For a straight instrument the roll of T about the shaft
+    is a convention the planner is free to choose: it decides where around the shaft the hand
+    (and so the arm) sits while the tip follows its path.
+    """
+    X = translation(instrument.P_IT)
+    X[:3, :3] = rot_z(roll)
+    return X
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,6 +128,7 @@ def execute(
     setup: PortSetup,
     gc: FloatArray | None = None,
     rcm_loop: bool = True,
+    tip: FloatArray | None = None,
     hand: FloatArray | None = None,
     holding: npt.NDArray[np.bool_] | None = None,
 ) -> Log:
@@ -133,6 +145,8 @@ def execute(
         gc: Global configuration signs per sample (n, 3); the RCM loop runs in the samples of
             :data:`RCM_PHASES` whose row is non-zero. Default: none (no loop).
         rcm_loop: Whether the loop corrects the reference (False: it only logs).
+        tip: The tip frame in the instrument frame the plan's ``X_ET`` was made with (4, 4)
+            (the loop measures the tool with it); default :func:`tip_frame` ``(0)``.
         hand: Hand servo targets per sample (n, 4) [rad]; default: hold the current targets.
         holding: Whether the hand holds the instrument per sample (n,); slip is NaN where not.
             Default: all.
@@ -149,6 +163,7 @@ def execute(
     hand_cmd = np.tile(hand_targets(world), (n, 1)) if hand is None else hand
     held = np.ones(n, dtype=np.bool_) if holding is None else holding
     configurations = np.zeros((n, 3)) if gc is None else gc
+    I_T = tip_frame() if tip is None else tip
     loop = RcmLoop(
         X_WB=setup.X_WB,
         X_ET=setup.X_ET,
@@ -162,7 +177,7 @@ def execute(
     psi = arm_angle(sampled.q) if n else np.zeros(0)
     constrained = np.isin(sampled.phase, RCM_PHASES) & np.any(configurations != 0.0, axis=1)
     body = world.model.body(name).id
-    tip, axis, flange = world.scene.tip_site, world.scene.axis_site, world.scene.flange_site
+    tip_site, axis, flange = world.scene.tip_site, world.scene.axis_site, world.scene.flange_site
     logs = {key: np.zeros((n, 7)) for key in ("q", "qd", "tau")}
     vec = {key: np.zeros((n, 3)) for key in ("tip", "axis", "flange", "corr")}
     R_WT = np.zeros((n, 3, 3))
@@ -176,7 +191,7 @@ def execute(
         force = wall.apply(d)  # also refreshes the kinematics of the current state
         q, qd = world.q, world.qd
         R = d.site_xmat[axis].reshape(3, 3)
-        vec["tip"][k] = d.site_xpos[tip]
+        vec["tip"][k] = d.site_xpos[tip_site]
         vec["axis"][k] = R[:, 2]
         R_WT[k] = R
         vec["flange"][k] = d.site_xpos[flange]
@@ -199,7 +214,7 @@ def execute(
                 gc=configurations[k],
                 axis_point=X_WI[:3, 3],
                 axis_direction=X_WI[:3, 2],
-                tool_pose=X_WI @ _I_T,
+                tool_pose=X_WI @ I_T,
                 q_measured=q,
             )
             ik_failures += int(not step.success)
@@ -236,4 +251,4 @@ def execute(
     )
 
 
-__all__ = ["Log", "execute", "hand_targets", "sample_configurations"]
+__all__ = ["Log", "execute", "hand_targets", "sample_configurations", "tip_frame"]

@@ -9,9 +9,10 @@ Sequence (one :class:`~trocar.sim.world.World` seeded by the scenario, 1 ms cont
    hold). The executor resets the world at the pregrasp it starts from (a jump of the arm by its
    tracking error, well under 1e-4 rad; the clock restarts). A failed grasp ends the run here.
 3. ``transport``: the tool-in-hand transform is *measured* (``X_ET = (X_WB fk(q))^-1 X_WI
-   T(P_IT)``, ``X_WI`` from the tracker), the controller's payload set to the instrument's mass at
-   its measured centre of mass, the pivot task planned from there and its approach (a joint move
-   to above the port) run with the RCM loop off.
+   T_I(roll)``, ``X_WI`` from the tracker, ``T_I`` the tip frame turned about the shaft by the
+   first of :data:`ROLL_OFFSETS` that plans), the controller's payload set to the instrument's
+   mass at its measured centre of mass, the pivot task planned from there and its approach (a
+   joint move to above the port) run with the RCM loop off.
 4. Above the port the tool is measured again and the task (approach, insertion, pivot, still,
    pivot_reverse, still, retraction) re-planned by
    :func:`~trocar.planning.pivot_task.plan_pivot_task` and executed tick by tick
@@ -45,11 +46,11 @@ import numpy as np
 
 from trocar.control.computed_torque import ComputedTorqueController
 from trocar.geometry.arrays import FloatArray
-from trocar.geometry.se3 import invert_pose, translation
+from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import rotation_distance
 from trocar.kinematics import fk
 from trocar.planning.grasp import PlacePlan, plan_place, plan_top_down_grasp
-from trocar.planning.pivot_task import plan_pivot_task
+from trocar.planning.pivot_task import TaskPlan, plan_pivot_task
 from trocar.planning.trajectory import SampledTrajectory, Segment, Trajectory, joint_move, still
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import PortSetup
@@ -60,7 +61,7 @@ from trocar.sim.grasp import GraspResult, execute_grasp, hand_instrument_contact
 from trocar.sim.kinematic import GroundTruth
 from trocar.sim.wall import AbdominalWall
 from trocar.sim.world import CONTROL_PERIOD, World
-from trocar.task.execution import Log, execute, hand_targets, sample_configurations
+from trocar.task.execution import Log, execute, hand_targets, sample_configurations, tip_frame
 from trocar.task.metrics import RCM_PHASES
 from trocar.task.run import (
     _planned_tips,
@@ -88,6 +89,12 @@ RELEASE_OPEN_S, RELEASE_S = 0.3, 0.6
 HOME_SETTLE_S = 0.3
 #: Largest distance of the put-down instrument from where it was picked still counted a place [m].
 PLACE_TOLERANCE_M = 0.005
+#: Rolls of the tip frame about the shaft (:func:`~trocar.task.execution.tip_frame`) tried in
+#: order when the task is planned with the measured grasp [rad]: the first one the pivot planner
+#: plans in full is used for the whole run. The measured grasp holds the tool 0.18 m beside the
+#: flange axis (the scenario's nominal ``X_ET``: 0.095 m), so with the grasp's own roll (0) the
+#: arm cannot reach the insertion start of ports F3 and F4.
+ROLL_OFFSETS = tuple(float(a) for a in np.deg2rad([0, 90, -90, 180, 45, -45, 135, -135]))
 #: Slip beyond which the instrument counts as lost from the hand [m].
 LOST_SLIP_M = 0.05
 #: Phases after the pick, in order (the rows of a run whose grasp fails).
@@ -151,11 +158,32 @@ def _controller(X_EI: FloatArray | None) -> ComputedTorqueController:
     return ComputedTorqueController(dynamics)
 
 
-def _measure_tool(world: World) -> tuple[FloatArray, FloatArray]:
-    """``(X_ET, X_EI)`` from the tracker and the arm's own kinematics (flange ``X_WB fk(q)``)."""
+def _measure_tool(world: World) -> FloatArray:
+    """``X_EI`` from the tracker and the arm's own kinematics (flange ``X_WB fk(q)``)."""
     X_WE = np.asarray(world.scene.X_WB) @ fk(world.q)
-    X_EI = invert_pose(X_WE) @ world.tracker_pose(INSTRUMENT)
-    return X_EI @ translation(instrument.P_IT), X_EI
+    return invert_pose(X_WE) @ world.tracker_pose(INSTRUMENT)
+
+
+def _plan_task(
+    scenario: Scenario, world: World, X_EI: FloatArray, rolls: tuple[float, ...]
+) -> tuple[TaskPlan, float, PortSetup]:
+    """The task planned from the current arm pose with the first roll of ``rolls`` that plans.
+
+    Returns ``(plan, roll, setup)``; when no roll plans, the first roll's (failed) plan.
+    """
+    motion = ToolMotion(scenario.path, roll=scenario.roll, name="pivot")
+    first: tuple[TaskPlan, float, PortSetup] | None = None
+    for roll in rolls:
+        X_ET = X_EI @ tip_frame(roll)
+        setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.scene.X_WB, X_ET=X_ET)
+        plan = plan_pivot_task(
+            setup, motion, world.q, task_limits(scenario), scenario.planner.options()
+        )
+        if plan.success:
+            return plan, roll, setup
+        first = first or (plan, roll, setup)
+    assert first is not None
+    return first
 
 
 def _move_to(world: World, q_goal: FloatArray) -> None:
@@ -211,10 +239,16 @@ def _pick(
 
 
 def _failed_pick(
-    world: World, run_dir: Path, summary: dict[str, Any], rows: list[dict[str, Any]], **facts: Any
+    world: World,
+    run_dir: Path,
+    summary: dict[str, Any],
+    rows: list[dict[str, Any]],
+    later: tuple[str, ...] = _LATER,
+    **facts: Any,
 ) -> dict[str, Any]:
-    """Finish the run directory of a run whose grasp failed."""
-    rows += [_row(p, "skipped", reason="the grasp failed") for p in _LATER]
+    """Finish the run directory of a run that failed before the transport (no time series)."""
+    reason = facts["failure"]["reason"]
+    rows += [_row(p, "skipped", reason=f"not run: {reason}") for p in later]
     summary.update(facts, phases=rows, columns=_empty_timeseries(run_dir))
     summary.pop("phase_in_progress", None)
     world.close()
@@ -256,7 +290,7 @@ def _place_and_home(
     summary: dict[str, Any],
 ) -> tuple[list[SampledTrajectory], list[Log], list[Trajectory]]:
     """Put the instrument back at ``X_WI_rest`` and go home; fills ``summary["place"]``."""
-    _, X_EI = _measure_tool(world)
+    X_EI = _measure_tool(world)
     place = plan_place(X_WI_rest, invert_pose(bh282.X_EH) @ X_EI)
     summary["place"] = {"success": False, "reason": place.reason, "margin_rad": place.margin}
     if not place.success:
@@ -353,22 +387,35 @@ def run_physics(
             wall_time_s=time.perf_counter() - wall_start,
         )
 
-    # Transport: plan the task with the tool-in-hand transform measured after the grasp and run
-    # its approach (a joint-space move to above the port) with the RCM loop off.
-    X_ET, X_EI = _measure_tool(world)
-    summary["X_ET_after_grasp"] = X_ET
-    summary["X_ET_scenario"] = scenario.instrument.X_ET
-    limits = task_limits(scenario)
-    motion = ToolMotion(scenario.path, roll=scenario.roll, name="pivot")
+    # Transport: plan the task with the tool-in-hand transform measured after the grasp (the
+    # first roll of the tip frame that plans) and run its approach (a joint-space move to above
+    # the port) with the RCM loop off.
+    X_EI = _measure_tool(world)
+    summary["phase_in_progress"] = "transport"
+    plan1, roll, setup1 = _plan_task(scenario, world, X_EI, ROLL_OFFSETS)
+    summary.update(
+        X_ET_after_grasp=setup1.X_ET, X_ET_scenario=scenario.instrument.X_ET, tip_roll_rad=roll
+    )
+    if not plan1.trajectory.segments:
+        reason = f"the task cannot be planned with the measured grasp: {plan1.reason}"
+        rows.append(_row("transport", "failed", reason=reason))
+        return _failed_pick(
+            world,
+            run_dir,
+            summary,
+            rows,
+            later=_LATER[1:],
+            status="failed",
+            failure={"phase": "transport", "reason": reason},
+            mujoco_warnings=warnings_pick,
+            wall_time_s=time.perf_counter() - wall_start,
+        )
     wall = AbdominalWall(
         world.model,
         instrument=INSTRUMENT,
         X_WF=scenario.port.X_WF,
         stiffness=scenario.wall.stiffness,
     )
-    summary["phase_in_progress"] = "transport"
-    setup1 = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.scene.X_WB, X_ET=X_ET)
-    plan1 = plan_pivot_task(setup1, motion, world.q, limits, scenario.planner.options())
     first = plan1.trajectory.segments[0]
     transport = Trajectory(
         [replace(first, phase="transport"), still("transport", first.q_end, TRANSPORT_SETTLE_S)]
@@ -380,12 +427,12 @@ def run_physics(
     )
 
     # Above the port the hand has settled under the new gravity direction: measure the tool
-    # again and plan the task from here (its approach is now a short correction move).
+    # again and plan the task from here with the same roll (its approach is now a short
+    # correction move).
     summary["phase_in_progress"] = "planning"
-    X_ET, X_EI = _measure_tool(world)
-    summary["X_ET_measured"] = X_ET
-    setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.scene.X_WB, X_ET=X_ET)
-    plan = plan_pivot_task(setup, motion, world.q, limits, scenario.planner.options())
+    X_EI = _measure_tool(world)
+    plan, _, setup = _plan_task(scenario, world, X_EI, (roll,))
+    summary["X_ET_measured"] = setup.X_ET
     sampled2 = plan.trajectory.sample(CONTROL_PERIOD)
     summary["phase_in_progress"] = "execution"
     log2 = execute(
@@ -398,6 +445,7 @@ def run_physics(
         X_HI0=X_HI0,
         gc=sample_configurations(plan, sampled2),
         rcm_loop=o.rcm_loop,
+        tip=tip_frame(roll),
     )
     lost = bool(np.any(log2.slip_m > LOST_SLIP_M))
     parts, logs, trajectories = [sampled1, sampled2], [log1, log2], [transport, plan.trajectory]
@@ -441,6 +489,7 @@ def run_physics(
     )
     columns = _write_timeseries(run_dir, sampled, truth, fulcrum, tip_ref, metrics, extra=extra)
     # The task's phase table counts its samples by segment index: only sampled2 keeps its own.
+    limits = task_limits(scenario)
     results = _results(plan, sampled, metrics, limits, scenario, time.perf_counter() - wall_start)
     for row in results["phases"]:
         if row["start_s"] is not None:
