@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from trocar.cli.app import app
 from trocar.errors import TrocarError
+from trocar.task.physics import PhysicsOptions
 
 runner = CliRunner()
 
@@ -60,14 +61,17 @@ def test_run_writes_the_report_and_says_where(tmp_path: Path) -> None:
 def test_run_defaults_to_physics(monkeypatch: pytest.MonkeyPatch) -> None:
     import trocar.task
 
-    modes: list[str] = []
+    modes: list[tuple[str, dict[str, object]]] = []
 
-    def recorded(scenario: object, *, mode: str, out: object) -> None:
-        modes.append(mode)
+    def recorded(scenario: object, *, mode: str, out: object, **options: object) -> None:
+        modes.append((mode, options))
         raise TrocarError("stopped before running")
 
     monkeypatch.setattr(trocar.task, "run_scenario", recorded)
     result = runner.invoke(app, ["run", "rp3b"])
     assert result.exit_code == 2
     assert "stopped before running" in result.output
-    assert modes == ["physics"]
+    runner.invoke(app, ["run", "rp3b", "--no-rcm-loop"])
+    (default, _), (off, off_options) = modes
+    assert default == off == "physics"
+    assert off_options["physics_options"] == PhysicsOptions(rcm_loop=False)

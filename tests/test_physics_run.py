@@ -56,7 +56,10 @@ def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-
     assert summary["columns"] == list(ts)
     kinematic = ["t", "phase", "tip_x", "axis_x", "fulcrum_x", "flange_x", "tip_ref_x", "e_rcm"]
     assert set(kinematic) <= set(ts)
-    assert {"wall_force", "slip_m", "slip_rad", *(f"tau{j}" for j in range(1, 8))} <= set(ts)
+    logged = {"wall_force", "slip_m", "slip_rad", "rim_force", *(f"tau{j}" for j in range(1, 8))}
+    assert logged <= set(ts)
+    in_port = np.isin(ts["phase"], [*physics.RCM_PHASES, "approach"])
+    assert summary["rim_force_max_n"] == pytest.approx(ts["rim_force"][in_port].max(initial=0.0))
     names = [row["name"] for row in summary["phases"]]
     assert names[:3] == ["home", "pick", "transport"]
     assert names[-2:] == ["place", "home"]

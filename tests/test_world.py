@@ -134,3 +134,23 @@ def test_a_closed_world_refuses_use() -> None:
         world.reset(Q0)
     with pytest.raises(TrocarError, match="closed"):
         world.step(np.zeros(7))
+
+
+def test_contact_force_sums_the_normal_forces_between_two_bodies() -> None:
+    with World() as world:
+        m, d = world.model, world.data
+        assert d is not None
+        # Resting instruments: the table carries each one's weight; mj_contactForce agrees.
+        wrench = np.zeros(6)
+        for name in scene.INSTRUMENT_NAMES:
+            body = m.body(name).id
+            expected = 0.0
+            for i in range(d.ncon):
+                pair = {m.geom_bodyid[d.contact[i].geom1], m.geom_bodyid[d.contact[i].geom2]}
+                if pair == {body, m.body("tool_table").id}:
+                    mujoco.mj_contactForce(m, d, i, wrench)
+                    expected += wrench[0]
+            weight = float(m.body_subtreemass[body]) * 9.81
+            assert world.contact_force("tool_table", name) == pytest.approx(expected, rel=1e-12)
+            assert world.contact_force(name, "tool_table") == pytest.approx(weight, rel=1e-3)
+        assert world.contact_force("phantom", "instrument_1") == 0.0

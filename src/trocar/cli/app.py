@@ -185,6 +185,13 @@ def run(
         Path | None, typer.Option(help="Run directory (new or empty). Default runs/<UTC>-<name>.")
     ] = None,
     seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
+    rcm_loop: Annotated[
+        bool,
+        typer.Option(
+            "--rcm-loop/--no-rcm-loop",
+            help="Physics: whether the adaptive RCM loop corrects the arm (off: it only logs).",
+        ),
+    ] = True,
 ) -> None:
     """Run one complete surgical task headless and write its run directory.
 
@@ -199,6 +206,7 @@ def run(
     from trocar.experiments.report import write_report
     from trocar.scenario import load_scenario, resolve_scenario
     from trocar.task import run_scenario
+    from trocar.task.physics import PhysicsOptions
 
     console = Console()
     try:
@@ -207,7 +215,11 @@ def run(
             spec = replace(spec, seed=seed)
         if mode not in ("kinematic", "physics"):
             raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic, physics")
-        result = run_scenario(spec, mode="physics" if mode == "physics" else "kinematic", out=out)
+        if mode == "physics":
+            options = PhysicsOptions(rcm_loop=rcm_loop)
+            result = run_scenario(spec, mode="physics", out=out, physics_options=options)
+        else:
+            result = run_scenario(spec, mode="kinematic", out=out)
     except TrocarError as error:
         console.print(f"[red]error:[/red] {escape(str(error))}")
         raise typer.Exit(2) from error

@@ -20,7 +20,14 @@ from trocar.experiments.series import TimeSeries
 from trocar.geometry.arrays import FloatArray
 from trocar.robots import bh282
 
-PHYSICS_COLUMNS = ("slip_m", "slip_rad", "wall_active", "q_error_max", "rcm_correction")
+PHYSICS_COLUMNS = (
+    "slip_m",
+    "slip_rad",
+    "wall_active",
+    "rim_force",
+    "q_error_max",
+    "rcm_correction",
+)
 """Columns only the physics mode logs (with ``tau1..tau7``)."""
 _PAD_NAMES = ("finger 1", "finger 2", "finger 3", "palm")
 _HEAT_CMAP = "YlOrRd"
@@ -42,9 +49,10 @@ def _max_marker(ax: Axes, t: FloatArray, y: FloatArray, unit: str, fmt: str = ".
 
 
 def wall_contact(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
-    """The abdominal-wall force (linear) and, if logged, whether the wall model acts."""
-    active = ts.has("wall_active")
-    fig, axes = time_figure(ts, 2 if active else 1, height=6.0 if active else 4.2)
+    """The abdominal-wall force and, if logged, whether the wall acts and the port-rim force."""
+    active, rim = ts.has("wall_active"), ts.has("rim_force")
+    panels = 1 + int(active) + int(rim)
+    fig, axes = time_figure(ts, panels, height=4.2 + 1.8 * (panels - 1))
     force = ts["wall_force"]
     finite = force[np.isfinite(force)]
     milli = finite.size > 0 and float(np.abs(finite).max()) < 0.1
@@ -72,9 +80,19 @@ def wall_contact(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
         )
         share = 100.0 * float(np.count_nonzero(on)) / max(on.size, 1)
         caption += (
-            f"; below, wall_active: 1 while the shaft crosses the wall within the model's capture "
-            f"radius and the force acts ({share:.1f} % of the ticks). Contact forces between the "
-            "shaft and the port rim are not a column of the time series"
+            f"; wall_active: 1 while the shaft crosses the wall within the model's capture "
+            f"radius and the force acts ({share:.1f} % of the ticks)"
+        )
+    if rim:
+        ax = axes[-1]
+        ax.plot(ts.t, ts["rim_force"], color="C3", lw=1.0, label="port rim contact force")
+        rim_peak = _max_marker(ax, ts.t, ts["rim_force"], "N")
+        ax.set(ylabel="rim force [N]", title="Contact of the instrument with the phantom")
+        ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
+        headroom(ax, 0.15)
+        caption += (
+            "; last, the summed normal force of the MuJoCo contacts between the instrument and "
+            f"the phantom (the shaft on the port's rim) [N] (maximum {rim_peak})"
         )
     fig.legend(loc="outside lower center", ncols=2, fontsize=8)
     return fig, caption + "."

@@ -298,6 +298,9 @@ _PHYSICS_KEYS = (
     ("torque_max_fraction", "largest |torque| / torque limit", 1.0, ""),
     ("joint_error_max_rad", "joint tracking error max", 1e-3, " mrad"),
     ("rcm_loop_ik_failures", "RCM loop IK failures", 1.0, ""),
+    ("rim_force_max_n", "port rim contact force max (approach to retraction)", 1.0, " N"),
+    ("rim_contact_s", "time the shaft touches the rim (approach to retraction)", 1.0, " s"),
+    ("tip_roll_rad", "roll of the planned tip frame about the shaft", 1.0, " rad"),
 )
 
 
@@ -370,6 +373,7 @@ def render_html(
         _rcm(summary, ts),
         _metrics(summary),
         _grasp(summary),
+        _key_values("Place (the instrument put back where it was picked)", summary.get("place")),
         _physics(summary),
         _key_values("Planner", summary.get("planner")),
         _limits(summary),

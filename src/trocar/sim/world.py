@@ -238,6 +238,30 @@ class World:
         X[:3, 3] = d.xpos[index]
         return X
 
+    def contact_force(self, body1: int | str, body2: int | str) -> float:
+        """Sum of the normal forces [N] of the current contacts between two bodies' geoms.
+
+        Reads the contacts of the last step (MuJoCo's ``efc_force`` for elliptic cones, where
+        each contact's first row is its normal force; ``mj_contactForce`` otherwise).
+        """
+        m, d = self.model, self._live()
+        n = int(d.ncon)
+        if n == 0:
+            return 0.0
+        a, b = int(m.body(body1).id), int(m.body(body2).id)
+        c = d.contact
+        g1, g2 = m.geom_bodyid[c.geom1[:n]], m.geom_bodyid[c.geom2[:n]]
+        index = np.flatnonzero(((g1 == a) & (g2 == b)) | ((g1 == b) & (g2 == a)))
+        address = c.efc_address[:n][index]
+        if m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            return float(d.efc_force[address[address >= 0]].sum())
+        wrench = np.zeros(6)
+        total = 0.0
+        for i in index:
+            mujoco.mj_contactForce(m, d, int(i), wrench)
+            total += float(wrench[0])
+        return total
+
     def tactile(self) -> FloatArray:
         """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm)."""
         return np.array(self._live().sensordata[self._tactile])

@@ -2,7 +2,8 @@
 
 :func:`execute` runs one :class:`~trocar.planning.trajectory.SampledTrajectory` at the 1 ms
 control period: each tick the abdominal wall pushes (and refreshes the kinematics), the state is
-logged, the adaptive RCM loop corrects the joint reference in the samples of
+logged (with the normal force of the instrument's contacts with the phantom, the port rim), the
+adaptive RCM loop corrects the joint reference in the samples of
 :data:`~trocar.task.metrics.RCM_PHASES`, computed torque tracks it and the hand servos hold their
 targets. Row ``k`` of the log is the state *before* the command of tick ``k``, with the wall force
 computed from that state.
@@ -36,6 +37,9 @@ from trocar.sim.wall import AbdominalWall
 from trocar.sim.world import World
 from trocar.task.metrics import RCM_PHASES
 
+#: The body of the abdomen phantom (its wall and the port openings), whose contact with the
+#: instrument is logged as the rim force.
+PHANTOM_BODY = "phantom"
 #: RCM loop gains on the torque-controlled arm: integral only (crossover ~10 rad/s, a quarter of
 #: the arm's ~40 rad/s tracking bandwidth). Measured on rp3b (seed 0): the loop's defaults
 #: (kp 0.2, ki 40/s) diverge in the first 0.1 s of the insertion; any proportional path (kp 0.1)
@@ -80,6 +84,7 @@ class Log:
     flange: FloatArray
     wall_force: FloatArray
     wall_active: npt.NDArray[np.bool_]
+    rim_force: FloatArray
     slip_m: FloatArray
     slip_rad: FloatArray
     q_error: FloatArray
@@ -181,7 +186,7 @@ def execute(
     logs = {key: np.zeros((n, 7)) for key in ("q", "qd", "tau")}
     vec = {key: np.zeros((n, 3)) for key in ("tip", "axis", "flange", "corr")}
     R_WT = np.zeros((n, 3, 3))
-    scalars = {key: np.zeros(n) for key in ("wall", "slip_m", "slip_rad", "qerr", "tick")}
+    scalars = {key: np.zeros(n) for key in ("wall", "rim", "slip_m", "slip_rad", "qerr", "tick")}
     active = np.zeros(n, dtype=np.bool_)
     warnings0 = world.mujoco_warnings
     ik_failures = 0
@@ -196,6 +201,7 @@ def execute(
         R_WT[k] = R
         vec["flange"][k] = d.site_xpos[flange]
         scalars["wall"][k] = force.magnitude
+        scalars["rim"][k] = world.contact_force(body, PHANTOM_BODY)
         active[k] = force.active
         if held[k]:
             scalars["slip_m"][k], scalars["slip_rad"][k] = slip(X_HI0, palm_instrument(world, body))
@@ -239,6 +245,7 @@ def execute(
         flange=vec["flange"],
         wall_force=scalars["wall"],
         wall_active=active,
+        rim_force=scalars["rim"],
         slip_m=scalars["slip_m"],
         slip_rad=scalars["slip_rad"],
         q_error=scalars["qerr"],

@@ -29,7 +29,8 @@ Sequence (one :class:`~trocar.sim.world.World` seeded by the scenario, 1 ms cont
 Logged per tick from the transport on (see :mod:`trocar.task.execution`): the kinematic mode's
 columns, measured (``q``, ``qd`` from the joints, ``tip``/``axis`` from the instrument's sites,
 ``flange`` from the flange site, ``fulcrum`` from the scene's ``fulcrum_<port>`` site, ``tip_ref``
-from the plan), with ``wall_force`` the magnitude the wall model applied, plus
+from the plan), with ``wall_force`` the magnitude the wall model applied, plus ``rim_force`` (the
+normal force of the instrument's contacts with the phantom: the shaft on the port's rim),
 ``slip_m``/``slip_rad`` (instrument pose in the palm frame against the one at the end of closing;
 NaN after the release), ``tau1..tau7`` (applied torques) and ``q_error_max`` (largest joint
 tracking error against the corrected reference).
@@ -486,6 +487,7 @@ def run_physics(
         q_error_max=log.q_error,
         rcm_correction=log.rcm_correction,
         wall_active=log.wall_active.astype(np.float64),
+        rim_force=log.rim_force,
     )
     columns = _write_timeseries(run_dir, sampled, truth, fulcrum, tip_ref, metrics, extra=extra)
     # The task's phase table counts its samples by segment index: only sampled2 keeps its own.
@@ -503,6 +505,11 @@ def run_physics(
         *_place_rows(summary, sampled, plan.success and not lost),
     ]
     summary.update(results)
+    in_port = np.isin(sampled.phase, (*RCM_PHASES, "approach"))
+    summary.update(
+        rim_force_max_n=float(log.rim_force[in_port].max(initial=0.0)),
+        rim_contact_s=float((log.rim_force[in_port] > 0.0).sum() * CONTROL_PERIOD),
+    )
     _check_lost(summary, log, sampled, metrics.e_rcm)
     _slip_summary(summary, grasp, log, sampled)
     tick = log.tick_s
@@ -632,6 +639,7 @@ def _empty_timeseries(run_dir: Path) -> list[str]:
             "q_error_max",
             "rcm_correction",
             "wall_active",
+            "rim_force",
         )
     }
     return _write_timeseries(
