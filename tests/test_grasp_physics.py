@@ -7,6 +7,7 @@ import pytest
 
 from trocar.control.computed_torque import ComputedTorqueController
 from trocar.geometry.se3 import invert_pose
+from trocar.geometry.so3 import rot_z
 from trocar.planning.grasp import plan_top_down_grasp
 from trocar.planning.trajectory import joint_move
 from trocar.robots import bh282, instrument, scene
@@ -67,6 +68,29 @@ def test_grasp_lifts_and_holds_the_instrument_with_force_closure(instrument: str
     centre = result.contacts.positions.mean(axis=0)
     inward = np.einsum("ij,ij->i", result.contacts.frames[:, 0], centre - result.contacts.positions)
     assert np.all(inward > 0.0)
+
+
+@pytest.mark.parametrize(
+    ("instrument", "yaw_deg"), [("instrument_4", 25.0), ("instrument_2", -15.0)]
+)
+def test_grasp_holds_an_instrument_turned_on_the_table(instrument: str, yaw_deg: float) -> None:
+    with World(instrument_name=instrument) as world:
+        X = world.body_pose(instrument)
+        X[:3, :3] = rot_z(np.deg2rad(yaw_deg)) @ X[:3, :3]
+        X[2, 3] += 0.001  # dropped from 1 mm
+        rest = world.place_instrument(instrument, X)
+        # It settled turned, on the table top, and stays there through the reset of the grasp.
+        assert abs(rest[2, 2]) < 5e-3  # the shaft lies (nearly) flat: 1.3 mrad, as untouched
+        yaw = np.arctan2(rest[1, 2], rest[0, 2]) - np.arctan2(X[1, 2], X[0, 2])
+        assert abs(yaw) < 1e-3
+        plan = plan_top_down_grasp(world.tracker_pose())
+        assert plan.success, plan.reason
+        result = execute_grasp(world, plan)
+    assert result.success, result.reason
+    assert result.force_closure
+    assert result.lifted_height_m == pytest.approx(0.10, abs=0.01)
+    assert result.slip_max_m < 0.0005
+    assert result.mujoco_warnings == 0
 
 
 def test_closing_on_nothing_fails_with_a_reason() -> None:

@@ -131,6 +131,37 @@ def test_along_the_moving_pivot_the_shaft_stays_on_the_port_and_the_tip_on_its_p
     np.testing.assert_allclose(tip_error, np.linalg.norm(GRASP_ERROR[:3, 3]), atol=1e-9)
 
 
+def test_holding_the_offset_matches_per_tick_ik_at_the_updates_and_keeps_the_rcm(task) -> None:  # type: ignore[no-untyped-def]
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    spline = CubicHermiteSpline(path.sigma, path.q, path.dq_dsigma, axis=0)
+    sigma = np.linspace(0.0, path.length, round(path.length / 0.02 / 1e-3))  # 20 mm/s at 1 kHz
+    q_plan = spline(sigma)
+    psi = np.interp(sigma, path.sigma, path.psi)
+    held, exact = loop_for(X_WF, X_ET, hold_offset=True), loop_for(X_WF, X_ET)
+    q_actual = q_plan[0]
+    gaps, offsets, e_rcm = [], [], []
+    for k in range(len(sigma)):
+        X = real_tool(q_actual, X_ET)
+        e_rcm.append(float(rcm_error(X_WF[:3, 3], X[:3, 3], X[:3, 2])))
+        measured = {"axis_point": X[:3, 3], "axis_direction": X[:3, 2]}
+        a = held.step(q_plan[k], psi=psi[k], gc=path.gc, **measured)
+        b = exact.step(q_plan[k], psi=psi[k], gc=path.gc, **measured)
+        assert a.success
+        np.testing.assert_array_equal(a.correction, b.correction)  # the same PI law
+        if a.updated:
+            np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+        gaps.append(float(np.abs(a.q - b.q).max()))
+        offsets.append(float(np.abs(a.q - q_plan[k]).max()))
+        q_actual = a.q
+    # Between updates the held offset differs from a fresh solve by the offset times the plan's
+    # progress over the lever (20 um per tick over ~0.1 m): measured 0.9 % of the offset here,
+    # where a 1 mm, 1 deg grasp error makes the offset large.
+    assert 0.0 < max(gaps) < 0.02 * max(offsets)
+    settled = sigma > 0.3 * 0.02  # after 0.3 s, as with a solve every tick
+    assert np.array(e_rcm)[settled].max() < 2e-5
+
+
 def test_near_the_fulcrum_the_tip_moves_within_the_documented_bound(task) -> None:  # type: ignore[no-untyped-def]
     paths, X_WF, X_ET = task
     path = paths["insertion"]

@@ -182,6 +182,14 @@ class RcmLoop:
         tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
         tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
             (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
+        hold_offset: False (default): every tick's planned reference is corrected by its own
+            IK solve. True: the IK is solved at the updates only, for that tick's planned
+            reference, and the joint offset ``q_ref - q_plan`` it gives is added to the planned
+            references until the next update (a 100 Hz outer loop handing a correction to the
+            1 kHz joint controller; 10 times less work). Between updates the held offset differs
+            from a fresh solve by about the offset times the plan's progress over the lever
+            (0.2 mm per 10 ms at 20 mm/s): negligible for the micrometre corrections of a
+            good grasp.
 
     Raises:
         TrocarError: Invalid decimation, period, window, spread, lever or tool options.
@@ -204,6 +212,7 @@ class RcmLoop:
         tool_bandwidth: float = 0.0,
         tool_rate: tuple[float, float] = (0.01, 0.05),
         tool_lead: float = 0.0,
+        hold_offset: bool = False,
     ) -> None:
         """Validate the options and start with zero correction."""
         if decimation < 1 or window < 2:
@@ -236,6 +245,7 @@ class RcmLoop:
         self.tool_bandwidth = float(tool_bandwidth)
         self.tool_rate = (float(tool_rate[0]), float(tool_rate[1]))
         self.tool_lead = float(tool_lead)
+        self.hold_offset = bool(hold_offset)
         self.control_period = float(control_period)
         pole = float(np.exp(-self.tool_bandwidth * self.period))
         self._ab = (1.0 - pole**2, (1.0 - pole) ** 2)
@@ -254,6 +264,7 @@ class RcmLoop:
         self._axes.clear()
         self._X_ET_hat = self.X_ET.copy()
         self._tool_v = np.zeros(6)
+        self._dq = np.zeros(7)
 
     @property
     def tool_in_hand(self) -> FloatArray:
@@ -307,7 +318,14 @@ class RcmLoop:
                     as_float_array(q_measured, "q_measured", trailing=(7,)).reshape(7),
                 )
         success = True
-        if self.enabled:
+        if self.enabled and self.hold_offset:
+            if updated:
+                corrected = self._correct(q, psi, gc)
+                success = bool(np.all(np.isfinite(corrected)))
+                if success:
+                    self._dq = corrected - q
+            q = q + self._dq
+        elif self.enabled:
             corrected = self._correct(q, psi, gc)
             success = bool(np.all(np.isfinite(corrected)))
             q = corrected if success else q

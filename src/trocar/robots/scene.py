@@ -399,6 +399,14 @@ GRIP_SOLREFFRICTION = (0.002, 1.0)
 GRIP_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
+#: Iterations of MuJoCo's noslip post-solve (friction rows without the soft model's regularising
+#: creep). Measured on rp3b with a 2 mm grasp offset (seed 0): without it the grasp let go of
+#: 8 um in 50 ms near the end of pivot_reverse and the RCM error peaked at 13.7 um (mean 0.28 um);
+#: with 5 iterations, 0.63 um (mean 0.10 um), still 0.15 um instead of 0.27 um, for about 55 us
+#: more per step.
+NOSLIP_ITERATIONS = 5
+
+
 def _grip_pairs(hand: ET.Element, tool: ET.Element) -> list[ET.Element]:
     """``<pair>`` elements between every hand geom and every geom of every instrument."""
     hand_geoms = [g.get("name", "") for g in hand.iterfind("worldbody//geom")]
@@ -461,7 +469,15 @@ def mjcf() -> str:
     models = (arm, hand, tool)
     root = ET.Element("mujoco", model="trocar_or")
     _el(root, "compiler", angle="radian", autolimits="true")
-    _el(root, "option", timestep="0.001", integrator="implicitfast", cone="elliptic", impratio="10")
+    _el(
+        root,
+        "option",
+        timestep="0.001",
+        integrator="implicitfast",
+        cone="elliptic",
+        impratio="10",
+        noslip_iterations=str(NOSLIP_ITERATIONS),
+    )
     visual = _el(root, "visual")
     _el(visual, "global", offwidth=str(bh282.IMAGE_SIZE[0]), offheight=str(bh282.IMAGE_SIZE[1]))
     _el(visual, "quality", shadowsize="4096")

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
 from trocar.geometry.arrays import FloatArray, as_float_array
-from trocar.geometry.so3 import axis_angle, matrix_from_quaternion
+from trocar.geometry.so3 import axis_angle, matrix_from_quaternion, quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.scene import SceneModel
 
@@ -128,6 +128,42 @@ class World:
             d.qpos[self._arm_q] = q
             d.qvel[self._arm_v] = 0.0
         d.ctrl[:] = 0.0
+
+    def place_instrument(self, name: str, X_WI: npt.ArrayLike) -> FloatArray:
+        """Move an instrument's resting pose: put it at ``X_WI`` and let it settle there.
+
+        The settled pose replaces the instrument's rest pose, so this and every later
+        :meth:`reset` start with it there (the arm and the other instruments as before). The world
+        is then reset with the arm where it was.
+
+        Args:
+            name: Instrument body name.
+            X_WI: Its pose (4, 4) [m] in W, e.g. the scene's pose turned about world z; it should
+                clear the other bodies (it falls and settles from there for :data:`SETTLE_TIME`).
+
+        Returns:
+            The settled pose (4, 4) [m].
+
+        Raises:
+            UnknownNameError: ``name`` is not an instrument of the scene.
+            ShapeError: ``X_WI`` is not a finite 4x4 pose.
+        """
+        if name not in self._instrument_q:
+            allowed = ", ".join(self._instrument_q)
+            raise UnknownNameError(f"unknown instrument {name!r}; allowed: {allowed}")
+        X = as_float_array(X_WI, "X_WI", trailing=(4, 4)).reshape(4, 4)
+        d = self._live()
+        arm = np.array(d.qpos[self._arm_q])
+        a = self._instrument_q[name]
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = self._rest_qpos
+        d.qpos[self._arm_q] = arm
+        d.qpos[a : a + 3] = X[:3, 3]
+        d.qpos[a + 3 : a + 7] = quaternion_from_matrix(X[:3, :3])
+        self._settle_with_arm_pinned(SETTLE_TIME)
+        self._rest_qpos[a : a + 7] = d.qpos[a : a + 7]
+        self.reset(arm)
+        return self.body_pose(name)
 
     def _live(self) -> mujoco.MjData:
         if self.data is None:

@@ -178,6 +178,7 @@ def execute(
         lever=RCM_LEVER,
         tool_bandwidth=RCM_TOOL_BANDWIDTH,
         tool_rate=RCM_TOOL_RATE,
+        hold_offset=True,
     )
     psi = arm_angle(sampled.q) if n else np.zeros(0)
     constrained = np.isin(sampled.phase, RCM_PHASES) & np.any(configurations != 0.0, axis=1)

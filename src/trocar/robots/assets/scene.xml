@@ -4,7 +4,7 @@
 -->
 <mujoco model="trocar_or">
   <compiler angle="radian" autolimits="true" />
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" />
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="5" />
   <visual>
     <global offwidth="1280" offheight="720" />
     <quality shadowsize="4096" />
