@@ -1,11 +1,11 @@
 """`trocar run --mode physics` on rp3b: one shared run, checked against its own files.
 
 What the run shows (measured, seed 0, RCM loop on, the default): the grasp holds with force
-closure, the arm carries the instrument above port F2 (the instrument shifts 0.6 mm in the hand as
-it turns from horizontal to nearly vertical), the tool is measured again and the shaft starts the
-insertion 8 um from the port axis. The RCM loop re-measures the tool-in-hand transform from the
-tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.20 um, max
-0.92 um; still 0.23 um. The instrument is then put back 0.95 mm from where it was picked and the
+closure, the arm carries the instrument above port F2 (the instrument shifts 0.7 mm in the hand as
+it turns from horizontal to nearly vertical), the tool is measured again and the shaft ends the
+approach 1.1 um from the trocar point. The RCM loop re-measures the tool-in-hand transform from the
+tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.10 um, max
+0.62 um; still 0.15 um. The instrument is then put back 0.97 mm from where it was picked and the
 arm returns home, with the hand clear of it.
 """
 
@@ -104,12 +104,13 @@ def test_the_grasp_succeeds_with_force_closure_and_no_warnings(run) -> None:  # 
 
 def test_the_shaft_starts_the_insertion_on_the_port_axis(run) -> None:  # type: ignore[no-untyped-def]
     _, _, ts = run
-    # After the re-measurement above the port the shaft line passes 7.6 um from the trocar point
-    # at the end of the approach (measured; 0.9 mm at its start); the transport's shift of the
-    # instrument in the hand is absorbed by the new X_ET.
+    # After the re-measurement above the port the shaft line passes 0.4 mm from the trocar point at
+    # the start of the short approach and 1.1 um at its end (measured); the transport's shift of
+    # the instrument in the hand is absorbed by the new X_ET.
     e = ts["e_rcm"][ts["phase"] == "approach"]
     assert np.isfinite(e).all()
-    assert e[-1] < 5e-5
+    assert e[-1] < 2e-5
+    assert ts["e_rcm"][ts["phase"] == "insertion"][:10].max() < 2e-5
 
 
 def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: ignore[no-untyped-def]
@@ -137,7 +138,7 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
     assert held[:release].all()
     assert not held[release:].any()
     assert set(ts["phase"][release:]) == {"place", "home"}
-    # Measured: 0.6 mm in the transport, 0.35 mm of range in the port, 1.35 mm on the way back
+    # Measured: 0.7 mm in the transport, 0.034 mm of range in the port, 1.48 mm on the way back
     # to the table (the arm turns the instrument back at the scenario's joint speeds).
     assert np.nanmax(ts["slip_m"]) < 3e-3
     assert summary["grasp"]["slip_in_port_range_m"] < 1e-3
@@ -147,12 +148,12 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
 def test_the_pivoting_rcm_error_is_bounded(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     pivoting = summary["rcm"]["pivoting"]
-    # Measured (seed 0, deterministic): mean 0.20 um, max 0.92 um; still 0.23 um. The bounds
-    # leave a factor of about 2.5 for a change of platform or of the MuJoCo build.
+    # Measured (seed 0, deterministic): mean 0.10 um, max 0.62 um; still 0.15 um. The bounds
+    # leave a factor of 2.5 to 5 for a change of platform or of the MuJoCo build.
     assert pivoting["mean_m"] < 5e-7
     assert pivoting["max_m"] < 2.5e-6
     assert summary["rcm"]["still"]["mean_m"] < 6e-7
-    # The wall barely needs to push: |f| = lambda e_s stays under 1 mN in the pivot (0.46 mN).
+    # The wall barely needs to push: |f| = lambda e_s stays under 1 mN in the pivot (0.31 mN).
     pivot = np.isin(ts["phase"], ["pivot", "pivot_reverse"])
     assert ts["wall_force"][pivot].max() < 1e-3
 
@@ -161,8 +162,8 @@ def test_the_instrument_is_put_back_where_it_was_picked(run) -> None:  # type: i
     _, summary, ts = run
     place = summary["place"]
     assert place["success"], place["reason"]
-    # Measured 0.95 mm (the slip it gathered in the hand is measured and planned for; what it
-    # gathers on the way down is not), 7e-6 rad; resting at its height on the table.
+    # Measured 0.97 mm (the slip it gathered in the hand is measured and planned for; what it
+    # gathers on the way down is not), 0.36 mrad; resting at its height on the table.
     assert place["position_error_m"] < 2e-3
     assert place["rotation_error_rad"] < 0.01
     assert abs(place["height_error_m"]) < 2e-4
