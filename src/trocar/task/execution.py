@@ -53,8 +53,12 @@ RCM_GAINS = RcmGains(kp=0.0, ki=10.0, max_correction=0.005)
 RCM_LEVER = 0.1
 #: Bandwidth of the loop's measured tool-in-hand estimate [rad/s] (0: off): the estimate follows
 #: what is left of the instrument's motion in the hand (the grip's elastic give as the load turns
-#: with the pivot, and its creep), the integral removes the rest.
-RCM_TOOL_BANDWIDTH = 4.0
+#: with the pivot), the integral removes the rest. A fifth of the arm's ~40 rad/s tracking
+#: bandwidth. Measured (seed 0), pivoting RCM mean / max and still mean [um]: rp3b 0.104 / 0.62 /
+#: 0.15 at 4 rad/s, 0.056 / 0.32 / 0.049 at 8, 0.041 / 0.22 / 0.026 at 12; port_F2 1.68 / 6.9 /
+#: 2.2 at 4, 0.92 / 5.0 / 1.0 at 8, 0.74 / 5.3 / 0.75 at 12. An integral of 20/s instead of 10/s
+#: swung the shaft 3 mm off the port at the start of port_F2's insertion.
+RCM_TOOL_BANDWIDTH = 8.0
 #: Largest speed of that estimate, (tip [m/s], rotation [rad/s]).
 RCM_TOOL_RATE = (0.01, 0.05)
 
