@@ -4,8 +4,8 @@ What the run shows (measured, seed 0, RCM loop on, the default): the grasp holds
 closure, the arm carries the instrument above port F2 (the instrument shifts 0.7 mm in the hand as
 it turns from horizontal to nearly vertical), the tool is measured again and the shaft ends the
 approach 1.1 um from the trocar point. The RCM loop re-measures the tool-in-hand transform from the
-tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.10 um, max
-0.62 um; still 0.15 um. The instrument is then put back 0.97 mm from where it was picked and the
+tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.056 um, max
+0.32 um; still 0.049 um. The instrument is then put back 0.97 mm from where it was picked and the
 arm returns home, with the hand clear of it.
 """
 
@@ -148,12 +148,12 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
 def test_the_pivoting_rcm_error_is_bounded(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     pivoting = summary["rcm"]["pivoting"]
-    # Measured (seed 0, deterministic): mean 0.10 um, max 0.62 um; still 0.15 um. The bounds
-    # leave a factor of 2.5 to 5 for a change of platform or of the MuJoCo build.
-    assert pivoting["mean_m"] < 5e-7
-    assert pivoting["max_m"] < 2.5e-6
-    assert summary["rcm"]["still"]["mean_m"] < 6e-7
-    # The wall barely needs to push: |f| = lambda e_s stays under 1 mN in the pivot (0.31 mN).
+    # Measured (seed 0, deterministic): mean 0.056 um, max 0.32 um; still 0.049 um. The bounds
+    # leave a factor of about 3 for a change of platform or of the MuJoCo build.
+    assert pivoting["mean_m"] < 2e-7
+    assert pivoting["max_m"] < 1e-6
+    assert summary["rcm"]["still"]["mean_m"] < 1.5e-7
+    # The wall barely needs to push: |f| = lambda e_s stays under 1 mN in the pivot (0.16 mN).
     pivot = np.isin(ts["phase"], ["pivot", "pivot_reverse"])
     assert ts["wall_force"][pivot].max() < 1e-3
 

@@ -121,7 +121,7 @@ class PhysicsOptions:
         rcm_loop: Whether the adaptive RCM loop corrects the reference (False: it only logs).
             Off, the joint plan made with the tool measured above the port is tracked as it is:
             on rp3b the shaft then passes up to 0.25 mm from the trocar point while pivoting
-            (the arm's tracking error and the instrument's give in the hand), against 0.62 um
+            (the arm's tracking error and the instrument's give in the hand), against 0.32 um
             with the loop.
         grasp_pose_error: Added to the ground-truth instrument position the grasp is planned
             from (3,) [m] in W (a stand-in for a perception error; tests use it to miss).
