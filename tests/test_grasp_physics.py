@@ -10,9 +10,9 @@ from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import rot_z
 from trocar.planning.grasp import plan_top_down_grasp
 from trocar.planning.trajectory import joint_move
-from trocar.robots import bh282, instrument, scene
+from trocar.robots import bh282, scene
 from trocar.sim.dynamics_model import ArmDynamicsModel
-from trocar.sim.grasp import GraspResult, execute_grasp
+from trocar.sim.grasp import GraspResult, execute_grasp, palm_instrument
 from trocar.sim.world import CONTROL_PERIOD, World
 
 pytestmark = pytest.mark.filterwarnings("error")
@@ -102,33 +102,20 @@ def test_closing_on_nothing_fails_with_a_reason() -> None:
     assert not result.force_closure
 
 
-def _palm_instrument(world: World) -> np.ndarray:
-    d = world.data
-    assert d is not None
-    poses = []
-    for name in (bh282.PALM_BODY, "instrument_1"):
-        X = np.eye(4)
-        body = world.model.body(name).id
-        X[:3, :3], X[:3, 3] = d.xmat[body].reshape(3, 3), d.xpos[body]
-        poses.append(X)
-    return invert_pose(poses[0]) @ poses[1]
-
-
 def _turn_wrist(world: World, controller: ComputedTorqueController, angle: float) -> float:
     """Turn joint 6 by ``angle`` in 4 s with the grip held; the tangential slip [m] it caused."""
-    assert world.data is not None
-    hand = np.array(world.data.ctrl[[world.model.actuator(n).id for n in bh282.ACTUATOR_NAMES]])
+    hand = world.hand_targets
     q0 = world.q
     q1 = q0.copy()
     q1[5] += angle
     move = joint_move("turn", q0, q1, joint_speed=np.full(7, 0.5), joint_acceleration=np.full(7, 1))
-    X0 = _palm_instrument(world)
+    X0 = palm_instrument(world, "instrument_1")
     for t in np.arange(0.0, move.duration, CONTROL_PERIOD):
         q, qd, qdd = (a[0] for a in move.sample(np.array([t])))
         assert isinstance(controller.dynamics, ArmDynamicsModel)
         controller.dynamics.set_hand_qpos(world.hand_qpos)
         world.step(controller.update(world.q, world.qd, q, qd, qdd).tau, hand)
-    shift = (invert_pose(X0) @ _palm_instrument(world))[:3, 3]
+    shift = (invert_pose(X0) @ palm_instrument(world, "instrument_1"))[:3, 3]
     return float(np.linalg.norm(shift[1:]))  # the pinch normal is the handle's x
 
 
@@ -142,8 +129,7 @@ def test_the_grip_does_not_creep_when_the_arm_turns_the_instrument() -> None:
         result = execute_grasp(world, plan)
         assert result.success, result.reason
         dynamics = ArmDynamicsModel()
-        X_EI = np.linalg.inv(bh282.X_EH) @ result.X_palm_instrument
-        dynamics.set_payload(instrument.MASS, p_EC=X_EI[:3, :3] @ instrument.P_I_COM + X_EI[:3, 3])
+        dynamics.hold_instrument(np.linalg.inv(bh282.X_EH) @ result.X_palm_instrument)
         controller = ComputedTorqueController(dynamics)
         m = world.model
         assert m.npair == len(scene.INSTRUMENT_NAMES) * 2 * 11

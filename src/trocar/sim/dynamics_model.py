@@ -24,7 +24,7 @@ import numpy.typing as npt
 from trocar.errors import ModelError, ShapeError, TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.so3 import quaternion_from_matrix
-from trocar.robots import asset_path, bh282, iiwa14, scene
+from trocar.robots import asset_path, bh282, iiwa14, instrument, scene
 
 #: Name of the payload body the controller model adds at the flange.
 PAYLOAD_BODY = "controller_payload"
@@ -109,6 +109,14 @@ class ArmDynamicsModel:
         m.body_ipos[b] = p
         m.body_inertia[b] = np.maximum(principal, 0.0)
         m.body_iquat[b] = quaternion_from_matrix(axes)
+
+    def hold_instrument(self, X_EI: npt.ArrayLike) -> None:
+        """Set the payload to an instrument held at ``X_EI`` (its body pose in the flange frame).
+
+        The instrument's mass at its centre of mass, as a point mass (:meth:`set_payload`).
+        """
+        X = as_float_array(X_EI, "X_EI", trailing=(4, 4)).reshape(4, 4)
+        self.set_payload(instrument.MASS, p_EC=X[:3, :3] @ instrument.P_I_COM + X[:3, 3])
 
     def _kinematics(self, q: FloatArray, qd: FloatArray) -> None:
         d = self.data

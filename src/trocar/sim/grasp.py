@@ -34,7 +34,7 @@ from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import rotation_distance
 from trocar.planning.grasp import GraspPlan
 from trocar.planning.trajectory import joint_move
-from trocar.robots import bh282, iiwa14, instrument
+from trocar.robots import bh282, iiwa14
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.world import CONTROL_PERIOD, World
 
@@ -307,8 +307,7 @@ def execute_grasp(
     elif not closure:
         reason = f"no force closure: epsilon {epsilon:.3g} with {len(contacts.forces)} contacts"
     if not reason:
-        X_EI = np.linalg.inv(bh282.X_EH) @ X_HI0
-        dynamics.set_payload(instrument.MASS, p_EC=X_EI[:3, :3] @ instrument.P_I_COM + X_EI[:3, 3])
+        dynamics.hold_instrument(np.linalg.inv(bh282.X_EH) @ X_HI0)
         move("lift", plan.q[1], plan.q[2], lambda: state[0].ctrl)
         for _ in range(round(o.hold_s / CONTROL_PERIOD)):
             forces = tick("hold", plan.q[2], zero, zero, state[0].ctrl)

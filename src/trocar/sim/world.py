@@ -261,6 +261,11 @@ class World:
         return np.array(self._live().actuator_force[self._arm_u])
 
     @property
+    def hand_targets(self) -> FloatArray:
+        """The hand servo targets last commanded (4,) [rad] (``bh282.ACTUATOR_NAMES`` order)."""
+        return np.array(self._live().ctrl[self._hand_u])
+
+    @property
     def hand_qpos(self) -> FloatArray:
         """Hand joint positions (8,) in ``bh282.JOINT_NAMES`` order [rad]."""
         return np.array(self._live().qpos[self._hand_q])

@@ -30,7 +30,7 @@ from trocar.kinematics import arm_angle
 from trocar.planning.pivot_task import TaskPlan
 from trocar.planning.trajectory import SampledTrajectory
 from trocar.rcm.pivot import PortSetup
-from trocar.robots import bh282, instrument
+from trocar.robots import instrument
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.grasp import palm_instrument, slip
 from trocar.sim.wall import AbdominalWall
@@ -119,13 +119,6 @@ def sample_configurations(plan: TaskPlan, sampled: SampledTrajectory) -> FloatAr
     return gc
 
 
-def hand_targets(world: World) -> FloatArray:
-    """The hand servo targets last commanded (4,) [rad] (``bh282.ACTUATOR_NAMES`` order)."""
-    m, d = world.model, world.data
-    assert d is not None
-    return np.array(d.ctrl[[m.actuator(n).id for n in bh282.ACTUATOR_NAMES]])
-
-
 def execute(
     world: World,
     sampled: SampledTrajectory,
@@ -169,7 +162,7 @@ def execute(
     dynamics = controller.dynamics
     assert isinstance(dynamics, ArmDynamicsModel)
     controller.reset()
-    hand_cmd = np.tile(hand_targets(world), (n, 1)) if hand is None else hand
+    hand_cmd = np.tile(world.hand_targets, (n, 1)) if hand is None else hand
     held = np.ones(n, dtype=np.bool_) if holding is None else holding
     configurations = np.zeros((n, 3)) if gc is None else gc
     I_T = tip_frame() if tip is None else tip
@@ -186,7 +179,7 @@ def execute(
     )
     psi = arm_angle(sampled.q) if n else np.zeros(0)
     constrained = np.isin(sampled.phase, RCM_PHASES) & np.any(configurations != 0.0, axis=1)
-    body = world.model.body(name).id
+    body, phantom = world.model.body(name).id, world.model.body(PHANTOM_BODY).id
     tip_site, axis, flange = world.scene.tip_site, world.scene.axis_site, world.scene.flange_site
     logs = {key: np.zeros((n, 7)) for key in ("q", "qd", "tau")}
     vec = {key: np.zeros((n, 3)) for key in ("tip", "axis", "flange", "corr")}
@@ -206,7 +199,7 @@ def execute(
         R_WT[k] = R
         vec["flange"][k] = d.site_xpos[flange]
         scalars["wall"][k] = force.magnitude
-        scalars["rim"][k] = world.contact_force(body, PHANTOM_BODY)
+        scalars["rim"][k] = world.contact_force(body, phantom)
         active[k] = force.active
         if held[k]:
             scalars["slip_m"][k], scalars["slip_rad"][k] = slip(X_HI0, palm_instrument(world, body))
@@ -263,4 +256,4 @@ def execute(
     )
 
 
-__all__ = ["Log", "execute", "hand_targets", "sample_configurations", "tip_frame"]
+__all__ = ["Log", "execute", "sample_configurations", "tip_frame"]

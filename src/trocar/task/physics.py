@@ -51,18 +51,18 @@ from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import rotation_distance
 from trocar.kinematics import fk
 from trocar.planning.grasp import PlacePlan, plan_place, plan_top_down_grasp
-from trocar.planning.pivot_task import TaskPlan, plan_pivot_task
+from trocar.planning.pivot_task import PHASES, TaskPlan, plan_pivot_task
 from trocar.planning.trajectory import SampledTrajectory, Segment, Trajectory, joint_move, still
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import PortSetup
-from trocar.robots import bh282, iiwa14, instrument
+from trocar.robots import bh282, iiwa14
 from trocar.scenario import Scenario
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.grasp import GraspResult, execute_grasp, hand_instrument_contacts
 from trocar.sim.kinematic import GroundTruth
 from trocar.sim.wall import AbdominalWall
 from trocar.sim.world import CONTROL_PERIOD, World
-from trocar.task.execution import Log, execute, hand_targets, sample_configurations, tip_frame
+from trocar.task.execution import Log, execute, sample_configurations, tip_frame
 from trocar.task.metrics import RCM_PHASES
 from trocar.task.run import (
     _planned_tips,
@@ -98,19 +98,8 @@ PLACE_TOLERANCE_M = 0.005
 ROLL_OFFSETS = tuple(float(a) for a in np.deg2rad([0, 90, -90, 180, 45, -45, 135, -135]))
 #: Slip beyond which the instrument counts as lost from the hand [m].
 LOST_SLIP_M = 0.05
-#: Phases after the pick, in order (the rows of a run whose grasp fails).
-_LATER = (
-    "transport",
-    "approach",
-    "insertion",
-    "pivot",
-    "still",
-    "pivot_reverse",
-    "still",
-    "retraction",
-    "place",
-    "home",
-)
+#: Phases after the pick, in order (the rows of a run that fails before the transport).
+_LATER = ("transport", *PHASES, "place", "home")
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,7 +144,7 @@ def _controller(X_EI: FloatArray | None) -> ComputedTorqueController:
     """Computed torque with the instrument as payload at its measured pose (None: no payload)."""
     dynamics = ArmDynamicsModel()
     if X_EI is not None:
-        dynamics.set_payload(instrument.MASS, p_EC=X_EI[:3, :3] @ instrument.P_I_COM + X_EI[:3, 3])
+        dynamics.hold_instrument(X_EI)
     return ComputedTorqueController(dynamics)
 
 
@@ -239,7 +228,7 @@ def _pick(
     return grasp, pick_time, warnings + grasp.mujoco_warnings, grasp.reason
 
 
-def _failed_pick(
+def _failed_early(
     world: World,
     run_dir: Path,
     summary: dict[str, Any],
@@ -308,7 +297,7 @@ def _place_and_home(
     released = up.sample(CONTROL_PERIOD)
     n = released.t.size
     opening = np.clip(released.t / RELEASE_OPEN_S, 0.0, 1.0)[:, None]
-    hand = (1.0 - opening) * hand_targets(world)[None, :]
+    hand = (1.0 - opening) * world.hand_targets[None, :]
     log_up = execute(
         world,
         released,
@@ -377,7 +366,7 @@ def run_physics(
     grasp, pick_time, warnings_pick, reason = _pick(world, scenario, o, summary)
     rows.append(_row("pick", "failed" if reason else "success", pick_time, reason))
     if grasp is None or reason:
-        return _failed_pick(
+        return _failed_early(
             world,
             run_dir,
             summary,
@@ -400,7 +389,7 @@ def run_physics(
     if not plan1.trajectory.segments:
         reason = f"the task cannot be planned with the measured grasp: {plan1.reason}"
         rows.append(_row("transport", "failed", reason=reason))
-        return _failed_pick(
+        return _failed_early(
             world,
             run_dir,
             summary,
@@ -499,7 +488,11 @@ def run_physics(
     results["phases"] = [
         *rows,
         _timed_row(
-            "transport", sampled, planning_time=sum(p.planning_time_s for p in plan1.phases)
+            "transport",
+            sampled,
+            planning_time=sum(p.planning_time_s for p in plan1.phases),
+            note="joint-space move from the lift pose to above the port (no collision planning), "
+            "then the tool is measured again and the task re-planned",
         ),
         *results["phases"],
         *_place_rows(summary, sampled, plan.success and not lost),
@@ -533,7 +526,9 @@ def run_physics(
     return summary
 
 
-def _timed_row(name: str, sampled: SampledTrajectory, planning_time: float = 0.0) -> dict[str, Any]:
+def _timed_row(
+    name: str, sampled: SampledTrajectory, planning_time: float = 0.0, note: str = ""
+) -> dict[str, Any]:
     """A successful phase's row from the samples of that phase name."""
     mask = sampled.phase == name
     row = _row(name, "success", float(mask.sum()) * CONTROL_PERIOD)
@@ -542,11 +537,8 @@ def _timed_row(name: str, sampled: SampledTrajectory, planning_time: float = 0.0
         start_s=float(sampled.t[mask][0]) if mask.any() else None,
         samples=int(mask.sum()),
     )
-    if name == "transport":
-        row["note"] = (
-            "joint-space move from the lift pose to above the port (no collision planning), "
-            "then the tool is measured again and the task re-planned"
-        )
+    if note:
+        row["note"] = note
     return row
 
 
