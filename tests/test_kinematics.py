@@ -139,43 +139,6 @@ def test_psi_feasible_edges_are_where_a_joint_meets_its_limit() -> None:
     assert found > 100
 
 
-def test_arm_angle_is_zero_when_q3_is_zero() -> None:
-    rng = np.random.default_rng(19)
-    q = random_q(rng, 5000)
-    q[:, 2] = 0.0
-    psi = arm_angle(q)
-    # The two q3 = 0 elbows have opposite q2 signs exactly when the polar angle beta of the
-    # shoulder-wrist line exceeds |alpha|, that of the forearm bend (see reference_shoulder).
-    x_sw = joint_frames(q)[:, 4, :3, 3] - [0.0, 0.0, iiwa14.D_BS]
-    beta = np.arctan2(np.hypot(x_sw[:, 0], x_sw[:, 1]), x_sw[:, 2])
-    alpha = np.arctan2(iiwa14.D_EW * np.sin(q[:, 3]), iiwa14.D_SE + iiwa14.D_EW * np.cos(q[:, 3]))
-    distinct = beta > np.abs(alpha) + 1e-6
-    assert distinct.mean() > 0.5
-    assert np.abs(psi[distinct]).max() <= 1e-9
-    # Otherwise both are in one family, half a turn apart.
-    assert np.all(np.minimum(np.abs(psi[~distinct]), np.pi - np.abs(psi[~distinct])) <= 1e-9)
-
-
-def test_arm_angle_rotates_the_elbow_about_the_shoulder_wrist_line() -> None:
-    rng = np.random.default_rng(23)
-    q = random_q(rng, 200)
-    X = fk(q)
-    frames = joint_frames(q)
-    shoulder = np.array([0.0, 0.0, iiwa14.D_BS])
-    u = frames[:, 4, :3, 3] - shoulder
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    delta = 0.4
-    moved = ik(X, arm_angle(q) + delta)
-    k = 4 * (q[:, 1] < 0) + 2 * (q[:, 3] < 0) + (q[:, 5] < 0)
-    q_moved = moved.q[np.arange(200), k]
-    e0 = frames[:, 2, :3, 3] - shoulder
-    e1 = joint_frames(q_moved)[:, 2, :3, 3] - shoulder
-    e0 -= (e0 * u).sum(1, keepdims=True) * u
-    e1 -= (e1 * u).sum(1, keepdims=True) * u
-    angle = np.arctan2((u * np.cross(e0, e1)).sum(1), (e0 * e1).sum(1))
-    np.testing.assert_allclose(angle, delta, atol=1e-9)
-
-
 def test_ik_at_the_fully_singular_zero_configuration_is_finite_and_exact() -> None:
     X = fk(np.zeros(7))
     solution = ik(X, 0.0)

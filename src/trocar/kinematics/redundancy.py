@@ -8,8 +8,9 @@ joint 4 is the elbow and joints 5-7 a spherical wrist at ``p_w``. The modified D
 because ``RotX(-pi/2) RotZ(q) RotX(pi/2) = RotY(q)`` and ``RotX(pi/2) RotZ(q) RotX(-pi/2) =
 RotY(-q)``: shoulder and wrist are ZYZ Euler triples. For a flange pose, ``p_w`` and so the
 shoulder-wrist vector ``x_sw = p_w - p_s`` and ``|q4|`` are fixed. The elbow can still swing on a
-circle about ``x_sw``; the **arm angle** psi is that swing, measured from the reference plane in
-which q3 = 0. With ``u = x_sw / |x_sw|`` and ``K = [u]x``, the shoulder rotation is
+circle about ``x_sw``; the **arm angle** psi [rad] is that swing, measured from a reference elbow
+in the vertical plane through ``x_sw`` (the plane of the J1 axis and the wrist centre). With
+``u = x_sw / |x_sw|`` and ``K = [u]x``, the shoulder rotation is
 
     R_03(psi) = Rot(u, psi) R_03° = A_s sin(psi) + B_s cos(psi) + C_s,
     A_s = K R_03°,  B_s = -K^2 R_03°,  C_s = u u^T R_03°,
@@ -17,11 +18,27 @@ which q3 = 0. With ``u = x_sw / |x_sw|`` and ``K = [u]x``, the shoulder rotation
 where ``R_03° = Rz(q1°) Ry(q2°)`` is the reference (q3 = 0) shoulder of the configuration's q2
 sign (see :func:`reference_shoulder`), and the wrist rotation is
 ``R_47(psi) = Ry(q4) R_03(psi)^T R_07 = A_w sin(psi) + B_w cos(psi) + C_w``. Each joint angle is
-then a closed-form function of psi.
+then a closed-form function of psi. Positive psi turns the elbow counter-clockwise about ``u``
+(right-hand rule), and turning the elbow of a configuration by ``delta`` about ``u`` adds
+``delta`` to its arm angle.
 
-Conventions at singularities (documented choices, not errors): when the wrist centre lies on the
-J1 axis the reference plane is undefined and q1° = 0 is used; at q4 = 0 (arm stretched) the
-elbow lies on ``x_sw`` and psi is the rotation of the whole shoulder frame about ``x_sw``.
+The convention at q3 = 0: every q with q3 = 0 has psi = 0 when the elbow and the wrist centre
+lie on the same side of the J1 axis and psi = pi when they lie on opposite sides, i.e.
+``psi = 0`` if ``g2 (d_se sin q2 + d_ew sin(q2 - q4)) > 0`` and ``psi = pi`` if it is < 0
+(``g2 = sign q2``; the bracket is the wrist's horizontal offset along the x axis of frame 1).
+Within the joint limits the second case needs q2 and q4 of the same sign. It cannot be psi = 0
+for both: for such a q the other q3 = 0 elbow of the same pose, its mirror image across ``x_sw``
+in the vertical plane, has q2 of the same sign as well, and with the wrist of the same g6 it is
+a second q3 = 0 solution of the same pose and configuration, half a turn away. Since
+``(pose, psi, gc)`` determines q, only one of the two can have psi = 0.
+
+Conventions at singularities (documented choices, not errors): psi is continuous in q for fixed
+(g2, g4) except where the wrist centre crosses the J1 axis: there q1° turns by pi and psi jumps
+by pi. No reference elbow avoids every jump: one that varied continuously with ``x_sw`` over all
+its directions would be a nowhere-vanishing tangent field on the sphere (hairy ball theorem).
+On the J1 axis itself the reference plane is undefined and q1° = 0 is used; at q4 = 0 (arm
+stretched) the elbow lies on ``x_sw`` and psi is the rotation of the whole shoulder frame about
+``x_sw``.
 
 The scalar kernels here are compiled with numba (``cache=True``); they are the single
 implementation of this geometry, called by :func:`trocar.kinematics.ik`, :func:`arm_angle` and
@@ -89,13 +106,25 @@ def reference_shoulder_into(x_sw: FloatArray, q4: float, g2: float, R: FloatArra
     """Write the reference shoulder rotation ``R_03° = Rz(q1°) Ry(q2°)`` (q3 = 0) into R.
 
     With q3 = 0 the shoulder-wrist vector in frame 3 is
-    ``v = (-d_ew sin q4, 0, d_se + d_ew cos q4)``, at polar angle ``alpha``, and
-    ``Rz(q1°) Ry(q2°)`` must map it onto ``x_sw``, at azimuth ``theta`` and polar angle ``beta``.
-    Two elbows in the vertical plane through ``x_sw`` do, mirror images across ``x_sw``:
-    ``(q1°, q2°) = (theta, beta - alpha)`` and ``(theta + pi, -beta - alpha)``. The configuration
-    sign ``g2`` picks the first (+1) or the second (-1), so that a configuration with q3 = 0 has
-    psi = 0 whenever the two reference elbows have opposite q2 signs (``beta > |alpha|``). Where
-    ``beta < |alpha|`` both have the same q2 sign and lie at psi = 0 and psi = pi of one family.
+    ``v = (-d_ew sin q4, 0, d_se + d_ew cos q4)``, at polar angle
+    ``alpha = atan2(-d_ew sin q4, d_se + d_ew cos q4)``, and ``Rz(q1°) Ry(q2°)`` must map it onto
+    ``x_sw``, at azimuth ``theta = atan2(x_sw_y, x_sw_x)`` and polar angle
+    ``beta = atan2(hypot(x_sw_x, x_sw_y), x_sw_z)``. Two elbows in the vertical plane through
+    ``x_sw`` do, mirror images across ``x_sw``; the configuration sign ``g2`` picks
+
+        q1° = atan2(g2 x_sw_y, g2 x_sw_x),   q2° = g2 beta - alpha,
+
+    that is ``(theta, beta - alpha)`` for g2 = +1 and ``(theta + pi, -beta - alpha)`` for
+    g2 = -1: the elbow whose frame-1 x axis, scaled by g2, points towards the wrist centre.
+    A q with q3 = 0 therefore has psi = 0 when its elbow and wrist centre are on the same side
+    of the J1 axis and psi = pi otherwise (module docstring).
+
+    Args:
+        x_sw: Shoulder-to-wrist vector [m] in the base frame, shape (3,).
+        q4: Elbow angle [rad] (signed: its sign is g4).
+        g2: Sign of q2 of the configuration, +1 or -1.
+        R: Output rotation, shape (3, 3); ``q1° = 0`` when the wrist centre is within
+            :data:`SHOULDER_SINGULAR_M` of the J1 axis.
     """
     horizontal = math.hypot(x_sw[0], x_sw[1])
     singular = horizontal < SHOULDER_SINGULAR_M
@@ -259,14 +288,20 @@ def _arm_angle_kernel(
 def arm_angle(q: npt.ArrayLike) -> FloatArray:
     """Arm angle psi [rad] of joint configurations, in (-pi, pi], shape (...).
 
-    psi is the angle of ``Rot(u, psi) = R_03 R_03°^T`` about ``u = x_sw / |x_sw|``, taken from the
-    trace and the skew part of that rotation: ``sin psi = u . vee(R - R^T) / 2``,
-    ``cos psi = (tr R - 1) / 2``. It is 0 for any q with q3 = 0 (away from the singularities
-    listed in the module docstring) where the two q3 = 0 elbows have opposite q2 signs (see
-    :func:`reference_shoulder`), and ``ik(fk(q), arm_angle(q))`` always contains q.
+    psi is the angle of ``Rot(u, psi) = R_03 R_03°^T`` about ``u = x_sw / |x_sw|``, where
+    ``R_03°`` is the reference shoulder of q's signs (g2, g4) (:func:`reference_shoulder`), taken
+    from the trace and the skew part of that rotation: ``sin psi = u . vee(R - R^T) / 2``,
+    ``cos psi = (tr R - 1) / 2``. It is the inverse of the IK in each configuration:
+    ``ik_configuration(fk(q), arm_angle(q), gc(q))`` returns q, and ``arm_angle`` of the IK
+    solution at psi is psi. At q3 = 0 it is 0 when the elbow and the wrist centre lie on the
+    same side of the J1 axis, ``g2 (d_se sin q2 + d_ew sin(q2 - q4)) > 0``, and pi when they lie
+    on opposite sides (see the module docstring for why it cannot be 0 for both).
 
     Args:
         q: Joint positions [rad], shape (..., 7).
+
+    Returns:
+        The arm angles [rad], shape (...).
     """
     q = validate_q(q)
     frames = joint_frames(q).reshape(-1, 8, 4, 4)
