@@ -1,16 +1,18 @@
 """Time-parameterised joint trajectories made of rest-to-rest segments.
 
 Each :class:`Segment` joins a path interpolant ``Q(sigma)`` with a :class:`TimeLaw`
-``sigma(t)``; a :class:`Trajectory` is the sequence of segments of a task, each tagged with its
-phase (approach, insertion, pivot, still, pivot_reverse, retraction). Sampling gives q, qdot and
-qddot from the same interpolant the planner checked.
+``sigma(t)``, or holds a timed free-space path (:func:`free_move`, a
+:class:`~trocar.planning.freespace.TimedPath` that carries its own timing); a :class:`Trajectory`
+is the sequence of segments of a task, each tagged with its phase (approach, insertion, pivot,
+still, pivot_reverse, retraction). Sampling gives q, qdot and qddot from the same interpolant the
+planner checked.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -21,7 +23,20 @@ from trocar.planning.timing import TimeLaw
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import JointPath
 
-SegmentKind = Literal["joint", "cartesian", "still"]
+SegmentKind = Literal["joint", "cartesian", "still", "free"]
+
+
+class TimedJointPath(Protocol):
+    """A joint trajectory with its own timing (e.g. a planned free-space path)."""
+
+    @property
+    def duration(self) -> float:
+        """Duration [s]."""
+        ...
+
+    def sample(self, t: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(q, qdot, qddot)`` at times t [s] from its start, each (n, 7)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -31,14 +46,16 @@ class Segment:
     Attributes:
         phase: Phase name the segment belongs to.
         kind: ``"joint"`` (straight line in joint space), ``"cartesian"`` (an RCM motion solved
-            into a :class:`~trocar.rcm.pivot.JointPath`) or ``"still"`` (a dwell).
-        law: The time law of the progress sigma.
+            into a :class:`~trocar.rcm.pivot.JointPath`), ``"still"`` (a dwell) or ``"free"``
+            (a timed free-space path, :attr:`timed`).
+        law: The time law of the progress sigma (unused by a free segment).
         q_start: Joint positions at the start [rad] (7,).
         q_end: Joint positions at the end [rad] (7,).
         path: The joint path of a Cartesian segment (None otherwise).
         motion: The tool motion a Cartesian segment realises (None otherwise).
         planning_time_s: Wall time spent planning this segment [s].
         dwell_s: Duration of a still segment [s].
+        timed: The timed path of a free segment (None otherwise); it is sampled as it is.
     """
 
     phase: str
@@ -50,6 +67,7 @@ class Segment:
     motion: ToolMotion | None = None
     planning_time_s: float = 0.0
     dwell_s: float = 0.0
+    timed: TimedJointPath | None = None
     _spline: CubicHermiteSpline | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -60,11 +78,15 @@ class Segment:
     @property
     def duration(self) -> float:
         """Duration [s]."""
+        if self.timed is not None:
+            return float(self.timed.duration)
         return self.dwell_s if self.kind == "still" else self.law.duration
 
     def sample(self, t: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(q, qdot, qddot)`` at local times t [s] from the segment's start, each (n, 7)."""
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        if self.timed is not None:
+            return self.timed.sample(t)
         if self.kind == "still":
             q = np.broadcast_to(self.q_end, (t.size, 7)).copy()
             return q, np.zeros_like(q), np.zeros_like(q)
@@ -112,6 +134,24 @@ def joint_move(
             accel = float(np.min(np.where(delta > 0, joint_acceleration / delta, np.inf)))
         law = TimeLaw.fit(1.0, rate, accel)
     return Segment(phase=phase, kind="joint", law=law, q_start=q_start, q_end=q_end)
+
+
+def free_move(phase: str, timed: TimedJointPath, *, planning_time_s: float = 0.0) -> Segment:
+    """A segment that follows a timed free-space path (e.g. ``plan_free(...).trajectory``).
+
+    Its q, qdot and qddot are the timed path's own samples (the spline the planner re-checked);
+    ``q_start`` and ``q_end`` are its values at 0 and at its duration.
+    """
+    ends = timed.sample(np.array([0.0, timed.duration]))[0]
+    return Segment(
+        phase=phase,
+        kind="free",
+        law=TimeLaw(length=0.0, speed=1.0, ramp_time=0.0),
+        q_start=ends[0].copy(),
+        q_end=ends[1].copy(),
+        planning_time_s=planning_time_s,
+        timed=timed,
+    )
 
 
 def still(phase: str, q: FloatArray, duration: float) -> Segment:

@@ -1,0 +1,157 @@
+"""Time parameterisation of a joint-space polyline: a spline through it, timed by TOPP-RA.
+
+**Geometry.** Each edge of the simplified polyline ``w_0 .. w_m`` [rad] is split into pieces of
+at most ``max_gap`` [rad] (at least two per edge); a cubic spline ``Q(s)`` (not-a-knot) passes
+through all knots, with s the cumulative chord length [rad]. On straight runs of knots the spline
+is the straight line; it rounds each corner within the pieces next to it, so a smaller gap keeps
+it closer to the checked edges (at the price of a tighter corner).
+
+**Timing.** TOP-RA (``toppra``) finds the fastest progress ``s(t)`` that keeps
+``|qd_j| = |Q'_j(s) sd| <= v_j`` and ``|qdd_j| = |Q''_j(s) sd^2 + Q'_j(s) sdd| <= a_j`` at its
+grid points, from rest to rest (``sd = 0`` at both ends), with piecewise-constant ``sdd``
+(``ParametrizeConstAccel``). Between grid points the limits can be exceeded slightly, so the
+result is sampled densely and stretched uniformly in time by ``lambda >= 1``:
+``q(t) = Q(s(t / lambda))``, which divides velocities by lambda and accelerations by lambda^2.
+
+Sampling returns the exact start for ``t <= 0`` and the exact goal for ``t >= duration``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import toppra
+import toppra.algorithm
+import toppra.constraint
+
+from trocar.geometry.arrays import FloatArray
+
+# Extra time stretch on top of the one measured on the dense samples (covers what they miss).
+_SAFETY = 1e-3
+# Dense samples per TOPP-RA grid interval for the limit check.
+_PER_INTERVAL = 16
+
+logging.getLogger("toppra").setLevel(logging.ERROR)
+
+
+@dataclass(frozen=True, eq=False)
+class TimedPath:
+    """A rest-to-rest joint trajectory along a spline through knots.
+
+    Attributes:
+        knots: The spline's knots [rad] (k, 7): the polyline's vertices and the points that
+            split its edges.
+        joint_speed: Speed limits it keeps [rad/s] (7,).
+        joint_acceleration: Acceleration limits it keeps [rad/s^2] (7,).
+        duration: Duration [s].
+        stretch: The time stretch lambda applied to TOPP-RA's result (>= 1).
+    """
+
+    knots: FloatArray
+    joint_speed: FloatArray
+    joint_acceleration: FloatArray
+    duration: float
+    stretch: float = 1.0
+    _timing: Any = field(default=None, repr=False)
+
+    @property
+    def start(self) -> FloatArray:
+        """First configuration [rad] (7,)."""
+        return np.asarray(self.knots[0], dtype=np.float64)
+
+    @property
+    def goal(self) -> FloatArray:
+        """Last configuration [rad] (7,)."""
+        return np.asarray(self.knots[-1], dtype=np.float64)
+
+    def sample(self, t: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(q, qd, qdd)`` at times t [s] from the start, each (n, 7); t is clamped."""
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        n = t.size
+        if self._timing is None:
+            q = np.broadcast_to(self.start, (n, 7)).copy()
+            return q, np.zeros_like(q), np.zeros_like(q)
+        tau = np.clip(t, 0.0, self.duration) / self.stretch
+        q = np.asarray(self._timing(tau), dtype=np.float64).reshape(n, 7)
+        qd = np.asarray(self._timing(tau, 1), dtype=np.float64).reshape(n, 7) / self.stretch
+        qdd = np.asarray(self._timing(tau, 2), dtype=np.float64).reshape(n, 7) / self.stretch**2
+        q[t <= 0.0] = self.start
+        q[t >= self.duration] = self.goal
+        rest = (t <= 0.0) | (t >= self.duration)
+        qd[rest] = 0.0
+        return q, qd, qdd
+
+
+def split_edges(waypoints: FloatArray, max_gap: float) -> FloatArray:
+    """Knots: every edge of the polyline cut into ``max(2, ceil(length / max_gap))`` pieces."""
+    points = [waypoints[0]]
+    for a, b in itertools.pairwise(waypoints):
+        pieces = max(2, int(np.ceil(np.linalg.norm(b - a) / max_gap)))
+        for k in range(1, pieces + 1):
+            points.append(a + (b - a) * (k / pieces))
+    knots = np.array(points, dtype=np.float64)
+    knots[-1] = waypoints[-1]
+    return knots
+
+
+def _dedupe(waypoints: FloatArray) -> FloatArray:
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
+    kept = np.array(waypoints[keep], dtype=np.float64)
+    kept[-1] = waypoints[-1]
+    return kept
+
+
+def time_parameterise(
+    waypoints: npt.ArrayLike,
+    *,
+    joint_speed: FloatArray,
+    joint_acceleration: FloatArray,
+    max_gap: float,
+) -> TimedPath | None:
+    """Time a polyline of configurations (see the module docstring).
+
+    Args:
+        waypoints: Configurations [rad] (m, 7), m >= 1, from the start to the goal.
+        joint_speed: Speed limits [rad/s] (7,).
+        joint_acceleration: Acceleration limits [rad/s^2] (7,).
+        max_gap: Longest joint-space distance between spline knots [rad].
+
+    Returns:
+        The timed path, or None when TOPP-RA finds no parameterisation.
+    """
+    w = _dedupe(np.asarray(waypoints, dtype=np.float64).reshape(-1, 7))
+    v = np.asarray(joint_speed, dtype=np.float64)
+    a = np.asarray(joint_acceleration, dtype=np.float64)
+    if w.shape[0] == 1:
+        return TimedPath(knots=w, joint_speed=v, joint_acceleration=a, duration=0.0)
+    knots = split_edges(w, max_gap)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))])
+    spline = toppra.SplineInterpolator(s, knots)
+    constraints = [
+        toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+        toppra.constraint.JointAccelerationConstraint(np.column_stack([-a, a])),
+    ]
+    algorithm = toppra.algorithm.TOPPRA(constraints, spline, parametrizer="ParametrizeConstAccel")
+    timing = algorithm.compute_trajectory(0.0, 0.0)
+    if timing is None:
+        return None
+    raw = float(timing.duration)
+    grid = np.asarray(algorithm.gridpoints).size
+    tau = np.linspace(0.0, raw, max(2, grid * _PER_INTERVAL))
+    qd = np.abs(np.asarray(timing(tau, 1)))
+    qdd = np.abs(np.asarray(timing(tau, 2)))
+    excess = max(1.0, float(np.max(qd / v)), float(np.sqrt(np.max(qdd / a))))
+    stretch = excess * (1.0 + _SAFETY)
+    return TimedPath(
+        knots=knots,
+        joint_speed=v,
+        joint_acceleration=a,
+        duration=raw * stretch,
+        stretch=stretch,
+        _timing=timing,
+    )
