@@ -14,6 +14,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from trocar.sim.collision import CollisionChecker
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.kinematic import GroundTruth, KinematicReplay
 from trocar.sim.scene import SceneModel
@@ -22,6 +23,7 @@ from trocar.sim.world import World
 
 __all__ = [
     "ArmDynamicsModel",
+    "CollisionChecker",
     "GroundTruth",
     "KinematicReplay",
     "SceneModel",
