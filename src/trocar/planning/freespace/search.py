@@ -12,8 +12,11 @@ Steps of one try:
    valid it is the path (no search);
 2. otherwise the planner (``RRTConnect``, or ``RRTstar`` with the path-length objective, which
    searches until the budget ends) runs for at most ``budget_s``; only exact solutions count;
-3. ``PathSimplifier.simplify`` shortcuts the path (random partial shortcuts, vertex reduction
-   and collapse; every new edge is motion-checked), within the time the search left.
+3. OMPL's ``PathSimplifier`` shortcuts the path with a fixed amount of work (vertex reduction,
+   random partial shortcuts, which replace a stretch of the path by a straight line in a subset
+   of the joints, reduction again, collapse of close vertices; every new edge is
+   motion-checked). Its full ``simplify`` took 3-10 times as many checks for paths about 5 %
+   shorter, measured on the blocked test query.
 
 OMPL draws its random numbers from generators whose seeds come from one global seed generator;
 ``ompl.util.RNG.setSeed`` re-seeds it, and every generator created afterwards (the planner's
@@ -38,6 +41,9 @@ from trocar.geometry.arrays import FloatArray
 from trocar.planning.freespace.options import PlannerName
 from trocar.planning.freespace.validity import StateValidity
 from trocar.robots import iiwa14
+
+# Partial shortcut attempts, and attempts in a row without gain before stopping.
+_SHORTCUT_STEPS, _SHORTCUT_EMPTY_STEPS = 60, 15
 
 
 @dataclass(frozen=True)
@@ -92,6 +98,18 @@ def _path_array(path: og.PathGeometric) -> FloatArray:
     return np.array(
         [[path.getState(k)[j] for j in range(iiwa14.N_JOINTS)] for k in range(path.getStateCount())]
     )
+
+
+def _shortcut(simplifier: og.PathSimplifier, path: og.PathGeometric) -> None:
+    """Vertex reduction, random partial shortcuts, reduction again, collapse of close vertices.
+
+    A fixed amount of work (no time limit, so the result depends only on the seed): 60 partial
+    shortcut attempts, stopping after 15 in a row that do not shorten the path.
+    """
+    simplifier.reduceVertices(path)
+    simplifier.partialShortcutPath(path, _SHORTCUT_STEPS, _SHORTCUT_EMPTY_STEPS)
+    simplifier.reduceVertices(path)
+    simplifier.collapseCloseVertices(path)
 
 
 def search(
@@ -168,8 +186,7 @@ def _search(
     path = setup.getSolutionPath()
     raw = _path_array(path)
     t1 = time.perf_counter()
-    simplifier = og.PathSimplifier(info)
-    simplifier.simplify(path, max(budget_s - search_s, 0.05))
+    _shortcut(og.PathSimplifier(info), path)
     waypoints = _path_array(path)
     waypoints[0], waypoints[-1] = start, goal
     raw[0], raw[-1] = start, goal

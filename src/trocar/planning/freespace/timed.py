@@ -9,8 +9,9 @@ it closer to the checked edges (at the price of a tighter corner).
 **Timing.** TOP-RA (``toppra``) finds the fastest progress ``s(t)`` that keeps
 ``|qd_j| = |Q'_j(s) sd| <= v_j`` and ``|qdd_j| = |Q''_j(s) sd^2 + Q'_j(s) sdd| <= a_j`` at its
 grid points, from rest to rest (``sd = 0`` at both ends), with piecewise-constant ``sdd``
-(``ParametrizeConstAccel``). Between grid points the limits can be exceeded slightly, so the
-result is sampled densely and stretched uniformly in time by ``lambda >= 1``:
+(``ParametrizeConstAccel``). Between grid points the limits can be exceeded slightly (0.5 %
+measured), so the result is sampled on both sides of every grid point and inside every grid
+interval and stretched uniformly in time by ``lambda >= 1`` (0.1 % beyond the measured peak):
 ``q(t) = Q(s(t / lambda))``, which divides velocities by lambda and accelerations by lambda^2.
 
 Sampling returns the exact start for ``t <= 0`` and the exact goal for ``t >= duration``.
@@ -33,8 +34,8 @@ from trocar.geometry.arrays import FloatArray
 
 # Extra time stretch on top of the one measured on the dense samples (covers what they miss).
 _SAFETY = 1e-3
-# Dense samples per TOPP-RA grid interval for the limit check.
-_PER_INTERVAL = 16
+# Samples per TOPP-RA grid interval for the limit check.
+_PER_INTERVAL = 8
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
 
@@ -99,6 +100,19 @@ def split_edges(waypoints: FloatArray, max_gap: float) -> FloatArray:
     return knots
 
 
+def _check_times(timing: Any, duration: float) -> FloatArray:
+    """Times at which the limits are measured: both sides of every grid point, and inside.
+
+    With constant ``sdd`` per grid interval the acceleration jumps at the grid points, so its
+    peaks sit at their one-sided limits; :data:`_PER_INTERVAL` samples cover each interior.
+    """
+    knots = np.asarray(getattr(timing, "_ts", np.linspace(0.0, duration, 1001)), dtype=np.float64)
+    fraction = np.linspace(0.0, 1.0, _PER_INTERVAL + 1)
+    fraction[0], fraction[-1] = 1e-9, 1.0 - 1e-9
+    inside = knots[:-1, None] + np.diff(knots)[:, None] * fraction[None, :]
+    return np.clip(inside.reshape(-1), 0.0, duration)
+
+
 def _dedupe(waypoints: FloatArray) -> FloatArray:
     keep = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
     kept = np.array(waypoints[keep], dtype=np.float64)
@@ -141,8 +155,7 @@ def time_parameterise(
     if timing is None:
         return None
     raw = float(timing.duration)
-    grid = np.asarray(algorithm.gridpoints).size
-    tau = np.linspace(0.0, raw, max(2, grid * _PER_INTERVAL))
+    tau = _check_times(timing, raw)
     qd = np.abs(np.asarray(timing(tau, 1)))
     qdd = np.abs(np.asarray(timing(tau, 2)))
     excess = max(1.0, float(np.max(qd / v)), float(np.sqrt(np.max(qdd / a))))
