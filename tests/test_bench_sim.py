@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from trocar.bench.sim import GOALS, pool_statistics, run_sim_benchmark
-from trocar.task.metrics import PAPER_TABLE_I, statistics
+from trocar.results.metrics import PAPER_TABLE_I, statistics
 
 
 def test_pooling_equals_numpy_on_concatenated_samples() -> None:

@@ -25,6 +25,7 @@ def grasp(instrument: str, shift: tuple[float, float, float] = (0.0, 0.0, 0.0)) 
         plan = plan_top_down_grasp(X_WI)
         assert plan.success, plan.reason
         assert plan.margin > 0.1
+        world.reset(plan.q[0])
         return execute_grasp(world, plan)
 
 
@@ -85,6 +86,7 @@ def test_grasp_holds_an_instrument_turned_on_the_table(instrument: str, yaw_deg:
         assert abs(yaw) < 1e-3
         plan = plan_top_down_grasp(world.tracker_pose())
         assert plan.success, plan.reason
+        world.reset(plan.q[0])
         result = execute_grasp(world, plan)
     assert result.success, result.reason
     assert result.force_closure
@@ -126,6 +128,7 @@ def test_the_grip_does_not_creep_when_the_arm_turns_the_instrument() -> None:
     # back, lets it creep thirty times as far. Measured: 0.087 mm, then 2.8 mm.
     with World() as world:
         plan = plan_top_down_grasp(world.tracker_pose())
+        world.reset(plan.q[0])
         result = execute_grasp(world, plan)
         assert result.success, result.reason
         dynamics = ArmDynamicsModel()

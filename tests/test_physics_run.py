@@ -19,11 +19,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-import trocar.task.physics as physics
-from trocar.planning.grasp import GraspPlan
+from trocar.results.metrics import RCM_PHASES
 from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
 from trocar.sim import World
 from trocar.task import run_scenario
+from trocar.task.context import INSTRUMENT, PhysicsOptions
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -58,10 +58,11 @@ def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-
     assert set(kinematic) <= set(ts)
     logged = {"wall_force", "slip_m", "slip_rad", "rim_force", *(f"tau{j}" for j in range(1, 8))}
     assert logged <= set(ts)
-    in_port = np.isin(ts["phase"], [*physics.RCM_PHASES, "approach"])
+    in_port = np.isin(ts["phase"], [*RCM_PHASES, "approach"])
     assert summary["rim_force_max_n"] == pytest.approx(ts["rim_force"][in_port].max(initial=0.0))
     names = [row["name"] for row in summary["phases"]]
     assert names[:3] == ["home", "pick", "transport"]
+    assert (out / "report.html").is_file()
     assert names[-2:] == ["place", "home"]
     for key in ("controller_tick_p50_s", "controller_tick_p99_s", "real_time_factor"):
         assert summary[key] > 0.0
@@ -76,18 +77,23 @@ def test_the_summary_matches_the_time_series(run) -> None:  # type: ignore[no-un
         assert stats["n"] == e.size
         assert stats["mean_m"] == pytest.approx(e.mean(), rel=1e-9)
         assert stats["max_m"] == pytest.approx(e.max(), rel=1e-9)
-    constrained = np.isin(ts["phase"], physics.RCM_PHASES)
+    constrained = np.isin(ts["phase"], RCM_PHASES)
     assert summary["wall_force_max_n"] == pytest.approx(ts["wall_force"][constrained].max())
     assert summary["grasp"]["slip_max_m"] >= np.nanmax(ts["slip_m"]) - 1e-12
     for name, value in summary["grasp"]["slip_max_m_per_phase"].items():
         assert value == pytest.approx(np.nanmax(ts["slip_m"][ts["phase"] == name]))
     assert summary["duration_s"] == pytest.approx(ts["t"][-1])
+    # One row per tick, 1 ms apart, from the first move of the pick to the end of the run.
+    np.testing.assert_allclose(np.diff(ts["t"]), 1e-3, atol=1e-9)
+    rows = {row["name"]: row for row in summary["phases"] if row["name"] != "still"}
+    for name in ("pick", "transport", "pivot", "place"):
+        assert rows[name]["samples"] == (ts["phase"] == name).sum()
 
 
 def test_the_instrument_is_held_only_by_contacts() -> None:
     with World() as world:
         m = world.model
-        body = m.body(physics.INSTRUMENT).id
+        body = m.body(INSTRUMENT).id
         assert m.body_parentid[body] == 0
         assert m.jnt_type[m.body_jntadr[body]] == 0  # free joint
         assert [m.equality(i).name for i in range(m.neq)] == ["bh_spread_mirror"]
@@ -134,10 +140,10 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
     assert all(row["status"] == "success" for row in run_rows)
     # Held from the end of closing to the release: slip is logged until then and NaN after.
     held = np.isfinite(ts["slip_m"])
-    release = int(np.argmin(held))
-    assert held[:release].all()
-    assert not held[release:].any()
-    assert set(ts["phase"][release:]) == {"place", "home"}
+    first, last = np.flatnonzero(held)[[0, -1]]
+    assert held[first : last + 1].all()
+    assert set(ts["phase"][:first]) == {"pick"}
+    assert set(ts["phase"][last + 1 :]) == {"place", "home"}
     # Measured: 0.7 mm in the transport, 0.034 mm of range in the port, 1.48 mm on the way back
     # to the table (the arm turns the instrument back at the scenario's joint speeds).
     assert np.nanmax(ts["slip_m"]) < 3e-3
@@ -167,7 +173,8 @@ def test_the_instrument_is_put_back_where_it_was_picked(run) -> None:  # type: i
     assert place["position_error_m"] < 2e-3
     assert place["rotation_error_rad"] < 0.01
     assert abs(place["height_error_m"]) < 2e-4
-    assert place["hand_contacts_at_home"] == 0
+    assert place["hand_contacts_after_rise"] == 0
+    assert summary["home"]["hand_contacts"] == 0
     # The arm is back at the scenario's start.
     q_end = np.array([ts[f"q{j}"][-1] for j in range(1, 8)])
     start_q = np.array(load_scenario(resolve_scenario("rp3b")).motion.start_q)
@@ -188,18 +195,13 @@ def test_the_wall_force_column_is_lambda_e_s_where_the_shaft_crosses_the_wall(ru
 
 
 def test_a_grasp_that_closes_on_nothing_fails_with_a_complete_run_directory(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path,
 ) -> None:
-    plan = physics.plan_top_down_grasp
-
-    def missed(X_WI: np.ndarray) -> GraspPlan:
-        X = np.array(X_WI)
-        X[:3, 3] += (0.0, 0.15, 0.0)  # the fingers close 0.15 m beside the handle
-        return plan(X)
-
-    monkeypatch.setattr(physics, "plan_top_down_grasp", missed)
     out = tmp_path / "missed"
-    result = run_scenario(load_scenario(resolve_scenario("rp3b")), mode="physics", out=out)
+    # The grasp is planned 0.15 m beside the handle: the fingers close on nothing.
+    missed = PhysicsOptions(grasp_pose_error=(0.0, 0.15, 0.0))
+    scenario = load_scenario(resolve_scenario("rp3b"))
+    result = run_scenario(scenario, mode="physics", out=out, physics_options=missed)
     summary, ts = read(out)
     assert result.status == "failed"
     assert summary["status"] == "failed"
@@ -207,9 +209,11 @@ def test_a_grasp_that_closes_on_nothing_fails_with_a_complete_run_directory(
     assert "no contact" in summary["failure"]["reason"]
     assert not summary["grasp"]["success"]
     assert summary["grasp"]["epsilon"] == 0.0
-    assert ts["t"].size == 0
+    # The ticks of the pick are logged up to the failed closing; nothing after it.
+    assert set(ts["phase"]) == {"pick"}
     assert summary["columns"] == list(ts)
     assert (out / "scenario.toml").is_file()
+    assert (out / "report.html").is_file()
     statuses = {row["name"]: row["status"] for row in summary["phases"]}
     assert statuses["pick"] == "failed"
     assert statuses["pivot"] == "skipped"
@@ -239,6 +243,7 @@ def test_a_task_the_measured_grasp_cannot_reach_fails_in_the_transport(tmp_path:
     statuses = {row["name"]: row["status"] for row in summary["phases"]}
     assert statuses["pick"] == "success"
     assert statuses["transport"] == "failed"
+    assert statuses["pivot"] == "skipped"
     assert statuses["place"] == "skipped"
-    assert ts["t"].size == 0
+    assert set(ts["phase"]) == {"pick"}
     assert summary["columns"] == list(ts)

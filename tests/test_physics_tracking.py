@@ -18,7 +18,7 @@ from trocar.rcm.pivot import PortSetup
 from trocar.robots import scene
 from trocar.scenario import load_scenario, resolve_scenario
 from trocar.sim import ArmDynamicsModel, KinematicReplay, SceneModel, World, track_sampled
-from trocar.task.run import task_limits
+from trocar.task.plans import task_limits
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from trocar.rcm.paths import Circle, Line, rp3b_line
 from trocar.rcm.pivot import PivotOptions, PortSetup, solve_motion
 from trocar.robots import iiwa14, scene
 from trocar.scenario import load_scenario, resolve_scenario, shipped_scenarios
-from trocar.task.run import task_limits
+from trocar.task.plans import task_limits
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline
 
-from trocar.control.rcm_loop import RcmGains, RcmLoop
+from trocar.control.rcm_loop import RcmGains, RcmLoop, RcmLoopOptions
 from trocar.errors import TrocarError
 from trocar.geometry.se3 import make_pose
 from trocar.geometry.so3 import axis_angle
@@ -17,10 +17,20 @@ from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import JointPath, PortSetup
 from trocar.robots import scene
 from trocar.scenario import load_scenario, resolve_scenario
-from trocar.task.run import task_limits
+from trocar.task.plans import task_limits
 
 X_WB = np.asarray(scene.X_WB)
-GAINS = RcmGains()
+#: Proportional-integral gains for the rigid kinematic plant of these tests (the defaults are the
+#: integral-only values the torque-controlled arm with a compliant grasp runs with).
+GAINS = RcmGains(kp=0.2, ki=40.0, max_correction=0.01)
+#: The loop on a rigid kinematic plant: those gains, a 20 mm lever, the planner's X_ET, every
+#: tick's reference solved on its own.
+KINEMATIC: dict[str, object] = {
+    "gains": GAINS,
+    "lever": 0.02,
+    "tool_bandwidth": 0.0,
+    "hold_offset": False,
+}
 PERIOD = 0.01  # the default outer-loop period [s] (10 ticks of 1 ms)
 #: The grasp error: the true tip frame in the assumed one, 1 mm sideways and 1 deg of tilt.
 GRASP_ERROR = make_pose(
@@ -50,7 +60,8 @@ def real_tool(q: np.ndarray, X_ET: np.ndarray) -> np.ndarray:
 
 
 def loop_for(X_WF: np.ndarray, X_ET: np.ndarray, **options: object) -> RcmLoop:
-    return RcmLoop(X_WB=X_WB, X_ET=X_ET, fulcrum=X_WF[:3, 3], **options)  # type: ignore[arg-type]
+    chosen = RcmLoopOptions(**{**KINEMATIC, **options})  # type: ignore[arg-type]
+    return RcmLoop(X_WB=X_WB, X_ET=X_ET, fulcrum=X_WF[:3, 3], options=chosen)
 
 
 def run_static(loop: RcmLoop, path: JointPath, X_ET: np.ndarray, updates: int) -> list[float]:
@@ -69,10 +80,16 @@ def run_static(loop: RcmLoop, path: JointPath, X_ET: np.ndarray, updates: int) -
     return errors
 
 
-def test_the_default_gains_decay_tenfold_in_about_six_updates() -> None:
+def test_gains_kp_02_ki_40_decay_tenfold_in_about_six_updates() -> None:
     poles = np.sort(GAINS.poles(PERIOD).real)
     np.testing.assert_allclose(poles, [-0.2899, 0.6899], atol=1e-4)
     assert GAINS.decay(PERIOD) ** 6.2 == pytest.approx(0.1, abs=0.002)
+
+
+def test_the_default_gains_are_a_pure_integral_with_one_pole_at_09() -> None:
+    # z^2 - (1 - ki T) z = 0 with ki = 10/s, T = 10 ms: poles 0.9 and 0.
+    np.testing.assert_allclose(np.sort(RcmGains().poles(PERIOD).real), [0.0, 0.9], atol=1e-12)
+    assert RcmLoopOptions().period_s == pytest.approx(PERIOD)
 
 
 def test_switched_off_the_loop_returns_the_plan_and_only_logs_the_error(task) -> None:  # type: ignore[no-untyped-def]

@@ -13,12 +13,12 @@ import pytest
 from matplotlib.image import imread
 
 from trocar import TrocarError
-from trocar.experiments.figures import FIGURES
-from trocar.experiments.physics_figures import PHYSICS_FIGURES
-from trocar.experiments.plotting import format_length
-from trocar.experiments.report import ReportError, write_report
-from trocar.experiments.report_html import sig3
-from trocar.experiments.series import read_timeseries
+from trocar.results.figures import FIGURES
+from trocar.results.physics_figures import PHYSICS_FIGURES
+from trocar.results.plotting import format_length
+from trocar.results.report import ReportError, write_report
+from trocar.results.report_html import sig3
+from trocar.results.series import read_timeseries
 from trocar.robots import bh282
 from trocar.robots.iiwa14 import TAU_MAX
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trocar.experiments.series import TimeSeries, read_timeseries
 from trocar.rcm.paths import Circle
+from trocar.results.series import TimeSeries, read_timeseries
 from trocar.scenario import load_scenario
 from trocar.scenario.catalog import resolve_scenario
 from trocar.task import run_scenario

@@ -20,7 +20,9 @@ def test_finger_pads_read_the_summed_normal_contact_force_on_their_distal_links(
     instrument: str,
 ) -> None:
     with World(instrument_name=instrument) as world:
-        result = execute_grasp(world, plan_top_down_grasp(world.tracker_pose()))
+        plan = plan_top_down_grasp(world.tracker_pose())
+        world.reset(plan.q[0])
+        result = execute_grasp(world, plan)
         assert result.success, result.reason
         m, d = world.model, world.data
         assert d is not None

@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from trocar.bench.ik import machine_info
+from trocar.results.metrics import PAPER_TABLE_I
 from trocar.scenario import load_scenario, resolve_scenario
-from trocar.task.metrics import PAPER_TABLE_I
 from trocar.task.physics import PhysicsOptions
 from trocar.task.run import run_scenario
 

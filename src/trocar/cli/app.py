@@ -156,6 +156,76 @@ def bench_sim(
     Console().print(per_run)
 
 
+@bench_app.command("plan")
+def bench_plan(
+    queries: Annotated[int, typer.Option(min=1, help="Random queries (RRTConnect).")] = 300,
+    rrtstar_queries: Annotated[
+        int, typer.Option(min=0, help="Most blocked queries also planned by RRT*.")
+    ] = 40,
+    budget_s: Annotated[
+        float, typer.Option("--budget-s", min=0.001, help="Search budget per try [s].")
+    ] = 1.0,
+    seed: Annotated[int, typer.Option(help="Seed of the random queries.")] = 0,
+    processes: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 2,
+    dump: Annotated[
+        Path | None,
+        typer.Option(help="Directory for one CSV per query (t, q1..q7) and an index CSV."),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of a table.")
+    ] = False,
+) -> None:
+    """Free-space planner in the OR scene: RRTConnect and RRT* on random queries, task moves.
+
+    Random valid start/goal pairs (half with the instrument in the hand) are planned with OMPL,
+    shortcut, timed under the joint limits and re-checked so that no arm point moves more than
+    1 mm between checks; RRT* plans the blocked ones under the same budget. Also plans the
+    rp3b task's free-space moves. Reports success, planning time, path length over the straight
+    line, the smallest clearance and collisions found on re-check (must be 0).
+    """
+    from trocar.bench.plan import run_plan_benchmark
+
+    result = run_plan_benchmark(
+        queries=queries,
+        rrtstar_queries=rrtstar_queries,
+        budget_s=budget_s,
+        seed=seed,
+        processes=processes,
+        dump=dump,
+    )
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    _print_table(f"trocar bench plan ({queries} queries, seed {seed})", result)
+    planners = Table(title="per planner")
+    for column in ("planner", "queries", "success", "plan median [ms]", "p95 [ms]", "length ratio"):
+        planners.add_column(column)
+    for name, row in result["per_planner"].items():
+        planners.add_row(
+            name,
+            str(row["queries"]),
+            "-" if row["success_rate"] is None else f"{row['success_rate']:.3f}",
+            f"{row['plan_ms_median']:.1f}",
+            f"{row['plan_ms_p95']:.1f}",
+            "-" if row["path_length_ratio"] is None else f"{row['path_length_ratio']:.3f}",
+        )
+    Console().print(planners)
+    moves = Table(title="rp3b task moves")
+    for column in ("move", "success", "plan [ms]", "length [rad]", "reason"):
+        moves.add_column(column)
+    for name, row in result["task_moves"].items():
+        if "success" not in row:
+            continue
+        moves.add_row(
+            escape(name),
+            str(row["success"]),
+            f"{row.get('plan_ms', 0.0):.1f}",
+            f"{row.get('path_length_rad', float('nan')):.3f}",
+            escape(str(row.get("reason", ""))),
+        )
+    Console().print(moves)
+
+
 def _print_table(title: str, result: dict[str, object]) -> None:
     table = Table(title=title)
     table.add_column("metric")
@@ -203,7 +273,7 @@ def run(
     input.
     """
     from trocar.errors import TrocarError
-    from trocar.experiments.report import write_report
+    from trocar.results.report import REPORT
     from trocar.scenario import load_scenario, resolve_scenario
     from trocar.task import run_scenario
     from trocar.task.physics import PhysicsOptions
@@ -223,7 +293,7 @@ def run(
     except TrocarError as error:
         console.print(f"[red]error:[/red] {escape(str(error))}")
         raise typer.Exit(2) from error
-    report = write_report(result.run_dir)
+    report = result.run_dir / REPORT
     _print_run(console, result.summary)
     console.print(f"run directory: {result.run_dir}")
     console.print(f"report: {report}")
@@ -242,7 +312,7 @@ def _print_run(console: Console, summary: dict[str, Any]) -> None:
         "RCM max [m]",
     ):
         table.add_column(column)
-    from trocar.task.metrics import RCM_PHASES
+    from trocar.results.metrics import RCM_PHASES
 
     per_phase = summary.get("rcm", {}).get("per_phase", {})
     for row in summary.get("phases", []):

@@ -38,9 +38,14 @@ correction computed at update k is seen at update k+1). Unclamped, this gives
     e_{k+1} = (1 - k_p - k_i T) e_k + k_p e_{k-1},   poles: z^2 - (1 - k_p - k_i T) z - k_p = 0,
 
 and the error decays like ``rho^k`` per update with rho the largest pole modulus
-(:meth:`RcmGains.decay`). The defaults ``k_p = 0.2``, ``k_i = 40 / s`` at 100 Hz give poles
-0.690 and -0.290: the error falls tenfold in 6.2 updates (62 ms) and the static error is removed
-by the integral. ``k_i T = 1, k_p = 0`` would be dead-beat but passes tracker noise unfiltered.
+(:meth:`RcmGains.decay`). For example ``k_p = 0.2``, ``k_i = 40 / s`` at 100 Hz give poles
+0.690 and -0.290: the error falls tenfold in 6.2 updates (62 ms) on a rigid kinematic plant.
+``k_i T = 1, k_p = 0`` would be dead-beat but passes tracker noise unfiltered. The defaults
+(:class:`RcmGains`, :class:`RcmLoopOptions`) are the values the physics task runs with, measured
+on the torque-controlled arm with a compliant grasp: integral only (``k_i = 10 / s``, a single
+pole at 0.9, crossover near 10 rad/s, a quarter of the arm's ~40 rad/s tracking bandwidth), since
+any proportional path feeds the 100 Hz updates into the ~16 Hz wobble of the instrument in the
+fingers; see :class:`RcmLoopOptions` for what was measured.
 
 **Fulcrum source.** ``"known"`` uses the given fulcrum. ``"estimated"`` keeps the last ``window``
 measured axes and uses their least-squares nearest point (:func:`estimate_fulcrum`) once their
@@ -89,7 +94,7 @@ the measured error.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -115,9 +120,9 @@ class RcmGains:
         max_correction: Clamp of the integral and of the output ``|u|`` [m].
     """
 
-    kp: float = 0.2
-    ki: float = 40.0
-    max_correction: float = 0.01
+    kp: float = 0.0
+    ki: float = 10.0
+    max_correction: float = 0.005
 
     def __post_init__(self) -> None:
         """Reject negative or non-finite gains."""
@@ -133,6 +138,93 @@ class RcmGains:
     def decay(self, period: float) -> float:
         """Predicted error ratio per update, the largest pole modulus [-] (< 1: stable)."""
         return float(np.max(np.abs(self.poles(period))))
+
+
+@dataclass(frozen=True, slots=True)
+class RcmLoopOptions:
+    """Everything that configures an :class:`RcmLoop`; the defaults are the running values.
+
+    The defaults are what the physics task runs with, measured on rp3b and port_F2 (seed 0,
+    torque-controlled arm, instrument held by the fingers' friction): pivoting RCM mean / max and
+    still mean [um] were rp3b 0.104 / 0.62 / 0.15 with a 4 rad/s tool estimate, 0.056 / 0.32 /
+    0.049 at 8 rad/s and 0.041 / 0.22 / 0.026 at 12; port_F2 1.68 / 6.9 / 2.2 at 4, 0.92 / 5.0 /
+    1.0 at 8, 0.74 / 5.3 / 0.75 at 12. Gains ``kp 0.2, ki 40/s`` diverge in the first 0.1 s of the
+    insertion; any proportional path (kp 0.1) feeds the updates into the ~16 Hz wobble of the
+    instrument in the compliant grasp near the elbow singularity at the start of the insertion;
+    ki 20/s swung port_F2's shaft 3 mm off the port there and ki 5/s doubles the pivoting error.
+    With the 0.02 m lever a 1 mm error at the start of the insertion (tip 0.05 m above the port)
+    turned the tool by 0.05 rad and swung the flange 25 mm.
+
+    Attributes:
+        gains: PI gains (default :class:`RcmGains`: integral only, 10/s, 5 mm clamp).
+        enabled: Whether the loop corrects the reference (False: it only logs the error).
+        fulcrum_source: ``"known"`` or ``"estimated"`` (see the module docstring).
+        decimation: Control ticks per outer update (>= 1); 10 at 1 kHz is a 100 Hz loop.
+        control_period: Control tick period [s].
+        window: Number of recent axes the fulcrum is estimated from (>= 2).
+        min_spread: Angular spread of those axes the estimate needs [rad].
+        lever: Smallest distance ``L`` of the rotation centre past the fulcrum [m] (> 0).
+        tool_bandwidth: Bandwidth of the measured tool-in-hand estimate [rad/s] (>= 0; 0: the
+            planner's ``X_ET`` is used throughout). See the module docstring. 8 rad/s is a fifth
+            of the arm's tracking bandwidth.
+        tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
+        tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
+            (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
+        hold_offset: True (default): the IK is solved at the updates only, for that tick's
+            planned reference, and the joint offset ``q_ref - q_plan`` it gives is added to the
+            planned references until the next update (a 100 Hz outer loop handing a correction
+            to the 1 kHz joint controller; 10 times less work). Between updates the held offset
+            differs from a fresh solve by about the offset times the plan's progress over the
+            lever (0.2 mm per 10 ms at 20 mm/s): negligible for the micrometre corrections of a
+            good grasp. False: every tick's planned reference is corrected by its own IK solve.
+
+    Raises:
+        TrocarError: Invalid decimation, period, window, spread, lever or tool options.
+    """
+
+    gains: RcmGains = field(default_factory=RcmGains)
+    enabled: bool = True
+    fulcrum_source: Literal["known", "estimated"] = "known"
+    decimation: int = 10
+    control_period: float = 1e-3
+    window: int = 50
+    min_spread: float = float(np.deg2rad(2.0))
+    lever: float = 0.1
+    tool_bandwidth: float = 8.0
+    tool_rate: tuple[float, float] = (0.01, 0.05)
+    tool_lead: float = 0.0
+    hold_offset: bool = True
+
+    @property
+    def period_s(self) -> float:
+        """Period of the outer updates, ``decimation * control_period`` [s]."""
+        return self.decimation * self.control_period
+
+    def __post_init__(self) -> None:
+        """Validate every option (one message naming the option and what is allowed)."""
+        if self.decimation < 1 or self.window < 2:
+            raise TrocarError(
+                f"need decimation >= 1 and window >= 2, got {self.decimation}, {self.window}"
+            )
+        if not (np.isfinite(self.tool_lead) and self.tool_lead >= 0.0):
+            raise TrocarError(f"tool_lead must be a finite value >= 0 [s], got {self.tool_lead}")
+        for name in ("control_period", "lever"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise TrocarError(f"{name} must be a finite value > 0, got {value}")
+        if not (np.isfinite(self.tool_bandwidth) and self.tool_bandwidth >= 0.0):
+            raise TrocarError(
+                f"tool_bandwidth must be a finite value >= 0, got {self.tool_bandwidth}"
+            )
+        rate = self.tool_rate
+        if len(rate) != 2 or not all(np.isfinite(r) and r > 0.0 for r in rate):
+            raise TrocarError(f"tool_rate must be two finite values > 0, got {rate}")
+        if not (np.isfinite(self.min_spread) and self.min_spread > 0.0):
+            raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {self.min_spread}")
+        if self.fulcrum_source not in ("known", "estimated"):
+            raise TrocarError(
+                f"fulcrum_source must be 'known' or 'estimated', got {self.fulcrum_source}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,30 +261,7 @@ class RcmLoop:
         X_WB: Robot base pose in W (4, 4).
         X_ET: Tool-in-hand transform the planner used (4, 4) (tip frame, z along the shaft).
         fulcrum: Known (or prior) fulcrum in W (3,) [m].
-        gains: PI gains.
-        enabled: Whether the loop corrects the reference (False: it only logs the error).
-        fulcrum_source: ``"known"`` or ``"estimated"`` (see the module docstring).
-        decimation: Control ticks per outer update (>= 1).
-        control_period: Control tick period [s].
-        window: Number of recent axes the fulcrum is estimated from (>= 2).
-        min_spread: Angular spread of those axes the estimate needs [rad].
-        lever: Smallest distance ``L`` of the rotation centre past the fulcrum [m] (> 0).
-        tool_bandwidth: Bandwidth of the measured tool-in-hand estimate [rad/s] (>= 0; 0: the
-            planner's ``X_ET`` is used throughout). See the module docstring.
-        tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
-        tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
-            (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
-        hold_offset: False (default): every tick's planned reference is corrected by its own
-            IK solve. True: the IK is solved at the updates only, for that tick's planned
-            reference, and the joint offset ``q_ref - q_plan`` it gives is added to the planned
-            references until the next update (a 100 Hz outer loop handing a correction to the
-            1 kHz joint controller; 10 times less work). Between updates the held offset differs
-            from a fresh solve by about the offset times the plan's progress over the lever
-            (0.2 mm per 10 ms at 20 mm/s): negligible for the micrometre corrections of a
-            good grasp.
-
-    Raises:
-        TrocarError: Invalid decimation, period, window, spread, lever or tool options.
+        options: Gains, rates and switches; default :class:`RcmLoopOptions` (the running values).
     """
 
     def __init__(
@@ -201,57 +270,31 @@ class RcmLoop:
         X_WB: npt.ArrayLike,
         X_ET: npt.ArrayLike,
         fulcrum: npt.ArrayLike,
-        gains: RcmGains | None = None,
-        enabled: bool = True,
-        fulcrum_source: Literal["known", "estimated"] = "known",
-        decimation: int = 10,
-        control_period: float = 1e-3,
-        window: int = 50,
-        min_spread: float = np.deg2rad(2.0),
-        lever: float = 0.02,
-        tool_bandwidth: float = 0.0,
-        tool_rate: tuple[float, float] = (0.01, 0.05),
-        tool_lead: float = 0.0,
-        hold_offset: bool = False,
+        options: RcmLoopOptions | None = None,
     ) -> None:
-        """Validate the options and start with zero correction."""
-        if decimation < 1 or window < 2:
-            raise TrocarError(f"need decimation >= 1 and window >= 2, got {decimation}, {window}")
-        if not (np.isfinite(tool_lead) and tool_lead >= 0.0):
-            raise TrocarError(f"tool_lead must be a finite value >= 0 [s], got {tool_lead}")
-        for name, value in (("control_period", control_period), ("lever", lever)):
-            if not (np.isfinite(value) and value > 0.0):
-                raise TrocarError(f"{name} must be a finite value > 0, got {value}")
-        if not (np.isfinite(tool_bandwidth) and tool_bandwidth >= 0.0):
-            raise TrocarError(f"tool_bandwidth must be a finite value >= 0, got {tool_bandwidth}")
-        if len(tool_rate) != 2 or not all(np.isfinite(r) and r > 0.0 for r in tool_rate):
-            raise TrocarError(f"tool_rate must be two finite values > 0, got {tool_rate}")
-        if not (np.isfinite(min_spread) and min_spread > 0.0):
-            raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {min_spread}")
-        if fulcrum_source not in ("known", "estimated"):
-            raise TrocarError(
-                f"fulcrum_source must be 'known' or 'estimated', got {fulcrum_source}"
-            )
+        """Take the options and start with zero correction."""
+        o = options or RcmLoopOptions()
+        self.options = o
         self.X_WB = as_float_array(X_WB, "X_WB", trailing=(4, 4)).reshape(4, 4)
         self.X_ET = as_float_array(X_ET, "X_ET", trailing=(4, 4)).reshape(4, 4)
         self.prior = as_float_array(fulcrum, "fulcrum", trailing=(3,)).reshape(3)
-        self.gains = gains or RcmGains()
-        self.enabled = enabled
-        self.fulcrum_source = fulcrum_source
-        self.decimation = decimation
-        self.period = decimation * control_period
-        self.min_spread = float(min_spread)
-        self.lever = float(lever)
-        self.tool_bandwidth = float(tool_bandwidth)
-        self.tool_rate = (float(tool_rate[0]), float(tool_rate[1]))
-        self.tool_lead = float(tool_lead)
-        self.hold_offset = bool(hold_offset)
-        self.control_period = float(control_period)
+        self.gains = o.gains
+        self.enabled = o.enabled
+        self.fulcrum_source = o.fulcrum_source
+        self.decimation = o.decimation
+        self.period = o.decimation * o.control_period
+        self.min_spread = float(o.min_spread)
+        self.lever = float(o.lever)
+        self.tool_bandwidth = float(o.tool_bandwidth)
+        self.tool_rate = (float(o.tool_rate[0]), float(o.tool_rate[1]))
+        self.tool_lead = float(o.tool_lead)
+        self.hold_offset = bool(o.hold_offset)
+        self.control_period = float(o.control_period)
         pole = float(np.exp(-self.tool_bandwidth * self.period))
         self._ab = (1.0 - pole**2, (1.0 - pole) ** 2)
         self._X_BW = invert_pose(self.X_WB)
         self._X_TE = invert_pose(self.X_ET)
-        self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=window)
+        self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=o.window)
         self.reset()
 
     def reset(self) -> None:

@@ -2,7 +2,7 @@
 
 Phases, all at the 1 ms control period with the computed-torque arm controller:
 
-1. ``descend``: from the pregrasp (the world is reset there) to the grasp pose, fingers pre-shaped
+1. ``descend``: from the pregrasp (where the arm is) to the grasp pose, fingers pre-shaped
    by their position servos to ``preshape`` flex (still clear of the handle).
 2. ``close``: the tactile force loops (:class:`~trocar.control.fingers.FingerForceControl`) drive
    each finger to its target normal force; fingers 1 and 2 press one side face, finger 3 the
@@ -31,12 +31,17 @@ from trocar.control.grasp_quality import grasp_quality
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import invert_pose
-from trocar.geometry.so3 import rotation_distance
 from trocar.planning.grasp import GraspPlan
-from trocar.planning.trajectory import joint_move
+from trocar.planning.trajectory import SampledTrajectory, Trajectory, joint_move, still
 from trocar.robots import bh282, iiwa14
+from trocar.sim.controllers import JointReference, JointTracker
 from trocar.sim.dynamics_model import ArmDynamicsModel
+from trocar.sim.loop import Command, Monitor, Stop, TickLog, empty_log, run_loop
+from trocar.sim.sample import WorldSample, slip
 from trocar.sim.world import CONTROL_PERIOD, World
+
+#: Settling time at the end of each arm move of the grasp [s].
+MOVE_SETTLE_S = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,10 +109,12 @@ class GraspResult:
         t: Tick times (n,) [s].
         phase: Phase name of each tick (n,).
         forces: Tactile force per finger (n, 3) [N].
-        slip_m: Slip position (n,) [m], 0 before the end of closing.
-        slip_rad: Slip rotation (n,) [rad], 0 before the end of closing.
+        slip_m: Slip position (n,) [m], NaN before the end of closing.
+        slip_rad: Slip rotation (n,) [rad], NaN before the end of closing.
         q_error: Largest joint tracking error per tick (n,) [rad].
         mujoco_warnings: MuJoCo warnings counted during the grasp.
+        log: The tick log of the grasp (:mod:`trocar.sim.loop`), to be joined with the task's.
+        stop: The stop of a monitor that ended the grasp early (None otherwise).
     """
 
     success: bool
@@ -128,6 +135,8 @@ class GraspResult:
     slip_rad: FloatArray
     q_error: FloatArray
     mujoco_warnings: int
+    log: TickLog
+    stop: Stop | None = None
 
 
 def hand_instrument_contacts(world: World, name: str) -> GraspContacts:
@@ -178,15 +187,78 @@ def _data(world: World) -> mujoco.MjData:
     return world.data
 
 
-def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
-    """Slip of the grasp ``X_HI`` against ``X_HI0``: (position [m], rotation angle [rad])."""
-    dp = float(np.linalg.norm(X_HI[:3, 3] - X_HI0[:3, 3]))
-    return dp, float(rotation_distance(X_HI0[:3, :3], X_HI[:3, :3]))
-
-
 def palm_instrument(world: World, body: int | str) -> FloatArray:
     """The grasp transform ``X_HI``: the instrument body's pose in the palm frame (4, 4) [m]."""
     return invert_pose(world.body_pose(bh282.PALM_BODY)) @ world.body_pose(body)
+
+
+class _FingerLoop:
+    """The tactile force loops of the three fingers, as a hand command from each sample.
+
+    Fingers 1 and 2 close under force control until they touch, then hold their references
+    (zero error) as the anchors that finger 3, force controlled throughout, squeezes the
+    instrument against. Force control on all three would leave the lateral position and the yaw of
+    the free instrument without stiffness, and the loops fight (measured: +-2 N oscillation, no
+    settling in 2 s).
+    """
+
+    def __init__(self, options: GraspOptions) -> None:
+        self.options = options
+        self.fingers = FingerForceControl()
+        self.target = np.array([0.5, 0.5, 1.0]) * options.force
+        self.anchored = np.zeros(3, dtype=np.bool_)
+        flex = np.full(3, options.preshape)
+        self.state = self.fingers.initial_state(spread=0.0, flex=flex)
+        self.ctrl = np.array([0.0, *flex])
+
+    def reference(self, forces: FloatArray) -> FloatArray:
+        self.anchored[:2] |= forces[:2] >= self.options.min_force
+        return np.where(self.anchored, forces, self.target)
+
+    def __call__(self, sample: WorldSample) -> FloatArray:
+        forces = finger_forces(sample.tactile)
+        out = self.fingers.step(self.state, force=forces, reference=self.reference(forces))
+        self.state, self.ctrl = out.state, out.ctrl
+        return out.ctrl
+
+
+class _Settled:
+    """Ends the closing once every finger force has stayed at its reference for ``settle_s``."""
+
+    name = "settled"
+
+    def __init__(self, fingers: _FingerLoop) -> None:
+        self.fingers = fingers
+        self.count = 0
+
+    def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
+        o = self.fingers.options
+        forces = finger_forces(sample.tactile)
+        near = np.all(np.abs(self.fingers.reference(forces) - forces) < o.force_tolerance)
+        self.count = self.count + 1 if near and self.fingers.anchored[:2].all() else 0
+        return "forces settled" if self.count * CONTROL_PERIOD >= o.settle_s else None
+
+
+def _move(phase: str, q0: FloatArray, q1: FloatArray, o: GraspOptions) -> SampledTrajectory:
+    """A joint move at the grasp's speed, then 0.3 s of settling at its end."""
+    speed = o.speed_fraction * np.asarray(iiwa14.QD_MAX)
+    seg = joint_move(phase, q0, q1, joint_speed=speed, joint_acceleration=2.0 * speed)
+    return Trajectory([seg, still(phase, q1, MOVE_SETTLE_S)]).sample(CONTROL_PERIOD)
+
+
+def _hold(phase: str, q: FloatArray, duration: float) -> SampledTrajectory:
+    """Holding ``q`` for ``round(duration / period)`` ticks."""
+    n = round(duration / CONTROL_PERIOD)
+    t = np.arange(n, dtype=np.float64) * CONTROL_PERIOD
+    rest = np.zeros((n, 7))
+    return SampledTrajectory(
+        t=t,
+        segment=np.zeros(n, dtype=np.int64),
+        phase=np.array([phase] * n, dtype=np.str_),
+        q=np.tile(q, (n, 1)),
+        qd=rest,
+        qdd=rest,
+    )
 
 
 def execute_grasp(
@@ -195,14 +267,19 @@ def execute_grasp(
     *,
     name: str | None = None,
     options: GraspOptions | None = None,
+    monitors: tuple[Monitor, ...] = (),
 ) -> GraspResult:
-    """Run the grasp of ``plan`` on the world (the world is reset to the pregrasp first).
+    """Run the grasp of ``plan`` on the world, from wherever the arm is (normally the pregrasp).
+
+    Every tick runs through :func:`~trocar.sim.loop.run_loop`; the world's clock goes on.
 
     Args:
-        world: The physics world.
+        world: The physics world, the arm at (or near) ``plan.q[0]`` and at rest.
         plan: A successful :func:`trocar.planning.grasp.plan_top_down_grasp` result.
         name: Instrument body name; default the world's instrument.
         options: Targets and timing; default :class:`GraspOptions`.
+        monitors: Watch every tick (:func:`~trocar.sim.loop.run_loop`); a stop ends the grasp
+            (``success`` False, ``stop`` says why).
 
     Returns:
         The result with its log; an expected failure (no contact, no force closure, a drop) has
@@ -210,90 +287,36 @@ def execute_grasp(
     """
     o = options or GraspOptions()
     key = world.scene.instrument_name if name is None else name
-    m = world.model
-    body = m.body(key).id
+    body = world.model.body(key).id
     dynamics = ArmDynamicsModel()
     controller = ComputedTorqueController(dynamics)
-    fingers = FingerForceControl()
-    target = np.array([0.5, 0.5, 1.0]) * o.force
-    anchored = np.zeros(3, dtype=np.bool_)
+    fingers = _FingerLoop(o)
+    world.hold(None)
+    preshape = fingers.ctrl.copy()
 
-    def reference(forces: FloatArray) -> FloatArray:
-        # Fingers 1 and 2 close under force control until they touch, then hold their references
-        # (zero error) as the anchors that finger 3, force controlled throughout, squeezes the
-        # instrument against. Force control on all three would leave the lateral position and the
-        # yaw of the free instrument without stiffness, and the loops fight (measured: +-2 N
-        # oscillation, no settling in 2 s).
-        anchored[:2] |= forces[:2] >= o.min_force
-        return np.where(anchored, forces, target)
+    stops: list[Stop] = []
 
-    speed = o.speed_fraction * np.asarray(iiwa14.QD_MAX)
-    world.reset(plan.q[0])
-    warnings0 = world.mujoco_warnings
-    log_t: list[float] = []
-    log_phase: list[str] = []
-    log_f: list[FloatArray] = []
-    log_slip: list[tuple[float, float]] = []
-    log_err: list[float] = []
-    X_HI0: FloatArray | None = None
+    def track(sampled: SampledTrajectory, *, hand: bool, settle: bool = False) -> TickLog:
+        if stops:
+            return empty_log()
+        reference = JointReference.from_sampled(sampled, hand=preshape)
+        tracker = JointTracker(reference, controller, reset=False, hand=fingers if hand else None)
+        watch = (*monitors, _Settled(fingers)) if settle else monitors
+        result = run_loop(world, tracker, reference.n, monitors=watch)
+        if result.stop is not None and result.stop.monitor != _Settled.name:
+            stops.append(result.stop)
+        return result.log
 
-    def tick(
-        phase: str, q_ref: FloatArray, qd_ref: FloatArray, qdd_ref: FloatArray, hand: FloatArray
-    ) -> FloatArray:
-        dynamics.set_hand_qpos(world.hand_qpos)
-        q = world.q
-        out = controller.update(q, world.qd, q_ref, qd_ref, qdd_ref)
-        world.step(out.tau, hand)
-        forces = finger_forces(world.tactile())
-        slip_now = (0.0, 0.0)
-        if X_HI0 is not None:
-            slip_now = slip(X_HI0, palm_instrument(world, body))
-        log_t.append(world.time)
-        log_phase.append(phase)
-        log_f.append(forces)
-        log_slip.append(slip_now)
-        log_err.append(float(np.abs(q_ref - q).max()))
-        return forces
-
-    def move(phase: str, q0: FloatArray, q1: FloatArray, hand_of: object) -> None:
-        seg = joint_move(phase, q0, q1, joint_speed=speed, joint_acceleration=2.0 * speed)
-        for t in np.arange(0.0, seg.duration + 0.3, CONTROL_PERIOD):
-            qr, qdr, qddr = (a[0] for a in seg.sample(np.array([min(t, seg.duration)])))
-            if t > seg.duration:
-                qdr, qddr = np.zeros(7), np.zeros(7)
-            hand = hand_of() if callable(hand_of) else np.asarray(hand_of)
-            forces = tick(phase, qr, qdr, qddr, hand)
-            if callable(hand_of):
-                state[0] = fingers.step(state[0].state, force=forces, reference=reference(forces))
-
-    preshape = np.array([0.0, o.preshape, o.preshape, o.preshape])
-    move("descend", plan.q[0], plan.q[1], preshape)
-    state = [
-        fingers.step(
-            fingers.initial_state(spread=0.0, flex=preshape[1:]),
-            force=np.zeros(3),
-            reference=np.zeros(3),
-        )
-    ]
-    zero = np.zeros(7)
-    settled = 0
-    forces = np.zeros(3)
-    for _ in range(round(o.close_timeout_s / CONTROL_PERIOD)):
-        forces = tick("close", plan.q[1], zero, zero, state[0].ctrl)
-        state[0] = fingers.step(state[0].state, force=forces, reference=reference(forces))
-        settled = (
-            settled + 1
-            if np.all(np.abs(reference(forces) - forces) < o.force_tolerance) and anchored[:2].all()
-            else 0
-        )
-        if settled * CONTROL_PERIOD >= o.settle_s:
-            break
+    controller.reset()
+    parts = [track(_move("descend", world.q, plan.q[1], o), hand=False)]
+    parts.append(track(_hold("close", plan.q[1], o.close_timeout_s), hand=True, settle=True))
     d = _data(world)
+    mujoco.mj_kinematics(world.model, d)
     contacts = hand_instrument_contacts(world, key)
     X_HI0 = palm_instrument(world, body)
     z0 = float(d.xpos[body][2])
-    closed_forces = forces.copy()
-    closed_cells = world.tactile().copy()
+    closed_cells = world.tactile()
+    closed_forces = finger_forces(closed_cells)
     epsilon, closure = 0.0, False
     if contacts.positions.shape[0] > 0:
         com = d.xipos[body]
@@ -301,40 +324,45 @@ def execute_grasp(
             contacts.positions, contacts.frames, friction=contacts.friction, center=com, length=0.1
         )
         epsilon, closure = quality.epsilon, quality.force_closure
-    reason = ""
-    if np.any(forces < o.min_force):
-        reason = f"no contact: finger forces {np.round(forces, 2).tolist()} N after closing"
+    reason = f"stopped by {stops[0].monitor}: {stops[0].reason}" if stops else ""
+    if not reason and np.any(closed_forces < o.min_force):
+        reason = f"no contact: finger forces {np.round(closed_forces, 2).tolist()} N after closing"
     elif not closure:
         reason = f"no force closure: epsilon {epsilon:.3g} with {len(contacts.forces)} contacts"
     if not reason:
+        world.hold(X_HI0)
         dynamics.hold_instrument(np.linalg.inv(bh282.X_EH) @ X_HI0)
-        move("lift", plan.q[1], plan.q[2], lambda: state[0].ctrl)
-        for _ in range(round(o.hold_s / CONTROL_PERIOD)):
-            forces = tick("hold", plan.q[2], zero, zero, state[0].ctrl)
-            state[0] = fingers.step(state[0].state, force=forces, reference=reference(forces))
-    slips = np.array(log_slip)
+        parts.append(track(_move("lift", plan.q[1], plan.q[2], o), hand=True))
+        parts.append(track(_hold("hold", plan.q[2], o.hold_s), hand=True))
+    log = sum(parts[1:], parts[0])
+    slip_m = np.asarray(log["slip_m"], dtype=np.float64)
+    slip_rad = np.asarray(log["slip_rad"], dtype=np.float64)
+    slip_max_m = float(np.nanmax(slip_m, initial=0.0))
     lifted = float(_data(world).xpos[body][2]) - z0
-    if not reason and slips[:, 0].max() > o.max_slip_m:
-        reason = f"instrument dropped: slip {1e3 * slips[:, 0].max():.1f} mm after lift"
+    if not reason and slip_max_m > o.max_slip_m:
+        reason = f"instrument dropped: slip {1e3 * slip_max_m:.1f} mm after lift"
+    q = np.asarray(log["q"], dtype=np.float64)
     return GraspResult(
         success=not reason,
         reason=reason,
-        slip_max_m=float(slips[:, 0].max()),
-        slip_max_rad=float(slips[:, 1].max()),
+        slip_max_m=slip_max_m,
+        slip_max_rad=float(np.nanmax(slip_rad, initial=0.0)),
         lifted_height_m=lifted,
-        t=np.array(log_t),
-        phase=np.array(log_phase),
-        forces=np.array(log_f),
-        slip_m=slips[:, 0].copy(),
-        slip_rad=slips[:, 1].copy(),
-        q_error=np.array(log_err),
-        mujoco_warnings=world.mujoco_warnings - warnings0,
+        t=np.asarray(log["t"], dtype=np.float64),
+        phase=np.asarray(log["phase"], dtype=np.str_),
+        forces=finger_forces(np.asarray(log["tactile"], dtype=np.float64)),
+        slip_m=slip_m,
+        slip_rad=slip_rad,
+        q_error=np.abs(np.asarray(log["q_ref"], dtype=np.float64) - q).max(axis=1),
+        mujoco_warnings=log.warnings,
         epsilon=epsilon,
         force_closure=closure,
         contacts=contacts,
         finger_forces=closed_forces,
         tactile=closed_cells,
         X_palm_instrument=X_HI0,
+        log=log,
+        stop=stops[0] if stops else None,
     )
 
 

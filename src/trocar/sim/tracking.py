@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +11,8 @@ from trocar.control.computed_torque import ComputedTorqueController
 from trocar.errors import ShapeError, TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.planning.trajectory import SampledTrajectory
-from trocar.sim.dynamics_model import ArmDynamicsModel
+from trocar.sim.controllers import JointReference, JointTracker
+from trocar.sim.loop import run_loop
 from trocar.sim.world import CONTROL_PERIOD, World
 
 
@@ -81,8 +81,10 @@ def track(
     """Run a reference sampled at the 1 ms control period on the world.
 
     Tick ``k`` reads ``(q_k, qd_k)``, computes ``tau_k`` for reference row ``k`` and steps the world
-    one period. Where the controller's model is an :class:`ArmDynamicsModel`, its hand joints are
-    set to the world's measured hand joints each tick (the model's hand is otherwise locked open).
+    one period (:func:`~trocar.sim.loop.run_loop` with a
+    :class:`~trocar.sim.controllers.JointTracker`).
+    Where the controller's model is an :class:`~trocar.sim.dynamics_model.ArmDynamicsModel`, its
+    hand joints are set to the world's measured hand joints each tick.
 
     Args:
         world: The world; reset to the reference's first row unless ``reset`` is false.
@@ -114,29 +116,28 @@ def track(
     n = qr.shape[0]
     if reset:
         world.reset(qr[0], qdr[0])
-    controller.reset()
-    model = controller.dynamics if isinstance(controller.dynamics, ArmDynamicsModel) else None
-    warnings0 = world.mujoco_warnings
-    q_log, qd_log, tau_log, err_log = (np.empty((n, 7)) for _ in range(4))
-    start = time.perf_counter()
-    for k in range(n):
-        q, qd = world.q, world.qd
-        if model is not None:
-            model.set_hand_qpos(world.hand_qpos)
-        out = controller.update(q, qd, qr[k], qdr[k], qddr[k])
-        world.step(out.tau, hand_ctrl)
-        q_log[k], qd_log[k], tau_log[k], err_log[k] = q, qd, out.tau, out.error
-    wall = time.perf_counter() - start
+    reference = JointReference(
+        phase=np.array(["track"] * n, dtype=np.str_),
+        q=qr,
+        qd=qdr,
+        qdd=qddr,
+        hand=np.zeros((n, 4)) if hand_ctrl is None else np.tile(np.asarray(hand_ctrl), (n, 1)),
+        tip_ref=np.full((n, 3), np.nan),
+        gc=np.zeros((n, 3)),
+        constrained=np.zeros(n, dtype=np.bool_),
+    )
+    log = run_loop(world, JointTracker(reference, controller), n).log
+    q = np.asarray(log["q"], dtype=np.float64)
     return TrackingResult(
         t=np.arange(n, dtype=np.float64) * CONTROL_PERIOD,
-        q=q_log,
-        qd=qd_log,
-        tau=tau_log,
-        error=err_log,
-        saturated_ticks=controller.saturated_ticks,
+        q=q,
+        qd=np.asarray(log["qd"], dtype=np.float64),
+        tau=np.asarray(log["tau"], dtype=np.float64),
+        error=np.asarray(log["q_ref"], dtype=np.float64) - q,
+        saturated_ticks=log.saturated_ticks,
         tick_times_s=controller.tick_times_s,
-        wall_s=wall,
-        mujoco_warnings=world.mujoco_warnings - warnings0,
+        wall_s=log.wall_s,
+        mujoco_warnings=log.warnings,
     )
 
 

@@ -24,9 +24,12 @@ import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
 from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import axis_angle, matrix_from_quaternion, quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
+from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
+from trocar.sim.wall import AbdominalWall
 
 #: Control period of the arm [s] (the real iiwa's 1 kHz servo rate).
 CONTROL_PERIOD = 1e-3
@@ -35,6 +38,9 @@ SETTLE_TIME = 0.5
 #: Simulated time the open hand's fingers are let settle under gravity at each reset [s].
 HAND_SETTLE_TIME = 0.2
 ARM_MOTORS = tuple(f"iiwa_motor_{i}" for i in range(1, iiwa14.N_JOINTS + 1))
+#: The body of the abdomen phantom (its wall and the port openings), whose contact force with the
+#: instrument is sensed as the rim force.
+PHANTOM_BODY = "phantom"
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,6 +108,11 @@ class World:
         self._instrument_q = {
             name: int(m.jnt_qposadr[m.body(name).jntadr[0]]) for name in scene.INSTRUMENT_NAMES
         }
+        self._instrument = int(m.body(self.scene.instrument_name).id)
+        self._phantom = int(m.body(PHANTOM_BODY).id)
+        self._palm = int(m.body(bh282.PALM_BODY).id)
+        self.wall: AbdominalWall | None = None
+        self._grip: FloatArray | None = None
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
         self.reset(np.zeros(iiwa14.N_JOINTS))
@@ -207,6 +218,7 @@ class World:
             d.warning[i].number = number
         mujoco.mj_forward(self.model, d)
         self.clipped_steps = 0
+        self._grip = None
 
     def step(self, tau_arm: npt.ArrayLike, hand_ctrl: npt.ArrayLike | None = None) -> bool:
         """Advance one control period with arm torques and hand servo targets held.
@@ -239,6 +251,67 @@ class World:
         mujoco.mj_step(self.model, d, nstep=self.substeps)
         self.clipped_steps += int(clipped)
         return clipped
+
+    def attach_wall(self, wall: AbdominalWall | None) -> None:
+        """Let ``wall`` act on its instrument from the next :meth:`sense` on (None: remove it).
+
+        The wall force is computed by :meth:`sense` from the state it reads and held for the
+        steps until the next :meth:`sense` (the tick loop senses before every step).
+        """
+        if self.wall is not None:
+            self.wall.release(self._live())
+        self.wall = wall
+
+    def hold(self, X_HI0: npt.ArrayLike | None) -> None:
+        """Set the grasp reference slip is sensed against (the instrument in the palm frame).
+
+        Args:
+            X_HI0: The instrument body's pose in the palm frame (4, 4) [m] when the grasp was
+                made; None: the hand holds nothing (slip is NaN).
+        """
+        self._grip = (
+            None if X_HI0 is None else as_float_array(X_HI0, "X_HI0", trailing=(4, 4)).reshape(4, 4)
+        )
+
+    def sense(self) -> WorldSample:
+        """Read every sensor of the current state into one :class:`WorldSample`.
+
+        Refreshes the position-dependent quantities first (an attached wall does, and computes
+        and applies its force for the next steps; without one ``mj_kinematics`` runs), so that
+        sites and bodies describe the current state rather than the start of the last step.
+        Contact forces and touch cells are those of the last step.
+        """
+        d = self._live()
+        m = self.model
+        if self.wall is not None:
+            force = self.wall.apply(d)
+            wall_force, wall_active = force.magnitude, force.active
+        else:
+            mujoco.mj_kinematics(m, d)
+            wall_force, wall_active = 0.0, False
+        sc = self.scene
+        R = np.array(d.site_xmat[sc.axis_site]).reshape(3, 3)
+        slip_m = slip_rad = float("nan")
+        if self._grip is not None:
+            X_WH, X_WI = self.body_pose(self._palm), self.body_pose(self._instrument)
+            slip_m, slip_rad = slip(self._grip, invert_pose(X_WH) @ X_WI)
+        return WorldSample(
+            t=float(d.time),
+            q=np.array(d.qpos[self._arm_q]),
+            qd=np.array(d.qvel[self._arm_v]),
+            hand_qpos=np.array(d.qpos[self._hand_q]),
+            tip=np.array(d.site_xpos[sc.tip_site]),
+            axis=R[:, 2].copy(),
+            flange=np.array(d.site_xpos[sc.flange_site]),
+            R_WT=R,
+            X_WI=self.tracker_pose(),
+            wall_force=wall_force,
+            wall_active=wall_active,
+            rim_force=self.contact_force(self._instrument, self._phantom),
+            slip_m=slip_m,
+            slip_rad=slip_rad,
+            tactile=np.array(d.sensordata[self._tactile]),
+        )
 
     @property
     def time(self) -> float:
@@ -343,6 +416,7 @@ class World:
 
     def close(self) -> None:
         """Release the simulation data; later use raises :class:`~trocar.TrocarError`."""
+        self.wall = None
         self.data = None
 
     def __enter__(self) -> World:

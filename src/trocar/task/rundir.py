@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from trocar.errors import TrocarError
 
@@ -87,7 +88,7 @@ def write_json(path: Path, payload: Mapping[str, Any]) -> None:
     write_atomic(path, (json.dumps(_plain(payload), indent=2) + "\n").encode())
 
 
-def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, Sequence[Any]]) -> None:
+def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, npt.ArrayLike]) -> None:
     """Write a gzip CSV with a header row; floats with 17 significant digits (exact round trip).
 
     Args:
@@ -95,7 +96,7 @@ def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, Sequ
         columns: Column names in order.
         data: Column arrays of equal length (numbers or strings).
     """
-    n = len(data[columns[0]])
+    n = len(np.asarray(data[columns[0]]))
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)

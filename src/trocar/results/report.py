@@ -1,7 +1,7 @@
 """The HTML report of a run directory: ``write_report(run_dir)`` -> ``run_dir/report.html``.
 
 It reads ``summary.json`` and ``timeseries.csv.gz`` as the main job wrote them (DESIGN.md, "The
-main job and its outputs"), draws the figures of :mod:`trocar.experiments.figures` into
+main job and its outputs"), draws the figures of :mod:`trocar.results.figures` into
 ``run_dir/figures/`` and writes one self-contained HTML page (inline CSS, figures as relative
 links). A failed or interrupted run gets a report too: it shows what exists, says what is missing
 and puts the failed phase and its reason at the top. Every text taken from the files is escaped.
@@ -16,9 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from trocar.errors import TrocarError
-from trocar.experiments.figures import FIGURES
-from trocar.experiments.plotting import FigureOptions, write_figures
-from trocar.experiments.report_html import (
+from trocar.geometry.arrays import FloatArray
+from trocar.results.figures import FIGURES
+from trocar.results.metrics import PAPER_TABLE_I
+from trocar.results.plotting import FigureOptions, write_figures
+from trocar.results.report_html import (
     FIGURE_DIR,
     SUMMARY,
     TIMESERIES,
@@ -27,10 +29,8 @@ from trocar.experiments.report_html import (
     as_number,
     render_html,
 )
-from trocar.experiments.series import TimeSeries, read_timeseries
-from trocar.geometry.arrays import FloatArray
+from trocar.results.series import TimeSeries, read_timeseries
 from trocar.robots import bh282, iiwa14
-from trocar.task.metrics import PAPER_TABLE_I
 
 REPORT = "report.html"
 

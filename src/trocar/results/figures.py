@@ -15,8 +15,10 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # type: ignore[import-untyped]
 
-from trocar.experiments.physics_figures import PHYSICS_FIGURES
-from trocar.experiments.plotting import (
+from trocar.geometry.arrays import FloatArray
+from trocar.results.metrics import RCM_PHASES
+from trocar.results.physics_figures import PHYSICS_FIGURES
+from trocar.results.plotting import (
     FLOOR_M,
     TOLERANCE_M,
     FigureOptions,
@@ -25,9 +27,7 @@ from trocar.experiments.plotting import (
     headroom,
     time_figure,
 )
-from trocar.experiments.series import TimeSeries
-from trocar.geometry.arrays import FloatArray
-from trocar.task.metrics import RCM_PHASES
+from trocar.results.series import TimeSeries
 
 MEASURED = "measured from the instrument body and the true trocar point in the simulation, not "
 MEASURED += "from commanded values"

@@ -13,14 +13,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from trocar import __version__
-from trocar.experiments.figures import MEASURED
-from trocar.experiments.plotting import (
+from trocar.geometry.arrays import FloatArray
+from trocar.results.figures import MEASURED
+from trocar.results.metrics import PAPER_TABLE_I, RCM_PHASES
+from trocar.results.plotting import (
     FigureFile,
     format_length,
 )
-from trocar.experiments.series import TimeSeries
-from trocar.geometry.arrays import FloatArray
-from trocar.task.metrics import PAPER_TABLE_I, RCM_PHASES
+from trocar.results.series import TimeSeries
 
 SUMMARY = "summary.json"
 TIMESERIES = "timeseries.csv.gz"

@@ -15,9 +15,9 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from trocar.experiments.plotting import FigureOptions, FigureSpec, headroom, time_figure
-from trocar.experiments.series import TimeSeries
 from trocar.geometry.arrays import FloatArray
+from trocar.results.plotting import FigureOptions, FigureSpec, headroom, time_figure
+from trocar.results.series import TimeSeries
 from trocar.robots import bh282
 
 PHYSICS_COLUMNS = (

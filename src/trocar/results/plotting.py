@@ -14,9 +14,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from trocar.experiments.series import TimeSeries
 from trocar.geometry.arrays import FloatArray
-from trocar.task.metrics import PAPER_TABLE_I
+from trocar.results.metrics import PAPER_TABLE_I
+from trocar.results.series import TimeSeries
 
 FLOOR_M = 1e-15
 """Values below this floor [m] (exact zeros included) are drawn at it on log axes."""

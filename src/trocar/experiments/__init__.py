@@ -1,1 +1,0 @@
-"""Experiments: the main job ``trocar run``, its run directory and the report drawn from it."""

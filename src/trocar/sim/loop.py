@@ -1,0 +1,240 @@
+"""The tick loop: the one place where a controller steps the world, with monitors that can stop it.
+
+Each control tick ``k`` the loop
+
+1. senses the world (:meth:`~trocar.sim.world.World.sense`, which also applies an attached wall),
+2. asks every :class:`Monitor` whether to stop here (the first reason given ends the loop before
+   the command of tick ``k``; the stop keeps the tripping sample),
+3. asks the :class:`Controller` for the command of this tick and steps the world one period.
+
+Row ``k`` of the :class:`TickLog` is the sample before the command of tick ``k`` and that command
+(its torques as applied, after clipping). Logs of consecutive loops on one world join with ``+``
+(their times continue, since the world's clock does).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.sim.sample import WorldSample, empty_arrays, logged_fields
+from trocar.sim.world import World
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A controller's command of one tick and what it logs about it.
+
+    Attributes:
+        tau: Arm joint torques (7,) [N m] (the world clips them to the limits).
+        hand: Hand servo targets (4,) [rad] (``bh282.ACTUATOR_NAMES`` order).
+        phase: Name of the task phase this tick belongs to.
+        q_ref: Joint reference the torques track (7,) [rad] (after any correction).
+        tip_ref: Planned tip (3,) [m] in W (NaN where there is no plan of the tip).
+        q_error_max: Largest joint tracking error ``|q_ref - q|`` [rad].
+        rcm_correction: Size of the RCM loop's aim offset [m] (0 when it does not run).
+        saturated: Whether the controller scaled or clipped the torques.
+        ik_failed: Whether a corrected reference had no IK solution (the plan was kept).
+        tick_s: Wall time the controller took [s].
+    """
+
+    tau: FloatArray = field(metadata={"shape": (7,)})
+    hand: FloatArray = field(metadata={"shape": (4,), "column": False})
+    phase: str
+    q_ref: FloatArray = field(metadata={"shape": (7,), "column": False})
+    tip_ref: FloatArray = field(metadata={"shape": (3,)})
+    q_error_max: float
+    rcm_correction: float = 0.0
+    saturated: bool = field(default=False, metadata={"column": False})
+    ik_failed: bool = field(default=False, metadata={"column": False})
+    tick_s: float = field(default=0.0, metadata={"column": False})
+
+
+class Controller(Protocol):
+    """Anything that turns a sample into a command, tick by tick."""
+
+    def command(self, k: int, sample: WorldSample) -> Command:
+        """The command of tick ``k`` (counted from the start of the loop) for ``sample``."""
+        ...
+
+
+class Monitor(Protocol):
+    """Watches every sample and may stop the loop (a safety monitor, a settling check)."""
+
+    name: str
+
+    def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
+        """A reason to stop at tick ``k`` (before its command), or None to go on.
+
+        Args:
+            k: Tick index from the start of the loop.
+            sample: What the world senses now.
+            previous: The command of tick ``k - 1`` (None at the first tick).
+        """
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Stop:
+    """Why a loop ended before its last tick.
+
+    Attributes:
+        monitor: The monitor's name.
+        reason: What it said.
+        tick: The tick it stopped at (the log has that many rows).
+        sample: The sample it stopped on.
+    """
+
+    monitor: str
+    reason: str
+    tick: int
+    sample: WorldSample
+
+
+#: Sample fields kept in a log (all of them; the time series leaves out the hidden ones).
+SAMPLE_FIELDS = tuple(f.name for f in fields(WorldSample))
+#: Command fields kept in a log.
+COMMAND_FIELDS = ("tau", "hand", "phase", "q_ref", "tip_ref", "q_error_max", "rcm_correction")
+#: Log arrays that become time-series columns, in order.
+LOGGED = (*logged_fields(WorldSample), *logged_fields(Command))
+
+
+@dataclass(frozen=True)
+class TickLog:
+    """Per-tick arrays of one or more loops (rows = ticks) and their counters.
+
+    Attributes:
+        arrays: One array per sample and command field (``t``, ``q``, ``tip``, ``tau``, ...),
+            rows first.
+        wall_s: Wall time of the loops [s].
+        tick_s: Controller wall time of each tick (n,) [s].
+        saturated_ticks: Ticks whose torques the controller scaled or clipped.
+        ik_failures: Ticks whose corrected reference had no IK solution.
+        warnings: MuJoCo warnings counted during the loops.
+    """
+
+    arrays: Mapping[str, npt.NDArray[np.generic]]
+    wall_s: float = 0.0
+    tick_s: FloatArray = field(default_factory=lambda: np.zeros(0))
+    saturated_ticks: int = 0
+    ik_failures: int = 0
+    warnings: int = 0
+
+    @property
+    def n(self) -> int:
+        """Number of ticks."""
+        return int(self.arrays["t"].shape[0]) if "t" in self.arrays else 0
+
+    def __getitem__(self, name: str) -> npt.NDArray[np.generic]:
+        """The array of one field."""
+        return self.arrays[name]
+
+    def __add__(self, other: TickLog) -> TickLog:
+        """This log followed by ``other`` (arrays joined, counters added)."""
+        return TickLog(
+            arrays={k: np.concatenate([v, other.arrays[k]]) for k, v in self.arrays.items()},
+            wall_s=self.wall_s + other.wall_s,
+            tick_s=np.concatenate([self.tick_s, other.tick_s]),
+            saturated_ticks=self.saturated_ticks + other.saturated_ticks,
+            ik_failures=self.ik_failures + other.ik_failures,
+            warnings=self.warnings + other.warnings,
+        )
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """A finished loop: its log and, if a monitor ended it early, why."""
+
+    log: TickLog
+    stop: Stop | None = None
+
+
+def run_loop(
+    world: World,
+    controller: Controller,
+    ticks: int,
+    *,
+    monitors: Sequence[Monitor] = (),
+) -> LoopResult:
+    """Step ``world`` with ``controller`` for ``ticks`` control periods (see the module docstring).
+
+    Args:
+        world: The physics world, wherever it is.
+        controller: Gives each tick's command.
+        ticks: Number of ticks at most (>= 0).
+        monitors: Checked every tick before the command; the first that gives a reason stops it.
+
+    Returns:
+        The log of the ticks run and the stop, if any.
+    """
+    rows: dict[str, list[object]] = {name: [] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)}
+    tick_s: list[float] = []
+    saturated = ik_failed = 0
+    warnings0 = world.mujoco_warnings
+    previous: Command | None = None
+    stop: Stop | None = None
+    start = time.perf_counter()
+    for k in range(ticks):
+        sample = world.sense()
+        reason = next(
+            ((m.name, r) for m in monitors if (r := m.check(k, sample, previous)) is not None),
+            None,
+        )
+        if reason is not None:
+            stop = Stop(monitor=reason[0], reason=reason[1], tick=k, sample=sample)
+            break
+        command = controller.command(k, sample)
+        world.step(command.tau, command.hand)
+        for name in SAMPLE_FIELDS:
+            rows[name].append(getattr(sample, name))
+        for name in COMMAND_FIELDS:
+            rows[name].append(getattr(command, name))
+        rows["tau"][-1] = world.tau
+        tick_s.append(command.tick_s)
+        saturated += int(command.saturated)
+        ik_failed += int(command.ik_failed)
+        previous = command
+    wall = time.perf_counter() - start
+    empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
+    arrays = {name: _stack(values) if values else empty[name] for name, values in rows.items()}
+    log = TickLog(
+        arrays=arrays,
+        wall_s=wall,
+        tick_s=np.asarray(tick_s, dtype=np.float64),
+        saturated_ticks=saturated,
+        ik_failures=ik_failed,
+        warnings=world.mujoco_warnings - warnings0,
+    )
+    return LoopResult(log=log, stop=stop)
+
+
+def empty_log() -> TickLog:
+    """A log of no ticks, with every field's array shaped (0, ...)."""
+    return TickLog(arrays={**empty_arrays(WorldSample), **empty_arrays(Command)})
+
+
+def _stack(values: list[object]) -> npt.NDArray[np.generic]:
+    if isinstance(values[0], str):
+        return np.asarray(values, dtype=np.str_)
+    return np.asarray(values)
+
+
+__all__ = [
+    "COMMAND_FIELDS",
+    "LOGGED",
+    "SAMPLE_FIELDS",
+    "Command",
+    "Controller",
+    "LoopResult",
+    "Monitor",
+    "Stop",
+    "TickLog",
+    "empty_log",
+    "run_loop",
+]

@@ -1,0 +1,98 @@
+"""What the world senses at one control tick: one frozen :class:`WorldSample`.
+
+:meth:`trocar.sim.world.World.sense` fills every field from the simulation (MuJoCo's sites and
+bodies, its contacts, its touch sensors, the instrument tracker and the attached wall model); the
+tick loop (:mod:`trocar.sim.loop`) logs the samples, and the log columns of a run are derived from
+the fields (:func:`column_names`): a new sensor is one new field here and one line in
+:meth:`~trocar.sim.world.World.sense`. A field whose metadata says ``column=False`` is kept in
+memory but not written to the time series (poses, the 96 tactile cells).
+
+Column names: a scalar field gives one column of its name; a field of 3 values ``name_x``,
+``name_y``, ``name_z``; a field of ``k`` values ``name1`` .. ``namek``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from trocar.geometry.arrays import FloatArray
+from trocar.geometry.so3 import rotation_distance
+
+#: Field metadata: ``shape`` of an array field (the log needs it to shape an empty run),
+#: ``column`` False for a field kept out of the time series.
+
+
+@dataclass(frozen=True, slots=True)
+class WorldSample:
+    """The measured state of the world before the command of a tick.
+
+    Attributes:
+        t: Simulated time [s].
+        q: Arm joint positions (7,) [rad].
+        qd: Arm joint velocities (7,) [rad/s].
+        hand_qpos: Hand joint positions (8,) [rad] (``bh282.JOINT_NAMES`` order).
+        tip: Tip of the task's instrument (3,) [m] in W (its ``_tip`` site).
+        axis: Unit shaft direction toward the tip (3,) in W (z of its ``_axis`` site).
+        flange: Flange origin (3,) [m] in W.
+        R_WT: Orientation of the instrument's axis site (3, 3).
+        X_WI: The tracker's pose of the instrument body (4, 4) [m] (with the tracker's noise).
+        wall_force: Magnitude of the abdominal wall's force on the shaft [N] (0 with no wall).
+        wall_active: Whether the shaft crosses the wall where the wall model acts.
+        rim_force: Normal force of the instrument's contacts with the phantom [N] (the port rim).
+        slip_m: Instrument position in the palm frame against the grasp reference [m] (NaN when
+            no grasp is held, see :meth:`~trocar.sim.world.World.hold`).
+        slip_rad: The same for the rotation [rad].
+        tactile: The 96 touch cells [N] (``bh282.TACTILE_SENSORS`` order).
+    """
+
+    t: float
+    q: FloatArray = field(metadata={"shape": (7,)})
+    qd: FloatArray = field(metadata={"shape": (7,)})
+    hand_qpos: FloatArray = field(metadata={"shape": (8,), "column": False})
+    tip: FloatArray = field(metadata={"shape": (3,)})
+    axis: FloatArray = field(metadata={"shape": (3,)})
+    flange: FloatArray = field(metadata={"shape": (3,)})
+    R_WT: FloatArray = field(metadata={"shape": (3, 3), "column": False})
+    X_WI: FloatArray = field(metadata={"shape": (4, 4), "column": False})
+    wall_force: float
+    wall_active: bool
+    rim_force: float
+    slip_m: float
+    slip_rad: float
+    tactile: FloatArray = field(metadata={"shape": (96,), "column": False})
+
+
+def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
+    """Slip of the grasp ``X_HI`` against ``X_HI0``: (position [m], rotation angle [rad])."""
+    dp = float(np.linalg.norm(X_HI[:3, 3] - X_HI0[:3, 3]))
+    return dp, float(rotation_distance(X_HI0[:3, :3], X_HI[:3, :3]))
+
+
+def logged_fields(cls: type) -> tuple[str, ...]:
+    """Names of the fields of a sample dataclass that become time-series columns."""
+    return tuple(f.name for f in fields(cls) if f.metadata.get("column", True))
+
+
+def empty_arrays(cls: type) -> dict[str, np.ndarray]:
+    """Arrays of zero rows with each field's shape (strings for ``str`` fields)."""
+    out: dict[str, np.ndarray] = {}
+    for f in fields(cls):
+        shape = tuple(f.metadata.get("shape", ()))
+        dtype = np.str_ if f.type in ("str", str) else np.float64
+        out[f.name] = np.zeros((0, *shape), dtype=dtype)
+    return out
+
+
+def column_names(name: str, values: np.ndarray) -> list[str]:
+    """The time-series columns of one logged field with rows ``values`` (n, ...)."""
+    if values.ndim == 1:
+        return [name]
+    width = int(np.prod(values.shape[1:]))
+    if width == 3:
+        return [f"{name}_{c}" for c in "xyz"]
+    return [f"{name}{j + 1}" for j in range(width)]
+
+
+__all__ = ["WorldSample", "column_names", "empty_arrays", "logged_fields", "slip"]

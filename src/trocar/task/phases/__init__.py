@@ -1,0 +1,20 @@
+"""The phases of the physics task, one file each, in the order they run.
+
+- :class:`~trocar.task.phases.home.StartAtHome`: the arm at the scenario's start pose.
+- :class:`~trocar.task.phases.pick.Pick`: to the pregrasp, descend, close under force control,
+  lift.
+- :class:`~trocar.task.phases.transport.Transport`: the task planned with the measured grasp; the
+  instrument carried to above the port.
+- :class:`~trocar.task.phases.rcm_task.RcmTask`: measured again, re-planned, then approach,
+  insertion, pivot, still, pivot_reverse, still and retraction under the adaptive RCM loop.
+- :class:`~trocar.task.phases.place.Place`: the instrument put back where it was picked.
+- :class:`~trocar.task.phases.home.ReturnHome`: back to the start pose.
+"""
+
+from trocar.task.phases.home import ReturnHome, StartAtHome
+from trocar.task.phases.pick import Pick
+from trocar.task.phases.place import Place
+from trocar.task.phases.rcm_task import RcmTask
+from trocar.task.phases.transport import Transport
+
+__all__ = ["Pick", "Place", "RcmTask", "ReturnHome", "StartAtHome", "Transport"]

@@ -1,0 +1,65 @@
+"""The first and the last phase: the arm at the scenario's start pose, and back there."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trocar.planning.trajectory import Trajectory, joint_move, still
+from trocar.sim.grasp import hand_instrument_contacts
+from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.motion import follow
+from trocar.task.phase import loop_status, outcome
+from trocar.task.plans import task_limits
+from trocar.task.record import PhaseOutcome
+
+#: Settling time at home [s].
+HOME_SETTLE_S = 0.3
+
+
+@dataclass(frozen=True)
+class StartAtHome:
+    """The arm is reset at ``scenario.motion.start_q``: hand open, instruments at rest."""
+
+    name: str = "home"
+    rows: tuple[str, ...] = ("home",)
+
+    def run(self, ctx: PhysicsContext) -> PhaseOutcome:
+        """Reset the world at the start pose (no tick runs)."""
+        ctx.world.reset(np.asarray(ctx.scenario.motion.start_q, dtype=np.float64))
+        return PhaseOutcome(name=self.name, status="success", start_s=0.0)
+
+
+@dataclass(frozen=True)
+class ReturnHome:
+    """A joint move back to ``start_q`` at the scenario's joint speeds, then settling."""
+
+    name: str = "home"
+    rows: tuple[str, ...] = ("home",)
+
+    def run(self, ctx: PhysicsContext) -> PhaseOutcome:
+        """Move home; report the hand's contacts with the instrument left there and its motion."""
+        world = ctx.world
+        limits = task_limits(ctx.scenario)
+        home = np.asarray(ctx.scenario.motion.start_q, dtype=np.float64)
+        move = joint_move(
+            self.name,
+            world.q,
+            home,
+            joint_speed=limits.joint_speed,
+            joint_acceleration=limits.joint_acceleration,
+        )
+        X_WI0 = world.body_pose(INSTRUMENT)
+        trajectory = Trajectory([move, still(self.name, home, HOME_SETTLE_S)])
+        result = follow(ctx, trajectory, payload=False, setup=ctx.setup)
+        moved = float(np.linalg.norm(world.body_pose(INSTRUMENT)[:3, 3] - X_WI0[:3, 3]))
+        contacts = int(hand_instrument_contacts(world, INSTRUMENT).positions.shape[0])
+        status, reason = loop_status(result)
+        if status == "success" and contacts:
+            status, reason = (
+                "failed",
+                f"the hand still touches the instrument ({contacts} contacts)",
+            )
+        facts = {"home": {"hand_contacts": contacts, "instrument_moved_m": moved}}
+        return outcome(self.name, result.log, status=status, reason=reason, facts=facts)

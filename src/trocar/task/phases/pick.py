@@ -1,0 +1,124 @@
+"""The pick: to the pregrasp above the instrument, then the grasp (descend, close, check, lift).
+
+The grasp is planned from the instrument's pose as the tracker gives it (plus the options' error
+and seeded jitter), with :func:`~trocar.planning.grasp.plan_top_down_grasp`; a joint move at
+:data:`PICK_SPEED_FRACTION` of the joint speed limits takes the open hand to the pregrasp, where
+:func:`~trocar.sim.grasp.execute_grasp` descends, closes the fingers under tactile force control,
+checks force closure and lifts. Every tick of the phase is logged as ``pick``; the grasp's own
+sub-phases (descend, close, lift, hold) stay in its result.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from trocar.planning.grasp import plan_top_down_grasp
+from trocar.planning.trajectory import Trajectory, joint_move, still
+from trocar.robots import iiwa14
+from trocar.sim.grasp import GraspResult, execute_grasp
+from trocar.sim.loop import TickLog
+from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.motion import follow, measure_tool
+from trocar.task.phase import loop_status, outcome
+from trocar.task.record import PhaseOutcome
+
+#: Fraction of the joint speed limits of the short moves near the table (pick, place).
+PICK_SPEED_FRACTION = 0.2
+#: Settling time appended to the move from home to the pregrasp [s].
+PICK_SETTLE_S = 0.3
+
+
+@dataclass(frozen=True)
+class Pick:
+    """Plan the grasp, move to the pregrasp and run the grasp; sets ``ctx.grasp``, ``ctx.X_EI``."""
+
+    name: str = "pick"
+    rows: tuple[str, ...] = ("pick",)
+
+    def run(self, ctx: PhysicsContext) -> PhaseOutcome:
+        """Run the phase (see the module docstring)."""
+        world, o = ctx.world, ctx.options
+        X_WI = world.tracker_pose(INSTRUMENT)
+        X_WI[:3, 3] += np.asarray(o.grasp_pose_error)
+        facts: dict[str, Any] = {}
+        if o.grasp_jitter_m > 0.0:
+            jitter = np.random.default_rng(ctx.scenario.seed).normal(0.0, o.grasp_jitter_m, 2)
+            X_WI[:2, 3] += jitter
+            facts["grasp_jitter_offset_m"] = [float(v) for v in jitter]
+        start = time.perf_counter()
+        plan = plan_top_down_grasp(X_WI)
+        planning = time.perf_counter() - start
+        if not plan.success:
+            reason = f"grasp planning: {plan.reason}"
+            facts["grasp"] = {"success": False, "reason": reason, "epsilon": 0.0}
+            return PhaseOutcome(
+                name=self.name,
+                status="failed",
+                reason=reason,
+                planning_time_s=planning,
+                facts=facts,
+            )
+        speed = PICK_SPEED_FRACTION * np.asarray(iiwa14.QD_MAX)
+        to_pregrasp = Trajectory(
+            [
+                joint_move(
+                    self.name, world.q, plan.q[0], joint_speed=speed, joint_acceleration=2.0 * speed
+                ),
+                still(self.name, plan.q[0], PICK_SETTLE_S),
+            ]
+        )
+        moved = follow(ctx, to_pregrasp, payload=False)
+        status, reason = loop_status(moved)
+        if status != "success":
+            return outcome(
+                self.name,
+                moved.log,
+                status=status,
+                reason=reason,
+                planning_time_s=planning,
+                facts=facts,
+            )
+        grasp = execute_grasp(world, plan, name=INSTRUMENT, monitors=o.monitors)
+        facts["grasp"] = grasp_facts(grasp)
+        log = moved.log + _relabelled(grasp.log, self.name)
+        ctx.grasp = grasp
+        if grasp.success:
+            ctx.X_EI = measure_tool(world)
+            return outcome(self.name, log, planning_time_s=planning, facts=facts)
+        status = "aborted" if grasp.stop is not None else "failed"
+        return outcome(
+            self.name,
+            log,
+            status=status,
+            reason=f"grasp failed: {grasp.reason}",
+            planning_time_s=planning,
+            facts=facts,
+        )
+
+
+def grasp_facts(grasp: GraspResult) -> dict[str, Any]:
+    """The grasp's block of the summary."""
+    return {
+        "success": grasp.success,
+        "reason": grasp.reason,
+        "epsilon": grasp.epsilon,
+        "force_closure": grasp.force_closure,
+        "finger_forces_n": grasp.finger_forces,
+        "contacts": int(grasp.contacts.positions.shape[0]),
+        "slip_max_m": grasp.slip_max_m,
+        "slip_max_rad": grasp.slip_max_rad,
+        "lifted_height_m": grasp.lifted_height_m,
+        "duration_s": float(grasp.t[-1] - grasp.t[0]) if grasp.t.size else 0.0,
+        "mujoco_warnings": grasp.mujoco_warnings,
+        "tactile_n": [float(v) for v in grasp.tactile],
+    }
+
+
+def _relabelled(log: TickLog, phase: str) -> TickLog:
+    arrays = dict(log.arrays)
+    arrays["phase"] = np.full(log.n, phase, dtype=f"<U{len(phase)}")
+    return replace(log, arrays=arrays)

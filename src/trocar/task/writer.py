@@ -1,0 +1,138 @@
+"""The one writer of a run directory: a :class:`~trocar.task.record.RunRecord` to its files.
+
+:func:`write_run` computes the per-sample metrics from the record's log (the simulated instrument
+and the true trocar point, :func:`~trocar.results.metrics.sample_metrics`), writes
+``timeseries.csv.gz`` (the log's columns, see :func:`timeseries_columns`, then the fulcrum and the
+metrics), ``summary.json`` (the summary so far, the phase table, the statistics, and the facts of
+the phases and of the mode) and ``report.html`` with its figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trocar.results.metrics import (
+    PAPER_TABLE_I,
+    RCM_PHASES,
+    SampleMetrics,
+    rcm_summary,
+    sample_metrics,
+)
+from trocar.results.report import write_report
+from trocar.robots import iiwa14
+from trocar.sim.loop import LOGGED
+from trocar.sim.sample import column_names
+from trocar.task.plans import task_limits
+from trocar.task.record import RunRecord
+from trocar.task.rundir import write_json, write_timeseries
+
+#: Metric columns, in order (``wall_force`` from the metrics only where the log has none).
+METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "manipulability")
+#: Phases whose tip follows a Cartesian plan (the tip error is reported over these).
+CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
+
+
+def metrics_of(record: RunRecord) -> SampleMetrics:
+    """Per-sample metrics of the record's log (the wall force the world applied, in physics)."""
+    log, scenario = record.log, record.scenario
+    m = sample_metrics(
+        q=np.asarray(log["q"], dtype=np.float64),
+        tip=np.asarray(log["tip"], dtype=np.float64),
+        axis=np.asarray(log["axis"], dtype=np.float64),
+        R_WT=np.asarray(log["R_WT"], dtype=np.float64),
+        X_WF=scenario.port.X_WF,
+        fulcrum=record.fulcrum,
+        tip_ref=np.asarray(log["tip_ref"], dtype=np.float64),
+        stiffness=scenario.wall.stiffness,
+    )
+    if "wall_force" in log.arrays:
+        return replace(m, wall_force=np.asarray(log["wall_force"], dtype=np.float64))
+    return m
+
+
+def timeseries_columns(record: RunRecord, metrics: SampleMetrics) -> dict[str, np.ndarray]:
+    """Every time-series column of the record, in order (see the module docstring)."""
+    log = record.log
+    data: dict[str, np.ndarray] = {"t": np.asarray(log["t"]), "phase": np.asarray(log["phase"])}
+    for name in LOGGED:
+        if name in data or name not in log.arrays:
+            continue
+        values = np.asarray(log[name])
+        if values.dtype == np.bool_:
+            values = values.astype(np.float64)
+        flat = values.reshape(values.shape[0], -1) if values.ndim > 1 else values[:, None]
+        for j, column in enumerate(column_names(name, values)):
+            data[column] = flat[:, j]
+    fulcrum = np.broadcast_to(record.fulcrum, (log.n, 3))
+    for j, c in enumerate("xyz"):
+        data[f"fulcrum_{c}"] = fulcrum[:, j]
+    for name in METRIC_COLUMNS:
+        data.setdefault(name, np.asarray(getattr(metrics, name)))
+    return data
+
+
+def summary_of(record: RunRecord, metrics: SampleMetrics) -> dict[str, Any]:
+    """The results part of ``summary.json`` (see the README for every key)."""
+    log, scenario = record.log, record.scenario
+    phase = np.asarray(log["phase"])
+    constrained = np.isin(phase, RCM_PHASES)
+    cartesian = np.isin(phase, CARTESIAN)
+    limits = task_limits(scenario)
+    qd = np.asarray(log["qd"], dtype=np.float64)
+    results: dict[str, Any] = {
+        "status": record.status,
+        "failure": None if record.failure is None else record.failure.as_dict(),
+        "phases": [row for outcome in record.phases for row in outcome.rows()],
+        "duration_s": float(log["t"][-1]) if log.n else 0.0,
+        "wall_time_s": record.wall_time_s,
+        "rcm": rcm_summary(metrics.e_rcm, phase),
+        "manipulability": {
+            "min": float(metrics.manipulability.min()) if log.n else None,
+            "mean": float(metrics.manipulability.mean()) if log.n else None,
+        },
+        "tip_error_max_m": float(metrics.tip_error[cartesian].max()) if cartesian.any() else None,
+        "wall_force_max_n": float(metrics.wall_force[constrained].max())
+        if constrained.any()
+        else None,
+        "wall_stiffness_n_per_m": scenario.wall.stiffness,
+        "joint_speed_max_fraction": float(np.max(np.abs(qd) / limits.joint_speed))
+        if log.n
+        else None,
+        "limits": {
+            "joint_position_min": iiwa14.Q_MIN,
+            "joint_position_max": iiwa14.Q_MAX,
+            "joint_speed_max": limits.joint_speed,
+            "joint_speed_datasheet": iiwa14.QD_MAX,
+            "joint_acceleration_max": limits.joint_acceleration,
+        },
+        "paper": PAPER_TABLE_I,
+    }
+    results.update(record.facts)
+    return results
+
+
+def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict[str, Any]:
+    """Write the record's time series, summary and report into ``run_dir``.
+
+    Args:
+        run_dir: The run directory (``scenario.toml`` and a first ``summary.json`` in it).
+        record: The finished run.
+        summary: What the summary holds so far (scenario, mode, seed, version, ...); not changed.
+
+    Returns:
+        The summary as written.
+    """
+    metrics = metrics_of(record)
+    data = timeseries_columns(record, metrics)
+    write_timeseries(run_dir / "timeseries.csv.gz", list(data), data)
+    written = {**summary, **summary_of(record, metrics), "columns": list(data)}
+    write_json(run_dir / "summary.json", written)
+    write_report(run_dir)
+    return written
+
+
+__all__ = ["METRIC_COLUMNS", "metrics_of", "summary_of", "timeseries_columns", "write_run"]
