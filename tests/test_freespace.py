@@ -308,20 +308,18 @@ def test_a_free_straight_line_is_the_path_without_a_search() -> None:
     assert result.path_length_rad == pytest.approx(result.straight_length_rad, rel=1e-6)
 
 
-def test_rrtstar_paths_are_no_longer_than_rrtconnect_paths_in_the_median(
-    world: SphereWorld,
-) -> None:
-    lengths: dict[str, list[float]] = {"rrtconnect": [], "rrtstar": []}
-    for planner, found in lengths.items():
-        for seed in range(6):
-            options = FreeSpaceOptions(planner=planner, budget_s=1.0, seed=seed)  # type: ignore[arg-type]
-            result = plan_free(START, GOAL, world, options=options)
-            assert result.success, result.reason
-            found.append(result.path_length_rad)
-    # Measured: medians 2.09 rad (RRT*) and 2.15 rad (RRTConnect), both after shortcutting. RRT*
-    # gets about 700 samples a second through the Python validity callback, so it improves its
-    # first path little; 5 % slack covers a slower machine (fewer RRT* iterations).
-    assert np.median(lengths["rrtstar"]) <= 1.05 * np.median(lengths["rrtconnect"])
+def test_rrtstar_stopped_on_its_check_count_is_reproducible_and_valid(world: SphereWorld) -> None:
+    options = FreeSpaceOptions(planner="rrtstar", budget_s=10.0, max_checks=20_000, seed=3)
+    first = plan_free(START, GOAL, world, options=options)
+    again = plan_free(START, GOAL, world, options=options)
+    assert first.success, first.reason
+    assert first.planner == "rrtstar"
+    np.testing.assert_array_equal(first.waypoints, again.waypoints)
+    assert first.min_clearance_m >= 0.005
+    # Measured on this query (seeds 0-5, 20000 checks, both shortcut afterwards): RRT* median
+    # 2.43 rad against RRTConnect's 2.15 rad; RRT* is NOT shorter at this effort, since its
+    # first paths improve little in 20000 checks of 7-D space. Both stay within 1.7x the line.
+    assert first.path_length_rad <= 1.7 * first.straight_length_rad
 
 
 def test_sampling_a_free_segment_equals_sampling_its_timed_path(plan: FreeSpacePlan) -> None:

@@ -79,6 +79,9 @@ class FreeSpaceOptions:
         range: Longest tree extension of the search [rad] (joint-space L2).
         resolution: Joint-space distance between checked states along an edge [rad].
         retries: Extra tries with the next seeds before the plan fails with ``no_path``.
+        max_checks: Most state validity checks of one try's search (None: the time budget
+            only). A search that ends on its check count does not depend on the machine's
+            speed, so RRT*, which always searches to the end, becomes reproducible too.
         joint_speed: Joint speed limits of the time parameterisation [rad/s] (7,).
         joint_acceleration: Joint acceleration limits [rad/s^2] (7,).
         lever_m: Distance from the flange of the farthest point the arm carries (hand, held
@@ -100,6 +103,7 @@ class FreeSpaceOptions:
     range: float = 1.0
     resolution: float = 0.01
     retries: int = 3
+    max_checks: int | None = None
     joint_speed: FloatArray = field(default_factory=lambda: DEFAULT_JOINT_SPEED)
     joint_acceleration: FloatArray = field(default_factory=lambda: DEFAULT_JOINT_ACCELERATION)
     lever_m: float = 0.6
@@ -122,6 +126,14 @@ class FreeSpaceOptions:
             raise FreeSpaceError(f"seed must be an integer, got {self.seed!r}")
         if isinstance(self.retries, bool) or not isinstance(self.retries, int) or self.retries < 0:
             raise FreeSpaceError(f"retries must be an integer >= 0, got {self.retries!r}")
+        if self.max_checks is not None and (
+            isinstance(self.max_checks, bool)
+            or not isinstance(self.max_checks, int)
+            or self.max_checks < 1
+        ):
+            raise FreeSpaceError(
+                f"max_checks must be None or an integer >= 1, got {self.max_checks!r}"
+            )
         put = object.__setattr__
         put(self, "seed", int(self.seed))
         put(self, "budget_s", _positive("budget_s", self.budget_s, unit="s"))

@@ -173,6 +173,7 @@ def plan_free(
             seed=o.seed + tries - 1,
             step=o.range,
             resolution=o.resolution,
+            max_checks=o.max_checks,
         )
         planning_s += found.search_s + found.simplify_s
         if not found.found:

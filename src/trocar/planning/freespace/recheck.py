@@ -76,10 +76,18 @@ class RecheckResult:
     t: FloatArray
 
 
-def _base_grid(path: TimedPath, radii: FloatArray, step: float) -> tuple[FloatArray, FloatArray]:
-    """Base times and their cumulative displacement bound, every interval's bound <= step."""
-    period = _BASE_PERIOD_S
+def _base_grid(
+    path: TimedPath, radii: FloatArray, step: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Base times, their configurations and cumulative bound, every interval's bound <= step.
+
+    The first period follows from the largest bound speed ``sum_j |qd_j| r_j`` at 1 ms samples
+    (so that one pass usually suffices); it is refined until every interval's bound fits.
+    """
     accel = np.asarray(path.joint_acceleration)
+    coarse = np.linspace(0.0, path.duration, max(2, int(np.ceil(path.duration / _BASE_PERIOD_S))))
+    speed = float(displacement_bound(path.sample(coarse)[1], radii).max(initial=0.0))
+    period = min(_BASE_PERIOD_S, 0.8 * step / speed) if speed > 0.0 else _BASE_PERIOD_S
     for _ in range(8):
         n = max(2, int(np.ceil(path.duration / period)) + 1)
         t = np.linspace(0.0, path.duration, n)
@@ -89,7 +97,7 @@ def _base_grid(path: TimedPath, radii: FloatArray, step: float) -> tuple[FloatAr
         bound = displacement_bound(np.diff(q, axis=0), radii) + (accel * dt**2 / 4) @ radii
         worst = float(bound.max(initial=0.0))
         if worst <= step:
-            return t, np.concatenate([[0.0], np.cumsum(bound)])
+            return t, q, np.concatenate([[0.0], np.cumsum(bound)])
         period = dt * step / worst * 0.9
     raise AssertionError("the re-check grid did not converge")  # pragma: no cover
 
@@ -120,8 +128,7 @@ def recheck(
         The result; it stops at the first invalid state.
     """
     radii = displacement_radii(lever)
-    t_base, cumulative = _base_grid(path, radii, step)
-    q_base = path.sample(t_base)[0]
+    t_base, q_base, cumulative = _base_grid(path, radii, step)
     outside = ((q_base < iiwa14.Q_MIN) | (q_base > iiwa14.Q_MAX)).any(axis=1)
     if outside.any():
         k = int(np.argmax(outside))

@@ -123,6 +123,7 @@ def search(
     seed: int,
     step: float,
     resolution: float,
+    max_checks: int | None = None,
 ) -> SearchResult:
     """One try: direct edge, else search, then simplification (see the module docstring).
 
@@ -136,6 +137,7 @@ def search(
         seed: OMPL seed of this try.
         step: The planner's range, its longest extension [rad].
         resolution: Joint-space distance between checked states on an edge [rad].
+        max_checks: Most validity checks of the search (None: the time budget only).
 
     Returns:
         The result; the first and last waypoints are exactly start and goal.
@@ -143,7 +145,9 @@ def search(
     level = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_WARN)
     try:
-        return _search(start, goal, validity, direct, planner, budget_s, seed, step, resolution)
+        return _search(
+            start, goal, validity, direct, planner, budget_s, seed, step, resolution, max_checks
+        )
     finally:
         ou.setLogLevel(level)
 
@@ -158,6 +162,7 @@ def _search(
     seed: int,
     step: float,
     resolution: float,
+    max_checks: int | None,
 ) -> SearchResult:
     seed_ompl(seed)
     t0 = time.perf_counter()
@@ -178,7 +183,14 @@ def _search(
         line = np.array([start, goal])
         elapsed = time.perf_counter() - t0
         return SearchResult(True, True, line, line, elapsed, 0.0)
-    setup.solve(budget_s)
+    if max_checks is None:
+        setup.solve(budget_s)
+    else:
+        first = validity.calls
+        counted = ob.PlannerTerminationCondition(lambda: validity.calls - first >= max_checks)
+        setup.solve(
+            ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(budget_s), counted)
+        )
     search_s = time.perf_counter() - t0
     empty = np.empty((0, iiwa14.N_JOINTS))
     if not setup.haveExactSolutionPath():
