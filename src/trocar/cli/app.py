@@ -270,7 +270,7 @@ def run(
     retraction with the instrument fixed in the hand. The run directory holds scenario.toml
     (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures. Exit
     code 0 on success, 1 when a phase fails (the directory then says which and why), 2 on bad
-    input.
+    input, 3 when a monitor of the tick loop aborted the run.
     """
     from trocar.errors import TrocarError
     from trocar.results.report import REPORT
@@ -297,6 +297,8 @@ def run(
     _print_run(console, result.summary)
     console.print(f"run directory: {result.run_dir}")
     console.print(f"report: {report}")
+    if result.status == "aborted":
+        raise typer.Exit(3)
     if result.status != "success":
         raise typer.Exit(1)
 
