@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from trocar.control.computed_torque import ComputedTorqueController
+from trocar.planning.freespace import FreeSpaceOptions
 from trocar.scenario import load_scenario, resolve_scenario
 from trocar.sim import ArmDynamicsModel, SceneModel, World
 from trocar.sim.controllers import JointReference, JointTracker
@@ -221,6 +222,25 @@ def test_a_grasp_planned_beside_the_handle_fails_the_pick() -> None:
     assert result.status == "failed"
     assert "no contact" in result.reason
     assert not result.facts["grasp"]["success"]
+
+
+def test_a_pick_without_a_free_path_to_the_pregrasp_fails_and_says_why() -> None:
+    # 0.2 m of clearance: the arm's own links are closer than that at home (65 mm, link 2 to
+    # link 4), so the start of the move is invalid.
+    options = PhysicsOptions(free_space=FreeSpaceOptions(clearance=0.2))
+    with World(instrument_name=INSTRUMENT) as world:
+        ctx = PhysicsContext(
+            scenario=SCENARIO, options=options, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
+        )
+        StartAtHome().run(ctx)
+        result = Pick().run(ctx)
+    assert result.status == "failed"
+    assert result.reason.startswith("no path to the pregrasp: start invalid")
+    assert "mm" in result.reason  # it names the closest pair and its distance
+    assert result.log.n == 0
+    move = result.facts["free_space"]["pick"]
+    assert not move["success"]
+    assert move["duration_s"] is None
 
 
 def test_a_monitor_of_the_options_aborts_the_run_with_a_complete_directory(tmp_path: Path) -> None:

@@ -50,6 +50,9 @@ from trocar.sim.collision_pairs import pair_sets
 #: Default cap of the clearance [m].
 DISTMAX = 0.05
 
+#: How far outside its range a measured hand joint may be [rad] (it is clipped to the range).
+HAND_RANGE_SLACK = 0.02
+
 
 @dataclass(frozen=True, slots=True)
 class Proximity:
@@ -171,11 +174,17 @@ class CollisionChecker:
         if q_hand.shape != (hand.size,) or not np.all(np.isfinite(q_hand)):
             raise ShapeError(f"hand_qpos must be {hand.size} finite joint positions [rad]")
         lo, hi = m.jnt_range[hand, 0], m.jnt_range[hand, 1]
-        if np.any(q_hand < lo - 1e-9) or np.any(q_hand > hi + 1e-9):
+        # Measured hand joints sit up to a few mrad outside their ranges (MuJoCo's limits are
+        # soft): such values are taken at the limit.
+        if np.any(q_hand < lo - HAND_RANGE_SLACK) or np.any(q_hand > hi + HAND_RANGE_SLACK):
             ranges = ", ".join(
                 f"{n} [{a:.3f}, {b:.3f}]" for n, a, b in zip(bh282.JOINT_NAMES, lo, hi, strict=True)
             )
-            raise TrocarError(f"hand_qpos must lie inside the joint ranges [rad]: {ranges}")
+            raise TrocarError(
+                f"hand_qpos must lie inside the joint ranges (to {HAND_RANGE_SLACK} rad) [rad]: "
+                f"{ranges}"
+            )
+        q_hand = np.clip(q_hand, lo, hi)
         d.qpos[m.jnt_qposadr[hand]] = q_hand
         for name, X in (instrument_poses or {}).items():
             if name not in scene.INSTRUMENT_NAMES:

@@ -8,9 +8,10 @@ into each phase's :class:`~trocar.task.record.PhaseOutcome`, not here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from trocar.geometry.arrays import FloatArray
+from trocar.planning.freespace import FreeSpaceOptions
 from trocar.planning.pivot_task import TaskPlan
 from trocar.rcm.pivot import PortSetup
 from trocar.scenario import Scenario
@@ -41,12 +42,16 @@ class PhysicsOptions:
             the seed (no tracker noise by default).
         monitors: Watch every tick of every phase and may stop the run there (the phase is then
             ``aborted``); see :class:`~trocar.sim.loop.Monitor`.
+        free_space: Settings of the free-space moves (planner, budget, clearance,
+            manipulability floor, retries, ...); each move sets its own seed (the scenario's
+            plus an offset per phase), joint speed and acceleration limits and lever on top.
     """
 
     rcm_loop: bool = True
     grasp_pose_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     grasp_jitter_m: float = 0.0
     monitors: tuple[Monitor, ...] = ()
+    free_space: FreeSpaceOptions = field(default_factory=FreeSpaceOptions)
 
 
 @dataclass(slots=True)

@@ -86,9 +86,11 @@ def physics_facts(
     log: TickLog, outcomes: Sequence[PhaseOutcome], ctx: PhysicsContext
 ) -> dict[str, Any]:
     """The physics blocks of the summary: grasp with its slip over the run, timing, torques."""
-    facts: dict[str, Any] = {}
+    facts: dict[str, Any] = {"free_space": {}}
     for outcome in outcomes:
-        facts.update(outcome.facts)
+        own = dict(outcome.facts)
+        facts["free_space"].update(own.pop("free_space", {}))
+        facts.update(own)
     phase = np.asarray(log["phase"])
     if ctx.grasp is not None and "grasp" in facts:
         facts["grasp"] = {**facts["grasp"], **_slip(log, phase, ctx.grasp.slip_max_m)}

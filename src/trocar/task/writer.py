@@ -64,7 +64,7 @@ def timeseries_columns(record: RunRecord, metrics: SampleMetrics) -> dict[str, n
         values = np.asarray(log[name])
         if values.dtype == np.bool_:
             values = values.astype(np.float64)
-        flat = values.reshape(values.shape[0], -1) if values.ndim > 1 else values[:, None]
+        flat = values.reshape(values.shape[0], int(np.prod(values.shape[1:])))
         for j, column in enumerate(column_names(name, values)):
             data[column] = flat[:, j]
     fulcrum = np.broadcast_to(record.fulcrum, (log.n, 3))

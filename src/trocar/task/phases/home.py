@@ -6,12 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trocar.planning.trajectory import Trajectory, joint_move, still
+from trocar.planning.trajectory import Trajectory, still
 from trocar.sim.grasp import hand_instrument_contacts
 from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.freespace import plan_move
 from trocar.task.motion import follow
 from trocar.task.phase import loop_status, outcome
-from trocar.task.plans import task_limits
 from trocar.task.record import PhaseOutcome
 
 #: Settling time at home [s].
@@ -33,7 +33,7 @@ class StartAtHome:
 
 @dataclass(frozen=True)
 class ReturnHome:
-    """A joint move back to ``start_q`` at the scenario's joint speeds, then settling."""
+    """A collision-free move back to ``start_q`` at the scenario's joint speeds, then settling."""
 
     name: str = "home"
     rows: tuple[str, ...] = ("home",)
@@ -41,17 +41,19 @@ class ReturnHome:
     def run(self, ctx: PhysicsContext) -> PhaseOutcome:
         """Move home; report the hand's contacts with the instrument left there and its motion."""
         world = ctx.world
-        limits = task_limits(ctx.scenario)
         home = np.asarray(ctx.scenario.motion.start_q, dtype=np.float64)
-        move = joint_move(
-            self.name,
-            world.q,
-            home,
-            joint_speed=limits.joint_speed,
-            joint_acceleration=limits.joint_acceleration,
-        )
+        move = plan_move(ctx, self.name, home, held=False)
+        free = {"free_space": {self.name: move.facts()}}
+        if move.segment is None:
+            return PhaseOutcome(
+                name=self.name,
+                status="failed",
+                reason=f"no path home: {move.plan.reason}",
+                planning_time_s=move.plan.planning_time_s,
+                facts=free,
+            )
         X_WI0 = world.body_pose(INSTRUMENT)
-        trajectory = Trajectory([move, still(self.name, home, HOME_SETTLE_S)])
+        trajectory = Trajectory([move.segment, still(self.name, home, HOME_SETTLE_S)])
         result = follow(ctx, trajectory, payload=False, setup=ctx.setup)
         moved = float(np.linalg.norm(world.body_pose(INSTRUMENT)[:3, 3] - X_WI0[:3, 3]))
         contacts = int(hand_instrument_contacts(world, INSTRUMENT).positions.shape[0])
@@ -61,5 +63,12 @@ class ReturnHome:
                 "failed",
                 f"the hand still touches the instrument ({contacts} contacts)",
             )
-        facts = {"home": {"hand_contacts": contacts, "instrument_moved_m": moved}}
-        return outcome(self.name, result.log, status=status, reason=reason, facts=facts)
+        facts = {"home": {"hand_contacts": contacts, "instrument_moved_m": moved}, **free}
+        return outcome(
+            self.name,
+            result.log,
+            status=status,
+            reason=reason,
+            planning_time_s=move.plan.planning_time_s,
+            facts=facts,
+        )

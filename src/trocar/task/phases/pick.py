@@ -1,8 +1,9 @@
 """The pick: to the pregrasp above the instrument, then the grasp (descend, close, check, lift).
 
 The grasp is planned from the instrument's pose as the tracker gives it (plus the options' error
-and seeded jitter), with :func:`~trocar.planning.grasp.plan_top_down_grasp`; a joint move at
-:data:`PICK_SPEED_FRACTION` of the joint speed limits takes the open hand to the pregrasp, where
+and seeded jitter), with :func:`~trocar.planning.grasp.plan_top_down_grasp`; a collision-free move
+(:func:`~trocar.task.freespace.plan_move`) at :data:`PICK_SPEED_FRACTION` of the joint speed
+limits takes the open hand to the pregrasp, where
 :func:`~trocar.sim.grasp.execute_grasp` descends, closes the fingers under tactile force control,
 checks force closure and lifts. Every tick of the phase is logged as ``pick``; the grasp's own
 sub-phases (descend, close, lift, hold) stay in its result.
@@ -17,11 +18,11 @@ from typing import Any
 import numpy as np
 
 from trocar.planning.grasp import plan_top_down_grasp
-from trocar.planning.trajectory import Trajectory, joint_move, still
-from trocar.robots import iiwa14
+from trocar.planning.trajectory import Trajectory, still
 from trocar.sim.grasp import GraspResult, execute_grasp
 from trocar.sim.loop import TickLog
 from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.freespace import plan_move
 from trocar.task.motion import follow, measure_tool
 from trocar.task.phase import loop_status, outcome
 from trocar.task.record import PhaseOutcome
@@ -62,15 +63,18 @@ class Pick:
                 planning_time_s=planning,
                 facts=facts,
             )
-        speed = PICK_SPEED_FRACTION * np.asarray(iiwa14.QD_MAX)
-        to_pregrasp = Trajectory(
-            [
-                joint_move(
-                    self.name, world.q, plan.q[0], joint_speed=speed, joint_acceleration=2.0 * speed
-                ),
-                still(self.name, plan.q[0], PICK_SETTLE_S),
-            ]
-        )
+        move = plan_move(ctx, self.name, plan.q[0], held=False, speed_fraction=PICK_SPEED_FRACTION)
+        facts["free_space"] = {self.name: move.facts()}
+        planning += move.plan.planning_time_s
+        if move.segment is None:
+            return PhaseOutcome(
+                name=self.name,
+                status="failed",
+                reason=f"no path to the pregrasp: {move.plan.reason}",
+                planning_time_s=planning,
+                facts=facts,
+            )
+        to_pregrasp = Trajectory([move.segment, still(self.name, plan.q[0], PICK_SETTLE_S)])
         moved = follow(ctx, to_pregrasp, payload=False)
         status, reason = loop_status(moved)
         if status != "success":

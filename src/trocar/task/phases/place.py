@@ -2,8 +2,9 @@
 
 :func:`~trocar.planning.grasp.plan_place` plans the palm above the spot, at
 :data:`RELEASE_HEIGHT` above it and above again after the release, from the instrument's pose in
-the palm measured after the retraction (so the slip gathered on the way counts). A joint move at
-the scenario's joint speeds takes the instrument above the spot, a slow one down to the release;
+the palm measured after the retraction (so the slip gathered on the way counts). A collision-free
+move (:func:`~trocar.task.freespace.plan_move`) at the scenario's joint speeds takes the instrument
+above the spot, a slow straight joint move down to the release;
 the hand opens over :data:`RELEASE_OPEN_S` (slip is no longer sensed from there: the hand holds
 nothing) and, after :data:`RELEASE_S` in all, rises. The put-down instrument's pose against the
 one it was picked from is the place error.
@@ -25,10 +26,10 @@ from trocar.robots import bh282, iiwa14
 from trocar.sim.grasp import hand_instrument_contacts
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.freespace import plan_move
 from trocar.task.motion import follow, measure_tool
 from trocar.task.phase import loop_status, outcome
 from trocar.task.phases.pick import PICK_SPEED_FRACTION
-from trocar.task.plans import task_limits
 from trocar.task.record import PhaseOutcome
 
 #: Height above its resting pose at which the instrument is let go [m].
@@ -69,22 +70,28 @@ class Place:
                 planning_time_s=planning,
                 facts={"place": facts},
             )
-        limits = task_limits(ctx.scenario)
         slow = PICK_SPEED_FRACTION * np.asarray(iiwa14.QD_MAX)
 
-        def move(a: np.ndarray, b: np.ndarray, fast: bool) -> Segment:
-            v, acc = (limits.joint_speed, limits.joint_acceleration) if fast else (slow, 2.0 * slow)
-            return joint_move(self.name, a, b, joint_speed=v, joint_acceleration=acc)
+        def move(a: np.ndarray, b: np.ndarray) -> Segment:
+            return joint_move(self.name, a, b, joint_speed=slow, joint_acceleration=2.0 * slow)
 
-        down = Trajectory([move(world.q, place.q[0], True), move(place.q[0], place.q[1], False)])
+        above = plan_move(ctx, self.name, place.q[0], held=True)
+        planning += above.plan.planning_time_s
+        if above.segment is None:
+            return PhaseOutcome(
+                name=self.name,
+                status="failed",
+                reason=f"no path to above the place: {above.plan.reason}",
+                planning_time_s=planning,
+                facts={"place": facts, "free_space": {self.name: above.facts()}},
+            )
+        down = Trajectory([above.segment, move(place.q[0], place.q[1])])
         held = follow(ctx, down, setup=ctx.setup)
         status, reason = loop_status(held)
         log = held.log
         if status == "success":
             world.hold(None)
-            up = Trajectory(
-                [still(self.name, place.q[1], RELEASE_S), move(place.q[1], place.q[2], False)]
-            )
+            up = Trajectory([still(self.name, place.q[1], RELEASE_S), move(place.q[1], place.q[2])])
             t = up.sample(CONTROL_PERIOD).t
             opening = np.clip(t / RELEASE_OPEN_S, 0.0, 1.0)[:, None]
             hand = (1.0 - opening) * world.hand_targets[None, :]
@@ -98,7 +105,7 @@ class Place:
                 status=status,
                 reason=reason,
                 planning_time_s=planning,
-                facts={"place": facts},
+                facts={"place": facts, "free_space": {self.name: above.facts()}},
             )
         X_WI = world.body_pose(INSTRUMENT)
         rest = ctx.X_WI_rest
@@ -126,5 +133,5 @@ class Place:
             status="failed" if reason else "success",
             reason=reason,
             planning_time_s=planning,
-            facts={"place": facts},
+            facts={"place": facts, "free_space": {self.name: above.facts()}},
         )

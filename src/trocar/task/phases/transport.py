@@ -4,20 +4,23 @@ The tool-in-hand transform measured after the grasp (``X_ET = (X_WB fk(q))^-1 X_
 ``X_WI`` from the tracker, ``T_I`` the tip frame turned about the shaft by the first of
 :data:`~trocar.task.plans.ROLL_OFFSETS` that plans) is what the port task is planned with; the
 controller's payload is the instrument at its measured centre of mass; the abdominal wall is
-attached to the world from here on; and the plan's first segment (the joint move to above the
-port) is run, then the arm settles for :data:`TRANSPORT_SETTLE_S`.
+attached to the world from here on; and a collision-free move with the instrument in the hand
+(:func:`~trocar.task.freespace.plan_move`) takes the arm to the start of the plan (the approach
+pose above the port), where it settles for :data:`TRANSPORT_SETTLE_S`.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from trocar.planning.trajectory import Trajectory, still
 from trocar.sim.wall import AbdominalWall
 from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.freespace import plan_move
 from trocar.task.motion import follow, measure_tool
 from trocar.task.phase import loop_status, outcome
 from trocar.task.plans import ROLL_OFFSETS, plan_task
@@ -47,7 +50,7 @@ class Transport:
         )
         planning = time.perf_counter() - start
         ctx.roll, ctx.setup, ctx.plan = roll, setup, plan
-        facts = {
+        facts: dict[str, Any] = {
             "X_ET_after_grasp": setup.X_ET,
             "X_ET_scenario": scenario.instrument.X_ET,
             "tip_roll_rad": roll,
@@ -69,10 +72,19 @@ class Transport:
                 stiffness=scenario.wall.stiffness,
             )
         )
-        first = plan.trajectory.segments[0]
-        transport = Trajectory(
-            [replace(first, phase=self.name), still(self.name, first.q_end, TRANSPORT_SETTLE_S)]
-        )
+        goal = plan.trajectory.segments[0].q_end
+        move = plan_move(ctx, self.name, goal, held=True)
+        facts["free_space"] = {self.name: move.facts()}
+        planning += move.plan.planning_time_s
+        if move.segment is None:
+            return PhaseOutcome(
+                name=self.name,
+                status="failed",
+                reason=f"no path to above the port: {move.plan.reason}",
+                planning_time_s=planning,
+                facts=facts,
+            )
+        transport = Trajectory([move.segment, still(self.name, goal, TRANSPORT_SETTLE_S)])
         result = follow(ctx, transport, setup=setup)
         status, reason = loop_status(result)
         return outcome(
@@ -81,7 +93,7 @@ class Transport:
             status=status,
             reason=reason,
             planning_time_s=planning,
-            note="joint-space move from the lift pose to above the port, then the tool is "
+            note="collision-free move from the lift pose to above the port, then the tool is "
             "measured again and the task re-planned",
             facts=facts,
         )
