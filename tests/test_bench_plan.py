@@ -92,10 +92,17 @@ def test_the_bench_runs_a_handful_of_queries_and_dumps_them(tmp_path: Path) -> N
     assert result["collisions_on_recheck"] == 0
     assert result["success_rate"] == 1.0
     assert result["min_clearance_m"] >= 0.005
-    moves = result["task_moves"]
-    assert moves["lift -> approach start (port F2)"]["success"]
-    assert moves["home -> pregrasp (home's elbow side)"]["success"]
-    assert moves["home -> pregrasp"]["reason"].startswith("start and goal on opposite sides")
+    moves = {k: v for k, v in result["task_moves"].items() if k != "paper_table_ii_s"}
+    assert list(moves) == [
+        "home -> pregrasp",
+        "lift -> approach start (port F2)",
+        "approach start -> above place",
+        "place -> home",
+    ]
+    for name, move in moves.items():
+        assert move["success"], f"{name}: {move['reason']}"
+        assert move["min_clearance_m"] >= 0.005
+        assert not move["collision"]
     with (tmp_path / "rrtconnect_index.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == 4

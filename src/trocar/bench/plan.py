@@ -13,9 +13,9 @@ the same budget, the queries whose straight line is blocked (on the others both 
 the straight line), at most ``rrtstar_queries`` of them, since it always uses its whole budget.
 
 **Task moves** of rp3b, the free-space moves of the physics run (the seed's Table II phases):
-home -> pregrasp of ``instrument_1`` (as the grasp planner picks it, and with the same elbow
-side as home), lift -> approach start above port F2 (instrument held), approach start -> above
-the place pose (after the retraction), place -> home (hand open).
+home -> pregrasp of ``instrument_1`` (as the grasp planner picks it), lift -> approach start
+above port F2 (instrument held), approach start -> above the place pose (after the retraction),
+place -> home (hand open). Home is the scenario's start pose, on the grasps' side of q4 = 0.
 
 **Checks.** ``collisions_on_recheck`` counts returned paths with a negative clearance on the
 planner's re-check (states <= 1 mm of arm motion apart) or on an independent check of the timed
@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.kinematics import elbow_up, fk, ik, manipulability, warm_up
+from trocar.kinematics import fk, manipulability, warm_up
 from trocar.planning.freespace import FreeSpaceOptions, FreeSpacePlan, plan_free
 from trocar.planning.grasp import plan_place, plan_top_down_grasp
 from trocar.planning.pivot_task import TaskLimits, plan_pivot_task
@@ -154,16 +154,6 @@ def _summary(rows: list[dict[str, Any]], budget_s: float) -> dict[str, Any]:
     }
 
 
-def _same_side_pregrasp(home: FloatArray, X_BE: FloatArray, n_psi: int = 72) -> FloatArray:
-    """The elbow-up in-limit IK of ``X_BE`` on home's side of q4 = 0 with the largest margin."""
-    psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
-    sol = ik(np.broadcast_to(X_BE, (n_psi, 4, 4)), psi)
-    q = np.nan_to_num(sol.q.reshape(-1, 7), nan=10.0)
-    margin = np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min(axis=1)
-    ok = sol.within_limits.reshape(-1) & elbow_up(q) & (np.sign(q[:, 3]) == np.sign(home[3]))
-    return np.asarray(q[int(np.argmax(np.where(ok, margin, -np.inf)))])
-
-
 def _tip_frame(roll: float) -> FloatArray:
     X = np.eye(4)
     X[:3, 3] = instrument.P_IT
@@ -205,12 +195,6 @@ def task_moves(options: FreeSpaceOptions) -> dict[str, Any]:
     place = plan_place(scene.X_WI[k], np.linalg.inv(bh282.X_EH) @ X_EI)
     moves: list[tuple[str, FloatArray, FloatArray | None, bool]] = [
         ("home -> pregrasp", home, grasp.q[0], False),
-        (
-            "home -> pregrasp (home's elbow side)",
-            home,
-            _same_side_pregrasp(home, grasp.X_BE[0]),
-            False,
-        ),
         ("lift -> approach start (port F2)", grasp.q[2], approach, True),
         (
             "approach start -> above place",

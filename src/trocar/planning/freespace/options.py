@@ -10,8 +10,8 @@ Defaults and why:
   ``q4 = 0``). The task's configurations sit well above it: the scenario start 0.096, the
   top-down pregrasp/grasp/lift poses of the four instruments 0.088-0.14, the rp3b approach end
   0.043 (physics grasp, roll 0) and 0.081 (scenario grasp), the lowest point of the physics
-  approach move 0.012, the rp3b pivot >= 0.073. The kinematic approach of rp3b today crosses
-  ``q4 = 0`` (down to 2.7e-4), which the floor forbids.
+  approach move 0.012, the rp3b pivot >= 0.073. A start pose on the other side of ``q4 = 0``
+  (the scenarios' old one) gave an approach down to 2.7e-4, which the floor forbids.
 - ``range`` 1.0 rad: the longest tree extension (OMPL's default is 20 % of the 14 rad extent of
   the joint box, 2.8 rad, which wastes motion checks on long edges in the cluttered table area).
 - ``resolution`` 0.01 rad: joint-space distance between the states OMPL checks on an edge. A
