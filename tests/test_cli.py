@@ -74,4 +74,7 @@ def test_run_defaults_to_physics(monkeypatch: pytest.MonkeyPatch) -> None:
     runner.invoke(app, ["run", "rp3b", "--no-rcm-loop"])
     (default, _), (off, off_options) = modes
     assert default == off == "physics"
-    assert off_options["physics_options"] == PhysicsOptions(rcm_loop=False)
+    options = off_options["physics_options"]
+    assert isinstance(options, PhysicsOptions)
+    assert options.rcm_loop is False
+    assert options.monitors == PhysicsOptions().monitors == ()

@@ -21,6 +21,7 @@ from trocar.planning.freespace import (
     recheck,
     time_parameterise,
 )
+from trocar.planning.freespace.timed import evaluate
 from trocar.planning.freespace.validity import StateValidity
 from trocar.planning.trajectory import Trajectory, free_move, joint_move
 from trocar.robots import iiwa14
@@ -389,3 +390,22 @@ def test_options_reject_values_that_are_not_allowed(
 def test_a_start_of_the_wrong_shape_is_misuse(world: SphereWorld) -> None:
     with pytest.raises(ShapeError):
         plan_free(np.zeros(6), GOAL, world)
+
+
+def test_the_vectorised_evaluation_equals_toppras_own() -> None:
+    waypoints = np.array(
+        [np.zeros(7), np.full(7, 0.4), np.array([0.8, 0.1, -0.3, 0.9, 0.2, 0.5, 0.0])]
+    )
+    timed = time_parameterise(
+        waypoints,
+        joint_speed=np.full(7, 1.0),
+        joint_acceleration=np.full(7, 2.0),
+        max_gap=0.1,
+    )
+    assert timed is not None
+    timing = timed._timing
+    tau = np.random.default_rng(3).uniform(0.0, float(timing.duration), 500)
+    q, qd, qdd = evaluate(timing, tau)
+    np.testing.assert_allclose(q, timing(tau), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qd, timing(tau, 1), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qdd, timing(tau, 2), rtol=0, atol=1e-10)

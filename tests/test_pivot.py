@@ -186,3 +186,22 @@ def test_every_shipped_task_plan_joins_its_segments_without_a_jump(name: str) ->
     segments = plan.trajectory.segments
     for a, b in itertools.pairwise(segments):
         np.testing.assert_allclose(a.q_end, b.q_start, atol=1e-9, err_msg=f"{a.phase} -> {b.phase}")
+
+
+def test_a_task_kept_on_the_sides_of_its_start_never_crosses_q4_or_q6_zero() -> None:
+    scenario = load_scenario(resolve_scenario("port_F4"))
+    setup = PortSetup(scenario.port.X_WF, np.asarray(scene.X_WB), scenario.instrument.X_ET)
+    motion = ToolMotion(scenario.path)
+    starts = (np.asarray(scenario.motion.start_q), np.array([0.0, 0.35, 0.0, -1.2, 0.0, 1.0, 0.0]))
+    for k, q0 in enumerate(starts):
+        plan = plan_pivot_task(
+            setup, motion, q0, task_limits(scenario), scenario.planner.options(), keep_sides=True
+        )
+        # The default start's side reaches port F4 (without keep_sides the planner took the
+        # other elbow side there); the old start's side may not, and then the plan says so.
+        assert plan.success or k == 1, plan.reason
+        if not plan.success:
+            continue
+        q = plan.trajectory.sample(1e-3).q
+        assert np.all(np.sign(q[:, 3]) == np.sign(q0[3]))
+        assert np.all(np.sign(q[:, 5]) == np.sign(q0[5]))

@@ -79,7 +79,7 @@ def test_an_empty_file_gives_every_default() -> None:
     assert (motion.tip_speed, motion.tip_acceleration, motion.insertion_speed) == (0.02, 0.05, 0.02)
     assert (motion.joint_speed_factor, motion.joint_acceleration) == (0.5, 1.0)
     assert (motion.approach_height, motion.dwell) == (0.05, 1.0)
-    assert motion.start_q.tolist() == [0.0, 0.35, 0.0, -1.2, 0.0, 1.0, 0.0]
+    assert motion.start_q.tolist() == [0.0, -0.35, 0.0, 1.2, 0.0, -1.0, 0.0]
     assert scenario.wall.stiffness == 500.0
     assert scenario.planner == PlannerSpec(60, 0.001, "optimal", 1e-9, 1.0, True)
     resolved = tomllib.loads(scenario.to_toml())

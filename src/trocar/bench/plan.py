@@ -37,10 +37,10 @@ from trocar.geometry.arrays import FloatArray
 from trocar.kinematics import fk, manipulability, warm_up
 from trocar.planning.freespace import FreeSpaceOptions, FreeSpacePlan, plan_free
 from trocar.planning.grasp import plan_place, plan_top_down_grasp
-from trocar.planning.pivot_task import TaskLimits, plan_pivot_task
-from trocar.rcm.motion import ToolMotion
-from trocar.rcm.pivot import PortSetup
-from trocar.robots import bh282, iiwa14, instrument, scene
+from trocar.robots import bh282, iiwa14, scene
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.scenario.parts import DEFAULT_START_Q
+from trocar.task.plans import ROLL_OFFSETS, plan_task, task_limits
 
 if TYPE_CHECKING:
     from trocar.sim.collision import CollisionChecker
@@ -62,8 +62,13 @@ PAPER_TABLE_II_S = {
 def held_transform() -> FloatArray:
     """``X_EI`` of :data:`HELD` grasped top-down where it lies (see the module docstring)."""
     k = scene.INSTRUMENT_NAMES.index(HELD)
-    grasp = plan_top_down_grasp(scene.X_WI[k])
+    grasp = plan_top_down_grasp(scene.X_WI[k], like=_home())
     return np.asarray(np.linalg.inv(scene.X_WB @ fk(grasp.q[1])) @ scene.X_WI[k])
+
+
+def _home() -> FloatArray:
+    """The default start pose of a scenario (home)."""
+    return np.asarray(DEFAULT_START_Q, dtype=np.float64)
 
 
 @cache
@@ -154,45 +159,20 @@ def _summary(rows: list[dict[str, Any]], budget_s: float) -> dict[str, Any]:
     }
 
 
-def _tip_frame(roll: float) -> FloatArray:
-    X = np.eye(4)
-    X[:3, 3] = instrument.P_IT
-    c, s = np.cos(roll), np.sin(roll)
-    X[:2, :2] = [[c, -s], [s, c]]
-    return X
-
-
 def task_moves(options: FreeSpaceOptions) -> dict[str, Any]:
     """Plan the rp3b task moves of the module docstring; one row per move."""
-    from trocar.scenario import load_scenario, resolve_scenario
-
     sc = load_scenario(resolve_scenario("rp3b"))
-    m = sc.motion
-    limits = TaskLimits(
-        tip_speed=m.tip_speed,
-        tip_acceleration=m.tip_acceleration,
-        insertion_speed=m.insertion_speed,
-        joint_speed=m.joint_speed_factor * np.asarray(iiwa14.QD_MAX),
-        joint_acceleration=np.full(7, m.joint_acceleration),
-        approach_height=m.approach_height,
-        dwell=m.dwell,
-    )
+    limits = task_limits(sc)
     o = replace(
         options, joint_speed=limits.joint_speed, joint_acceleration=limits.joint_acceleration
     )
-    home = np.asarray(m.start_q, dtype=np.float64)
+    home = np.asarray(sc.motion.start_q, dtype=np.float64)
     k = scene.INSTRUMENT_NAMES.index(HELD)
-    grasp = plan_top_down_grasp(scene.X_WI[k])
+    grasp = plan_top_down_grasp(scene.X_WI[k], like=home)
     X_EI = held_transform()
-    approach = None
-    motion = ToolMotion(sc.path, roll=sc.roll, name="pivot")
-    for roll in np.deg2rad([0.0, 90.0, -90.0, 180.0]):
-        setup = PortSetup(X_WF=sc.port.X_WF, X_WB=scene.X_WB, X_ET=X_EI @ _tip_frame(roll))
-        plan = plan_pivot_task(setup, motion, grasp.q[2], limits, sc.planner.options())
-        if plan.success:
-            approach = plan.trajectory.segments[0].q_end
-            break
-    place = plan_place(scene.X_WI[k], np.linalg.inv(bh282.X_EH) @ X_EI)
+    plan, _, _ = plan_task(sc, grasp.q[2], np.asarray(scene.X_WB), X_EI, ROLL_OFFSETS)
+    approach = plan.trajectory.segments[0].q_end if plan.success else None
+    place = plan_place(scene.X_WI[k], np.linalg.inv(bh282.X_EH) @ X_EI, like=home)
     moves: list[tuple[str, FloatArray, FloatArray | None, bool]] = [
         ("home -> pregrasp", home, grasp.q[0], False),
         ("lift -> approach start (port F2)", grasp.q[2], approach, True),

@@ -111,7 +111,12 @@ def palm_poses(X_WI: npt.ArrayLike, geometry: GraspGeometry, *, yaw_sign: float)
     return poses
 
 
-def plan_top_down_grasp(X_WI: npt.ArrayLike, *, geometry: GraspGeometry | None = None) -> GraspPlan:
+def plan_top_down_grasp(
+    X_WI: npt.ArrayLike,
+    *,
+    geometry: GraspGeometry | None = None,
+    like: npt.ArrayLike | None = None,
+) -> GraspPlan:
     """Plan the top-down grasp of an instrument's handle (see the module docstring).
 
     For each hand yaw, arm angle psi and global configuration, the three flange poses
@@ -122,15 +127,19 @@ def plan_top_down_grasp(X_WI: npt.ArrayLike, *, geometry: GraspGeometry | None =
     Args:
         X_WI: Instrument pose in the world (4, 4) [m] (e.g. ``World.tracker_pose``).
         geometry: Grasp options; default :class:`GraspGeometry`.
+        like: A configuration (7,) [rad] whose elbow and wrist sides (signs of q4 and q6) the
+            plan keeps, e.g. where the arm is: a move between opposite sides passes q4 = 0 or
+            q6 = 0, where the manipulability is 0. Default: any side.
 
     Returns:
         The plan; ``success`` False when no candidate has a margin >= ``geometry.min_margin``.
     """
     g = geometry or GraspGeometry()
+    sides = _sides(like)
     best: tuple[_Candidate, FloatArray] | None = None
     for yaw_sign in (1.0, -1.0):
         X_WH = palm_poses(X_WI, g, yaw_sign=yaw_sign)
-        candidate = _best_configuration(X_WH, g.n_psi)
+        candidate = _best_configuration(X_WH, g.n_psi, sides)
         if best is None or candidate.margin > best[0].margin:
             best = (candidate, X_WH)
     assert best is not None
@@ -169,6 +178,7 @@ def plan_place(
     *,
     release_height: float = 0.002,
     geometry: GraspGeometry | None = None,
+    like: npt.ArrayLike | None = None,
 ) -> PlacePlan:
     """Plan putting the held instrument down at ``X_WI_target`` (e.g. where it was picked).
 
@@ -183,6 +193,8 @@ def plan_place(
         X_HI: The instrument's pose in the palm frame now (4, 4) [m].
         release_height: Height above the target at which the hand opens [m] (>= 0).
         geometry: Heights and IK options; default :class:`GraspGeometry`.
+        like: A configuration whose elbow and wrist sides the plan keeps (see
+            :func:`plan_top_down_grasp`); default any side.
 
     Returns:
         The plan.
@@ -197,7 +209,7 @@ def plan_place(
     X_WH = np.tile(X_release @ np.linalg.inv(X_hand), (3, 1, 1))
     X_WH[0, 2, 3] += g.lift_height
     X_WH[2, 2, 3] += g.pregrasp_height
-    c = _best_configuration(X_WH, g.n_psi)
+    c = _best_configuration(X_WH, g.n_psi, _sides(like))
     reason = _margin_reason(c.margin, g.min_margin, "above, at and after the release")
     q = np.full((3, 7), np.nan) if reason else c.q
     return PlacePlan(not reason, reason, X_release, X_WH, q, c.margin)
@@ -212,13 +224,23 @@ class _Candidate:
     X_BE: FloatArray
 
 
-def _best_configuration(X_WH: FloatArray, n_psi: int) -> _Candidate:
+def _sides(like: npt.ArrayLike | None) -> FloatArray | None:
+    """The signs of q4 and q6 of ``like`` (None: any)."""
+    if like is None:
+        return None
+    q = as_float_array(like, "like", trailing=(iiwa14.N_JOINTS,)).reshape(iiwa14.N_JOINTS)
+    return np.where(q[[3, 5]] >= 0.0, 1.0, -1.0)
+
+
+def _best_configuration(
+    X_WH: FloatArray, n_psi: int, sides: FloatArray | None = None
+) -> _Candidate:
     """The arm angle and configuration with the largest joint-limit margin over palm poses.
 
     For each arm angle psi and global configuration, the flange poses
     ``X_BE = X_WB^-1 X_WH X_EH^-1`` are solved in closed form; a candidate counts when all are
-    inside the joint limits and elbow up, scored by ``min_k,i min(q_ki - q_min,i, q_max,i - q_ki)``
-    [rad] (``-inf`` when none counts).
+    inside the joint limits and elbow up (and, with ``sides``, has those signs of q4 and q6),
+    scored by ``min_k,i min(q_ki - q_min,i, q_max,i - q_ki)`` [rad] (``-inf`` when none counts).
     """
     psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
     X_BE = np.linalg.inv(scene.X_WB) @ X_WH @ np.linalg.inv(bh282.X_EH)
@@ -228,7 +250,10 @@ def _best_configuration(X_WH: FloatArray, n_psi: int) -> _Candidate:
     with np.errstate(invalid="ignore"):
         margin = np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min(axis=(0, 3))
         up = np.all(elbow_up(np.nan_to_num(q)), axis=0)
-    score = np.where(ok & up, margin, -np.inf)
+    allowed = np.ones(sol.gc.shape[0], dtype=np.bool_)
+    if sides is not None:
+        allowed = np.all(sol.gc[:, 1:] == sides, axis=1)
+    score = np.where(ok & up & allowed[None, :], margin, -np.inf)
     i, k = np.unravel_index(int(np.argmax(score)), score.shape)
     return _Candidate(float(score[i, k]), float(psi[i]), q[:, i, k], sol.gc[k].copy(), X_BE)
 

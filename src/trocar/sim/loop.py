@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -131,7 +131,7 @@ class TickLog:
         """Number of ticks."""
         return int(self.arrays["t"].shape[0]) if "t" in self.arrays else 0
 
-    def __getitem__(self, name: str) -> npt.NDArray[np.generic]:
+    def __getitem__(self, name: str) -> npt.NDArray[Any]:
         """The array of one field."""
         return self.arrays[name]
 

@@ -13,6 +13,7 @@ clearance of the table or the instrument by design.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -20,11 +21,15 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.planning.freespace import FreeSpacePlan, plan_free
-from trocar.planning.trajectory import Segment, free_move
+from trocar.planning.trajectory import Segment, Trajectory, free_move
 from trocar.robots import iiwa14, scene
 from trocar.sim.collision import CollisionChecker
+from trocar.sim.loop import TickLog, empty_log
 from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.motion import follow
+from trocar.task.phase import loop_status
 from trocar.task.plans import task_limits
+from trocar.task.record import PhaseStatus
 
 #: Distance from the flange of the farthest point the arm carries [m]: the open hand's
 #: fingertips (about 0.25 m), or the held instrument's far end (its 0.565 m beside the 0.18 m
@@ -133,4 +138,58 @@ def plan_move(
     return FreeMove(segment=segment, plan=plan)
 
 
-__all__ = ["FreeMove", "checker_now", "plan_move"]
+@dataclass(frozen=True)
+class Went:
+    """A free-space move planned and followed (or not: no path, or a monitor's stop).
+
+    Attributes:
+        move: The planned move.
+        status: ``success``, ``failed`` (no path) or the loop's stop (``aborted``, ``failed``).
+        reason: Why not ("" on success).
+        log: The ticks that ran (empty when there was no path).
+    """
+
+    move: FreeMove
+    status: PhaseStatus
+    reason: str
+    log: TickLog
+
+    @property
+    def ok(self) -> bool:
+        """Whether the move was planned and followed to its end."""
+        return self.status == "success"
+
+
+def go_to(
+    ctx: PhysicsContext,
+    phase: str,
+    goal: FloatArray,
+    *,
+    held: bool,
+    where: str,
+    then: Sequence[Segment] = (),
+    speed_fraction: float | None = None,
+    payload: bool = True,
+) -> Went:
+    """Plan a free-space move to ``goal`` (:func:`plan_move`), then follow it and ``then``.
+
+    Args:
+        ctx: The run's context.
+        phase: The phase the move belongs to.
+        goal: Goal configuration (7,) [rad].
+        held: Whether the hand holds the instrument.
+        where: What the goal is, for the reason of a failure ("the pregrasp": "no path to the
+            pregrasp: ...").
+        then: Segments followed after the move (a settling still, a straight descent).
+        speed_fraction: See :func:`plan_move`.
+        payload: Whether the controller's model carries the instrument at ``ctx.X_EI``.
+    """
+    move = plan_move(ctx, phase, goal, held=held, speed_fraction=speed_fraction)
+    if move.segment is None:
+        return Went(move, "failed", f"no path to {where}: {move.plan.reason}", empty_log())
+    result = follow(ctx, Trajectory([move.segment, *then]), payload=payload, setup=ctx.setup)
+    status, reason = loop_status(result)
+    return Went(move, status, reason, result.log)
+
+
+__all__ = ["FreeMove", "Went", "checker_now", "go_to", "plan_move"]

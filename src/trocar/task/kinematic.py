@@ -40,7 +40,9 @@ def run_kinematic(scenario: Scenario, *, fulcrum: FloatArray) -> RunRecord:
     setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=world.X_WB, X_ET=scenario.instrument.X_ET)
     motion = ToolMotion(scenario.path, roll=scenario.roll, name="pivot")
     start = np.asarray(scenario.motion.start_q)
-    plan = plan_pivot_task(setup, motion, start, task_limits(scenario), scenario.planner.options())
+    plan = plan_pivot_task(
+        setup, motion, start, task_limits(scenario), scenario.planner.options(), keep_sides=True
+    )
     planning = sum(p.planning_time_s for p in plan.phases)
     arrays: dict[str, np.ndarray] = {}
     parts: tuple[PhaseOutcome, ...] = tuple(

@@ -98,7 +98,7 @@ def _skipped(phase: Phase[Any], why: str) -> tuple[PhaseOutcome, ...]:
 
 def outcome(
     name: str,
-    log: TickLog,
+    log: TickLog | None = None,
     *,
     status: PhaseStatus = "success",
     reason: str = "",
@@ -107,7 +107,11 @@ def outcome(
     facts: Mapping[str, Any] | None = None,
     parts: tuple[PhaseOutcome, ...] = (),
 ) -> PhaseOutcome:
-    """The outcome of a phase whose ticks are ``log`` (start, duration and samples from it)."""
+    """The outcome of a phase whose ticks are ``log`` (start, duration and samples from it).
+
+    Without a log the phase ran no tick (e.g. its planning failed).
+    """
+    log = empty_log() if log is None else log
     return PhaseOutcome(
         name=name,
         status=status,

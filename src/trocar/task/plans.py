@@ -55,6 +55,10 @@ def plan_task(
 ) -> tuple[TaskPlan, float, PortSetup]:
     """The task planned from ``q`` with the first roll of ``rolls`` that plans.
 
+    The plan keeps the elbow and wrist sides of ``q`` (``keep_sides`` of
+    :func:`~trocar.planning.pivot_task.plan_pivot_task`): the arm gets there by a free-space move,
+    which cannot pass q4 = 0 or q6 = 0.
+
     Args:
         scenario: The scenario (port, path, limits, planner options).
         q: The arm's configuration the plan starts from (7,) [rad].
@@ -69,7 +73,9 @@ def plan_task(
     first: tuple[TaskPlan, float, PortSetup] | None = None
     for roll in rolls:
         setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=X_WB, X_ET=X_EI @ tip_frame(roll))
-        plan = plan_pivot_task(setup, motion, q, task_limits(scenario), scenario.planner.options())
+        plan = plan_pivot_task(
+            setup, motion, q, task_limits(scenario), scenario.planner.options(), keep_sides=True
+        )
         if plan.success:
             return plan, roll, setup
         first = first or (plan, roll, setup)

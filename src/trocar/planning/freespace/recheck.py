@@ -145,8 +145,14 @@ def recheck(
     picks = _pick(cumulative, step)
     steps = np.diff(cumulative[picks])
     smallest = np.inf
+    checker = validity.checker
     for n, i in enumerate(picks):
-        d = float(validity.checker.clearance(np.ascontiguousarray(q_base[i])))
+        q = np.ascontiguousarray(q_base[i])
+        # is_valid(q, c) holds exactly when clearance(q) >= c: a state no closer than the
+        # smallest clearance so far can neither lower it nor fail, and is not measured.
+        if np.isfinite(smallest) and checker.is_valid(q, smallest):
+            continue
+        d = float(checker.clearance(q))
         smallest = min(smallest, d)
         if d < floor:
             reason = f"clearance {d * 1e3:.2f} mm < {floor * 1e3:.2f} mm at t = {t_base[i]:.3f} s"

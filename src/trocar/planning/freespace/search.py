@@ -42,8 +42,11 @@ from trocar.planning.freespace.options import PlannerName
 from trocar.planning.freespace.validity import StateValidity
 from trocar.robots import iiwa14
 
-# Partial shortcut attempts, and attempts in a row without gain before stopping.
-_SHORTCUT_STEPS, _SHORTCUT_EMPTY_STEPS = 60, 15
+# Partial shortcut attempts, and attempts in a row without gain before stopping. Measured on the
+# 23 blocked queries among the first 80 of `trocar bench plan` (all planned): 60 / 15 took a
+# median 157 ms (p95 191 ms) for paths a median 1.041 times the straight line; 20 / 5 took 65 ms
+# (p95 100 ms) for 1.071; 10 / 3 and none gave the same as 20 / 5.
+_SHORTCUT_STEPS, _SHORTCUT_EMPTY_STEPS = 20, 5
 
 
 @dataclass(frozen=True)
@@ -103,8 +106,8 @@ def _path_array(path: og.PathGeometric) -> FloatArray:
 def _shortcut(simplifier: og.PathSimplifier, path: og.PathGeometric) -> None:
     """Vertex reduction, random partial shortcuts, reduction again, collapse of close vertices.
 
-    A fixed amount of work (no time limit, so the result depends only on the seed): 60 partial
-    shortcut attempts, stopping after 15 in a row that do not shorten the path.
+    A fixed amount of work (no time limit, so the result depends only on the seed): 20 partial
+    shortcut attempts, stopping after 5 in a row that do not shorten the path.
     """
     simplifier.reduceVertices(path)
     simplifier.partialShortcutPath(path, _SHORTCUT_STEPS, _SHORTCUT_EMPTY_STEPS)

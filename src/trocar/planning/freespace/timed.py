@@ -78,14 +78,35 @@ class TimedPath:
             q = np.broadcast_to(self.start, (n, 7)).copy()
             return q, np.zeros_like(q), np.zeros_like(q)
         tau = np.clip(t, 0.0, self.duration) / self.stretch
-        q = np.asarray(self._timing(tau), dtype=np.float64).reshape(n, 7)
-        qd = np.asarray(self._timing(tau, 1), dtype=np.float64).reshape(n, 7) / self.stretch
-        qdd = np.asarray(self._timing(tau, 2), dtype=np.float64).reshape(n, 7) / self.stretch**2
+        q, qd, qdd = evaluate(self._timing, tau)
+        qd /= self.stretch
+        qdd /= self.stretch**2
         q[t <= 0.0] = self.start
         q[t >= self.duration] = self.goal
         rest = (t <= 0.0) | (t >= self.duration)
         qd[rest] = 0.0
         return q, qd, qdd
+
+
+def evaluate(timing: Any, tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(q, qd, qdd)`` (n, 7) of a TOPP-RA ``ParametrizeConstAccel`` result at times ``tau``.
+
+    The same arithmetic as its ``__call__`` (per grid interval i from ``t_i``: ``sdd = u_i``,
+    ``sd = v_i + u_i dt``, ``s = s_i + v_i dt + u_i dt^2 / 2``; ``q = Q(s)``,
+    ``qd = Q'(s) sd``, ``qdd = Q''(s) sd^2 + Q'(s) sdd``), vectorised, for all three orders in
+    one pass (toppra 0.6.10 loops over the times in Python, which took 25 ms per call).
+    """
+    ts, s0, v0, u = timing._ts, timing._ss, timing._velocities, timing._us
+    index = np.clip(np.searchsorted(ts, tau, side="right") - 1, 0, len(u) - 1)
+    dt = tau - ts[index]
+    sdd = u[index]
+    sd = v0[index] + dt * sdd
+    s = s0[index] + dt * v0[index] + 0.5 * dt**2 * sdd
+    path = timing._path
+    d1 = np.asarray(path(s, 1), dtype=np.float64).reshape(-1, 7)
+    q = np.asarray(path(s), dtype=np.float64).reshape(-1, 7)
+    d2 = np.asarray(path(s, 2), dtype=np.float64).reshape(-1, 7)
+    return q, d1 * sd[:, None], d2 * sd[:, None] ** 2 + d1 * sdd[:, None]
 
 
 def split_edges(waypoints: FloatArray, max_gap: float) -> FloatArray:
@@ -155,9 +176,8 @@ def time_parameterise(
     if timing is None:
         return None
     raw = float(timing.duration)
-    tau = _check_times(timing, raw)
-    qd = np.abs(np.asarray(timing(tau, 1)))
-    qdd = np.abs(np.asarray(timing(tau, 2)))
+    _, qd, qdd = evaluate(timing, _check_times(timing, raw))
+    qd, qdd = np.abs(qd), np.abs(qdd)
     excess = max(1.0, float(np.max(qd / v)), float(np.sqrt(np.max(qdd / a))))
     stretch = excess * (1.0 + _SAFETY)
     return TimedPath(

@@ -42,7 +42,8 @@ def solve_motion(
         options: Solver settings (defaults: :class:`PivotOptions`).
         psi_start: Arm angle the path must start with [rad] (to join a previous motion).
         psi_end: Arm angle the path must end with [rad].
-        gc: Global configuration to use (3,), default the best feasible one.
+        gc: Global configuration to use (3,), default the best feasible one; a 0 entry leaves
+            that sign free (e.g. ``(0, 1, -1)``: q4 > 0 and q6 < 0, either sign of q2).
 
     Returns:
         A :class:`PivotSolution`. When the fine check finds the arm angle leaving the bounds
@@ -100,8 +101,9 @@ def solve_once(
     within = solution.within_limits
     candidates = GLOBAL_CONFIGURATIONS
     if gc is not None:
-        wanted = as_float_array(gc, "gc", trailing=(3,))
-        candidates = GLOBAL_CONFIGURATIONS[(wanted == GLOBAL_CONFIGURATIONS).all(axis=1)]
+        wanted = as_float_array(gc, "gc", trailing=(3,)).reshape(3)
+        match = (wanted == 0.0) | (wanted == GLOBAL_CONFIGURATIONS)
+        candidates = GLOBAL_CONFIGURATIONS[match.all(axis=1)]
     columns = [int(np.flatnonzero((c == GLOBAL_CONFIGURATIONS).all(axis=1))[0]) for c in candidates]
     usable = [c for c in columns if inside[:, :, c].any(axis=1).all()]
     if not usable:

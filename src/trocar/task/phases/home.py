@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trocar.planning.trajectory import Trajectory, still
+from trocar.planning.trajectory import still
 from trocar.sim.grasp import hand_instrument_contacts
 from trocar.task.context import INSTRUMENT, PhysicsContext
-from trocar.task.freespace import plan_move
-from trocar.task.motion import follow
-from trocar.task.phase import loop_status, outcome
+from trocar.task.freespace import go_to
+from trocar.task.phase import outcome
 from trocar.task.record import PhaseOutcome
 
 #: Settling time at home [s].
@@ -42,23 +41,22 @@ class ReturnHome:
         """Move home; report the hand's contacts with the instrument left there and its motion."""
         world = ctx.world
         home = np.asarray(ctx.scenario.motion.start_q, dtype=np.float64)
-        move = plan_move(ctx, self.name, home, held=False)
-        free = {"free_space": {self.name: move.facts()}}
-        if move.segment is None:
-            return PhaseOutcome(
-                name=self.name,
-                status="failed",
-                reason=f"no path home: {move.plan.reason}",
-                planning_time_s=move.plan.planning_time_s,
-                facts=free,
-            )
         X_WI0 = world.body_pose(INSTRUMENT)
-        trajectory = Trajectory([move.segment, still(self.name, home, HOME_SETTLE_S)])
-        result = follow(ctx, trajectory, payload=False, setup=ctx.setup)
+        went = go_to(
+            ctx,
+            self.name,
+            home,
+            held=False,
+            where="home",
+            then=[still(self.name, home, HOME_SETTLE_S)],
+            payload=False,
+        )
+        free = {"free_space": {self.name: went.move.facts()}}
+        planning = went.move.plan.planning_time_s
         moved = float(np.linalg.norm(world.body_pose(INSTRUMENT)[:3, 3] - X_WI0[:3, 3]))
         contacts = int(hand_instrument_contacts(world, INSTRUMENT).positions.shape[0])
-        status, reason = loop_status(result)
-        if status == "success" and contacts:
+        status, reason = went.status, went.reason
+        if went.ok and contacts:
             status, reason = (
                 "failed",
                 f"the hand still touches the instrument ({contacts} contacts)",
@@ -66,9 +64,9 @@ class ReturnHome:
         facts = {"home": {"hand_contacts": contacts, "instrument_moved_m": moved}, **free}
         return outcome(
             self.name,
-            result.log,
+            went.log,
             status=status,
             reason=reason,
-            planning_time_s=move.plan.planning_time_s,
+            planning_time_s=planning,
             facts=facts,
         )

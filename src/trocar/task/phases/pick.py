@@ -18,14 +18,14 @@ from typing import Any
 import numpy as np
 
 from trocar.planning.grasp import plan_top_down_grasp
-from trocar.planning.trajectory import Trajectory, still
+from trocar.planning.trajectory import still
 from trocar.sim.grasp import GraspResult, execute_grasp
 from trocar.sim.loop import TickLog
 from trocar.task.context import INSTRUMENT, PhysicsContext
-from trocar.task.freespace import plan_move
-from trocar.task.motion import follow, measure_tool
-from trocar.task.phase import loop_status, outcome
-from trocar.task.record import PhaseOutcome
+from trocar.task.freespace import go_to
+from trocar.task.motion import measure_tool
+from trocar.task.phase import outcome
+from trocar.task.record import PhaseOutcome, PhaseStatus
 
 #: Fraction of the joint speed limits of the short moves near the table (pick, place).
 PICK_SPEED_FRACTION = 0.2
@@ -51,49 +51,47 @@ class Pick:
             X_WI[:2, 3] += jitter
             facts["grasp_jitter_offset_m"] = [float(v) for v in jitter]
         start = time.perf_counter()
-        plan = plan_top_down_grasp(X_WI)
+        plan = plan_top_down_grasp(X_WI, like=world.q)
         planning = time.perf_counter() - start
         if not plan.success:
             reason = f"grasp planning: {plan.reason}"
             facts["grasp"] = {"success": False, "reason": reason, "epsilon": 0.0}
-            return PhaseOutcome(
-                name=self.name,
-                status="failed",
-                reason=reason,
-                planning_time_s=planning,
-                facts=facts,
-            )
-        move = plan_move(ctx, self.name, plan.q[0], held=False, speed_fraction=PICK_SPEED_FRACTION)
-        facts["free_space"] = {self.name: move.facts()}
-        planning += move.plan.planning_time_s
-        if move.segment is None:
-            return PhaseOutcome(
-                name=self.name,
-                status="failed",
-                reason=f"no path to the pregrasp: {move.plan.reason}",
-                planning_time_s=planning,
-                facts=facts,
-            )
-        to_pregrasp = Trajectory([move.segment, still(self.name, plan.q[0], PICK_SETTLE_S)])
-        moved = follow(ctx, to_pregrasp, payload=False)
-        status, reason = loop_status(moved)
-        if status != "success":
             return outcome(
                 self.name,
-                moved.log,
-                status=status,
+                status="failed",
                 reason=reason,
+                planning_time_s=planning,
+                facts=facts,
+            )
+        went = go_to(
+            ctx,
+            self.name,
+            plan.q[0],
+            held=False,
+            where="the pregrasp",
+            then=[still(self.name, plan.q[0], PICK_SETTLE_S)],
+            speed_fraction=PICK_SPEED_FRACTION,
+            payload=False,
+        )
+        facts["free_space"] = {self.name: went.move.facts()}
+        planning += went.move.plan.planning_time_s
+        if not went.ok:
+            return outcome(
+                self.name,
+                went.log,
+                status=went.status,
+                reason=went.reason,
                 planning_time_s=planning,
                 facts=facts,
             )
         grasp = execute_grasp(world, plan, name=INSTRUMENT, monitors=o.monitors)
         facts["grasp"] = grasp_facts(grasp)
-        log = moved.log + _relabelled(grasp.log, self.name)
+        log = went.log + _relabelled(grasp.log, self.name)
         ctx.grasp = grasp
         if grasp.success:
             ctx.X_EI = measure_tool(world)
             return outcome(self.name, log, planning_time_s=planning, facts=facts)
-        status = "aborted" if grasp.stop is not None else "failed"
+        status: PhaseStatus = "aborted" if grasp.stop is not None else "failed"
         return outcome(
             self.name,
             log,

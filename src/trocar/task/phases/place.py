@@ -26,7 +26,7 @@ from trocar.robots import bh282, iiwa14
 from trocar.sim.grasp import hand_instrument_contacts
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import INSTRUMENT, PhysicsContext
-from trocar.task.freespace import plan_move
+from trocar.task.freespace import go_to
 from trocar.task.motion import follow, measure_tool
 from trocar.task.phase import loop_status, outcome
 from trocar.task.phases.pick import PICK_SPEED_FRACTION
@@ -53,7 +53,10 @@ class Place:
         ctx.X_EI = measure_tool(world)
         start = time.perf_counter()
         place = plan_place(
-            ctx.X_WI_rest, invert_pose(bh282.X_EH) @ ctx.X_EI, release_height=RELEASE_HEIGHT
+            ctx.X_WI_rest,
+            invert_pose(bh282.X_EH) @ ctx.X_EI,
+            release_height=RELEASE_HEIGHT,
+            like=world.q,
         )
         planning = time.perf_counter() - start
         facts: dict[str, Any] = {
@@ -63,8 +66,8 @@ class Place:
         }
         if not place.success:
             reason = f"place planning: {place.reason}"
-            return PhaseOutcome(
-                name=self.name,
+            return outcome(
+                self.name,
                 status="failed",
                 reason=reason,
                 planning_time_s=planning,
@@ -75,20 +78,17 @@ class Place:
         def move(a: np.ndarray, b: np.ndarray) -> Segment:
             return joint_move(self.name, a, b, joint_speed=slow, joint_acceleration=2.0 * slow)
 
-        above = plan_move(ctx, self.name, place.q[0], held=True)
-        planning += above.plan.planning_time_s
-        if above.segment is None:
-            return PhaseOutcome(
-                name=self.name,
-                status="failed",
-                reason=f"no path to above the place: {above.plan.reason}",
-                planning_time_s=planning,
-                facts={"place": facts, "free_space": {self.name: above.facts()}},
-            )
-        down = Trajectory([above.segment, move(place.q[0], place.q[1])])
-        held = follow(ctx, down, setup=ctx.setup)
-        status, reason = loop_status(held)
-        log = held.log
+        went = go_to(
+            ctx,
+            self.name,
+            place.q[0],
+            held=True,
+            where="above the place",
+            then=[move(place.q[0], place.q[1])],
+        )
+        planning += went.move.plan.planning_time_s
+        free = {"free_space": {self.name: went.move.facts()}}
+        status, reason, log = went.status, went.reason, went.log
         if status == "success":
             world.hold(None)
             up = Trajectory([still(self.name, place.q[1], RELEASE_S), move(place.q[1], place.q[2])])
@@ -105,7 +105,7 @@ class Place:
                 status=status,
                 reason=reason,
                 planning_time_s=planning,
-                facts={"place": facts, "free_space": {self.name: above.facts()}},
+                facts={"place": facts, **free},
             )
         X_WI = world.body_pose(INSTRUMENT)
         rest = ctx.X_WI_rest
@@ -133,5 +133,5 @@ class Place:
             status="failed" if reason else "success",
             reason=reason,
             planning_time_s=planning,
-            facts={"place": facts, "free_space": {self.name: above.facts()}},
+            facts={"place": facts, **free},
         )

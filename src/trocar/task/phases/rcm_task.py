@@ -20,7 +20,7 @@ from trocar.planning.pivot_task import PHASES
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import PhysicsContext
 from trocar.task.motion import follow, measure_tool
-from trocar.task.phase import loop_status
+from trocar.task.phase import loop_status, outcome
 from trocar.task.plans import part_outcomes, plan_task, planner_facts
 from trocar.task.record import PhaseOutcome
 
@@ -44,8 +44,8 @@ class RcmTask:
         ctx.setup, ctx.plan = setup, plan
         facts = {"X_ET_measured": setup.X_ET, **planner_facts(plan, scenario)}
         if not plan.trajectory.segments:
-            return PhaseOutcome(
-                name=self.name,
+            return outcome(
+                self.name,
                 status="failed",
                 reason=plan.reason,
                 planning_time_s=planning,
@@ -62,15 +62,12 @@ class RcmTask:
             plan, sampled, result.log, stopped_at=stop, status=status, reason=reason
         )
         failed = next((p for p in parts if not p.ok), None)
-        return PhaseOutcome(
-            name=self.name,
+        return outcome(
+            self.name,
+            result.log,
             status="success" if failed is None else failed.status,
             reason="" if failed is None else failed.reason,
             planning_time_s=planning,
-            start_s=float(result.log["t"][0]) if result.log.n else None,
-            duration_s=result.log.n * CONTROL_PERIOD,
-            samples=result.log.n,
             facts=facts,
             parts=parts,
-            log=result.log,
         )

@@ -17,12 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from trocar.planning.trajectory import Trajectory, still
+from trocar.planning.trajectory import still
 from trocar.sim.wall import AbdominalWall
 from trocar.task.context import INSTRUMENT, PhysicsContext
-from trocar.task.freespace import plan_move
-from trocar.task.motion import follow, measure_tool
-from trocar.task.phase import loop_status, outcome
+from trocar.task.freespace import go_to
+from trocar.task.motion import measure_tool
+from trocar.task.phase import outcome
 from trocar.task.plans import ROLL_OFFSETS, plan_task
 from trocar.task.record import PhaseOutcome
 
@@ -57,8 +57,8 @@ class Transport:
         }
         if not plan.trajectory.segments:
             reason = f"the task cannot be planned with the measured grasp: {plan.reason}"
-            return PhaseOutcome(
-                name=self.name,
+            return outcome(
+                self.name,
                 status="failed",
                 reason=reason,
                 planning_time_s=planning,
@@ -73,25 +73,21 @@ class Transport:
             )
         )
         goal = plan.trajectory.segments[0].q_end
-        move = plan_move(ctx, self.name, goal, held=True)
-        facts["free_space"] = {self.name: move.facts()}
-        planning += move.plan.planning_time_s
-        if move.segment is None:
-            return PhaseOutcome(
-                name=self.name,
-                status="failed",
-                reason=f"no path to above the port: {move.plan.reason}",
-                planning_time_s=planning,
-                facts=facts,
-            )
-        transport = Trajectory([move.segment, still(self.name, goal, TRANSPORT_SETTLE_S)])
-        result = follow(ctx, transport, setup=setup)
-        status, reason = loop_status(result)
+        went = go_to(
+            ctx,
+            self.name,
+            goal,
+            held=True,
+            where="above the port",
+            then=[still(self.name, goal, TRANSPORT_SETTLE_S)],
+        )
+        facts["free_space"] = {self.name: went.move.facts()}
+        planning += went.move.plan.planning_time_s
         return outcome(
             self.name,
-            result.log,
-            status=status,
-            reason=reason,
+            went.log,
+            status=went.status,
+            reason=went.reason,
             planning_time_s=planning,
             note="collision-free move from the lift pose to above the port, then the tool is "
             "measured again and the task re-planned",
