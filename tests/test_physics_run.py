@@ -160,9 +160,9 @@ def test_every_free_space_move_is_planned_clear_of_the_scene_and_of_singularitie
         # Re-checked every 1 mm of motion of any point of the arm, hand and held instrument.
         assert move["min_clearance_m"] >= 0.005, name
         assert move["recheck_states"] > 0
-    # The planner's manipulability floor (5e-3) keeps the free moves away from q4 = 0 and
-    # q6 = 0: measured 0.0137 at the least (a straight joint move from the old start pose to
-    # the approach passed q4 = 0, at 2e-5).
+    # The planner's manipulability floor (5e-3) keeps the free moves away from singular
+    # configurations (the stretched elbow q4 = 0 among them): measured 0.0137 at the least (a
+    # straight joint move from the old start pose to the approach passed q4 = 0, at 2e-5).
     assert summary["manipulability"]["min"] > 5e-3
     assert ts["manipulability"].min() > 5e-3
 

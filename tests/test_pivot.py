@@ -188,7 +188,7 @@ def test_every_shipped_task_plan_joins_its_segments_without_a_jump(name: str) ->
         np.testing.assert_allclose(a.q_end, b.q_start, atol=1e-9, err_msg=f"{a.phase} -> {b.phase}")
 
 
-def test_a_task_kept_on_the_sides_of_its_start_never_crosses_q4_or_q6_zero() -> None:
+def test_a_task_kept_on_the_elbow_side_of_its_start_never_crosses_q4_zero() -> None:
     scenario = load_scenario(resolve_scenario("port_F4"))
     setup = PortSetup(scenario.port.X_WF, np.asarray(scene.X_WB), scenario.instrument.X_ET)
     motion = ToolMotion(scenario.path)
@@ -204,4 +204,3 @@ def test_a_task_kept_on_the_sides_of_its_start_never_crosses_q4_or_q6_zero() -> 
             continue
         q = plan.trajectory.sample(1e-3).q
         assert np.all(np.sign(q[:, 3]) == np.sign(q0[3]))
-        assert np.all(np.sign(q[:, 5]) == np.sign(q0[5]))

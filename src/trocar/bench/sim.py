@@ -239,8 +239,9 @@ def run_sim_benchmark(
         "max_wall_force_n": _largest(on, "wall_force_max_n"),
         "mujoco_warnings": int(sum(warnings)),
         "real_time_factor": _median(on, "real_time_factor"),
-        "real_time_factor_note": "median over runs of simulated / wall time of the ticks from "
-        "the transport to home in one process (the grasp and planning not included)",
+        "real_time_factor_note": "median over runs of simulated / wall time of every tick of the "
+        "run (from the first move of the pick to home) in one process (planning between the "
+        "phases not included)",
         "controller_tick_p50_s": _median(on, "controller_tick_p50_s"),
         "controller_tick_p99_s": _median(on, "controller_tick_p99_s"),
         "controller_tick_p99_s_worst": _largest(on, "controller_tick_p99_s"),

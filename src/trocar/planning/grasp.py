@@ -127,9 +127,10 @@ def plan_top_down_grasp(
     Args:
         X_WI: Instrument pose in the world (4, 4) [m] (e.g. ``World.tracker_pose``).
         geometry: Grasp options; default :class:`GraspGeometry`.
-        like: A configuration (7,) [rad] whose elbow and wrist sides (signs of q4 and q6) the
-            plan keeps, e.g. where the arm is: a move between opposite sides passes q4 = 0 or
-            q6 = 0, where the manipulability is 0. Default: any side.
+        like: A configuration (7,) [rad] whose elbow side (the sign of q4) the plan keeps, e.g.
+            where the arm is: a move between opposite sides passes q4 = 0, the stretched elbow,
+            where the manipulability is 0 (q6 = 0 is not singular for the 7-joint arm in
+            general). Default: any side.
 
     Returns:
         The plan; ``success`` False when no candidate has a margin >= ``geometry.min_margin``.
@@ -193,7 +194,7 @@ def plan_place(
         X_HI: The instrument's pose in the palm frame now (4, 4) [m].
         release_height: Height above the target at which the hand opens [m] (>= 0).
         geometry: Heights and IK options; default :class:`GraspGeometry`.
-        like: A configuration whose elbow and wrist sides the plan keeps (see
+        like: A configuration whose elbow side the plan keeps (see
             :func:`plan_top_down_grasp`); default any side.
 
     Returns:
@@ -224,22 +225,20 @@ class _Candidate:
     X_BE: FloatArray
 
 
-def _sides(like: npt.ArrayLike | None) -> FloatArray | None:
-    """The signs of q4 and q6 of ``like`` (None: any)."""
+def _sides(like: npt.ArrayLike | None) -> float | None:
+    """The sign of q4 of ``like`` (None: any)."""
     if like is None:
         return None
     q = as_float_array(like, "like", trailing=(iiwa14.N_JOINTS,)).reshape(iiwa14.N_JOINTS)
-    return np.where(q[[3, 5]] >= 0.0, 1.0, -1.0)
+    return 1.0 if q[3] >= 0.0 else -1.0
 
 
-def _best_configuration(
-    X_WH: FloatArray, n_psi: int, sides: FloatArray | None = None
-) -> _Candidate:
+def _best_configuration(X_WH: FloatArray, n_psi: int, sides: float | None = None) -> _Candidate:
     """The arm angle and configuration with the largest joint-limit margin over palm poses.
 
     For each arm angle psi and global configuration, the flange poses
     ``X_BE = X_WB^-1 X_WH X_EH^-1`` are solved in closed form; a candidate counts when all are
-    inside the joint limits and elbow up (and, with ``sides``, has those signs of q4 and q6),
+    inside the joint limits and elbow up (and, with ``sides``, has that sign of q4),
     scored by ``min_k,i min(q_ki - q_min,i, q_max,i - q_ki)`` [rad] (``-inf`` when none counts).
     """
     psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
@@ -252,7 +251,7 @@ def _best_configuration(
         up = np.all(elbow_up(np.nan_to_num(q)), axis=0)
     allowed = np.ones(sol.gc.shape[0], dtype=np.bool_)
     if sides is not None:
-        allowed = np.all(sol.gc[:, 1:] == sides, axis=1)
+        allowed = sol.gc[:, 1] == sides
     score = np.where(ok & up & allowed[None, :], margin, -np.inf)
     i, k = np.unravel_index(int(np.argmax(score)), score.shape)
     return _Candidate(float(score[i, k]), float(psi[i]), q[:, i, k], sol.gc[k].copy(), X_BE)

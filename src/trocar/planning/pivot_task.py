@@ -157,9 +157,9 @@ def plan_pivot_task(
         q_start: Start pose of the arm [rad] (7,).
         limits: Speed and timing limits.
         options: Pivot solver settings.
-        keep_sides: Plan only configurations on the sides of the elbow (q4) and the wrist (q6)
-            that ``q_start`` is on, so that the approach from it does not pass q4 = 0 or q6 = 0
-            (where the manipulability is 0); default any configuration.
+        keep_sides: Plan only configurations on the side of the elbow (the sign of q4) that
+            ``q_start`` is on, so that the approach from it does not pass the stretched elbow
+            q4 = 0 (where the manipulability is 0); default any configuration.
 
     Returns:
         A :class:`TaskPlan`; on failure its trajectory holds the phases that precede the failure.
@@ -173,7 +173,7 @@ def plan_pivot_task(
 
     sides = None
     if keep_sides:
-        sides = np.array([0.0, *np.where(np.asarray(q_start)[[3, 5]] >= 0.0, 1.0, -1.0)])
+        sides = np.array([0.0, 1.0 if float(np.asarray(q_start)[3]) >= 0.0 else -1.0, 0.0])
     pivot_solution = solve_motion(pivot, setup, opts, gc=sides)
     gc = pivot_solution.path.gc if pivot_solution.path is not None else None
     psi_join = float(pivot_solution.path.psi[0]) if pivot_solution.path is not None else None

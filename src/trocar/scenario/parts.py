@@ -26,10 +26,9 @@ DEFAULT_TIP_IN_FLANGE = frozen(
 )
 #: Default shaft direction toward the tip in E: -x_E.
 DEFAULT_SHAFT_IN_FLANGE = frozen([-1.0, 0.0, 0.0])
-#: Elbow-up start pose of the arm [rad], on the side of the elbow (q4 > 0) and the wrist
-#: (q6 < 0) that the top-down grasps and the pivots of the shipped scenarios plan on: a move
-#: between configurations on opposite sides passes q4 = 0 or q6 = 0, where the manipulability
-#: is 0.
+#: Elbow-up start pose of the arm [rad], on the side of the elbow (q4 > 0) that the top-down
+#: grasps and the pivots of the shipped scenarios plan on: a move between configurations on
+#: opposite sides passes the stretched elbow q4 = 0, where the manipulability is 0.
 DEFAULT_START_Q = frozen([0.0, -0.35, 0.0, 1.2, 0.0, -1.0, 0.0])
 
 

@@ -55,9 +55,9 @@ def plan_task(
 ) -> tuple[TaskPlan, float, PortSetup]:
     """The task planned from ``q`` with the first roll of ``rolls`` that plans.
 
-    The plan keeps the elbow and wrist sides of ``q`` (``keep_sides`` of
+    The plan keeps the elbow side of ``q`` (``keep_sides`` of
     :func:`~trocar.planning.pivot_task.plan_pivot_task`): the arm gets there by a free-space move,
-    which cannot pass q4 = 0 or q6 = 0.
+    which cannot pass the stretched elbow q4 = 0.
 
     Args:
         scenario: The scenario (port, path, limits, planner options).

@@ -43,7 +43,7 @@ def solve_motion(
         psi_start: Arm angle the path must start with [rad] (to join a previous motion).
         psi_end: Arm angle the path must end with [rad].
         gc: Global configuration to use (3,), default the best feasible one; a 0 entry leaves
-            that sign free (e.g. ``(0, 1, -1)``: q4 > 0 and q6 < 0, either sign of q2).
+            that sign free (e.g. ``(0, 1, 0)``: q4 > 0, either sign of q2 and q6).
 
     Returns:
         A :class:`PivotSolution`. When the fine check finds the arm angle leaving the bounds
