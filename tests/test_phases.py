@@ -280,3 +280,24 @@ def test_a_fake_phase_can_replace_the_task_and_its_failure_ends_the_run() -> Non
     assert record.failure is not None
     assert record.failure.reason == "no port today"
     assert [o.status for o in record.phases] == ["success", "failed", "skipped"]
+
+
+def test_progress_hears_every_tick_and_every_phase_end() -> None:
+    class Recorder:
+        def __init__(self) -> None:
+            self.ended: list[str] = []
+            self.ticks = 0
+
+        def phase_ended(self, outcome: PhaseOutcome) -> None:
+            self.ended.append(outcome.name)
+
+        def tick(self, sample: WorldSample, previous: Command | None) -> None:
+            self.ticks += 1
+
+    recorder = Recorder()
+    record = run_physics(
+        SCENARIO, phases=(StartAtHome(), Pick()), fulcrum=FULCRUM, progress=recorder
+    )
+    assert record.status == "success"
+    assert recorder.ended == ["home", "pick"]
+    assert recorder.ticks == record.log.n > 0

@@ -22,18 +22,22 @@ from trocar.sim.loop import TickLog, empty_log
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.motion import planned_tips
 from trocar.task.plans import part_outcomes, planner_facts, task_limits
+from trocar.task.progress import Progress
 from trocar.task.record import Failure, PhaseOutcome, RunRecord
 
 #: What a kinematic run logs per tick.
 FIELDS = ("t", "phase", "q", "qd", "tip", "axis", "flange", "R_WT", "tip_ref")
 
 
-def run_kinematic(scenario: Scenario, *, fulcrum: FloatArray) -> RunRecord:
+def run_kinematic(
+    scenario: Scenario, *, fulcrum: FloatArray, progress: Progress | None = None
+) -> RunRecord:
     """Plan and play the port task (see the module docstring); nothing is written here.
 
     Args:
         scenario: The validated scenario.
         fulcrum: The true trocar point (3,) [m] in W.
+        progress: Told each sub-phase's end once the task has been played (no ticks).
     """
     wall_start = time.perf_counter()
     world = SceneModel()
@@ -75,6 +79,9 @@ def run_kinematic(scenario: Scenario, *, fulcrum: FloatArray) -> RunRecord:
         parts=parts,
         log=log,
     )
+    if progress is not None:
+        for part in parts:
+            progress.phase_ended(part)
     failure = None
     if not plan.success:
         failure = Failure(phase=plan.failure_phase or PHASES[0], reason=plan.reason)

@@ -11,7 +11,7 @@ the stop of a tick loop (a monitor's trip) to an aborted outcome.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
 
@@ -57,11 +57,21 @@ class PhasesResult(Generic[Ctx]):
     failed: PhaseOutcome | None
 
 
-def run_phases(phases: Sequence[Phase[Ctx]], ctx: Ctx) -> PhasesResult[Ctx]:
+def run_phases(
+    phases: Sequence[Phase[Ctx]],
+    ctx: Ctx,
+    *,
+    on_outcome: Callable[[PhaseOutcome], None] | None = None,
+) -> PhasesResult[Ctx]:
     """Run ``phases`` in order on ``ctx`` (see the module docstring).
 
     An exception (or an interrupt) raised in a phase passes through with the phase's name in its
     ``phase`` attribute, so that the run directory can say where it happened.
+
+    Args:
+        phases: The phases, in order.
+        ctx: The context they share.
+        on_outcome: Told each row as its phase ends (the parts of a phase with parts).
     """
     outcomes: list[PhaseOutcome] = []
     failed: PhaseOutcome | None = None
@@ -72,6 +82,9 @@ def run_phases(phases: Sequence[Phase[Ctx]], ctx: Ctx) -> PhasesResult[Ctx]:
             error.phase = phase.name  # type: ignore[attr-defined]
             raise
         outcomes.append(result)
+        if on_outcome is not None:
+            for row in result.parts or (result,):
+                on_outcome(row)
         if not result.ok:
             failed = result
             part = next((p for p in result.parts if not p.ok), result)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from trocar.sim.world import CONTROL_PERIOD, World
 from trocar.task.context import INSTRUMENT, PhysicsContext, PhysicsOptions
 from trocar.task.phase import Phase, run_phases
 from trocar.task.phases import Pick, Place, RcmTask, ReturnHome, StartAtHome, Transport
+from trocar.task.progress import Progress, ProgressMonitor
 from trocar.task.record import Failure, PhaseOutcome, RunRecord, RunStatus
 
 
@@ -38,6 +40,7 @@ def run_physics(
     options: PhysicsOptions | None = None,
     phases: Sequence[Phase[PhysicsContext]] | None = None,
     fulcrum: FloatArray,
+    progress: Progress | None = None,
 ) -> RunRecord:
     """Run the task in physics and return its record (nothing is written here).
 
@@ -46,18 +49,25 @@ def run_physics(
         options: Physics options; default :class:`~trocar.task.context.PhysicsOptions`.
         phases: The phases to run; default :func:`physics_phases` (tests replace or add one).
         fulcrum: The true trocar point (3,) [m] in W.
+        progress: Told every tick and every phase's end (see :mod:`trocar.task.progress`).
 
     Returns:
         The record: ``status`` ``success``, ``failed`` or ``aborted`` with the failure.
     """
     o = options or PhysicsOptions()
+    if progress is not None:
+        o = replace(o, monitors=(*o.monitors, ProgressMonitor(progress)))
     wall_start = time.perf_counter()
     with World(seed=scenario.seed, instrument_name=INSTRUMENT) as world:
         world.reset(np.asarray(scenario.motion.start_q, dtype=np.float64))
         ctx = PhysicsContext(
             scenario=scenario, options=o, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
         )
-        result = run_phases(physics_phases() if phases is None else phases, ctx)
+        result = run_phases(
+            physics_phases() if phases is None else phases,
+            ctx,
+            on_outcome=None if progress is None else progress.phase_ended,
+        )
         warnings = world.mujoco_warnings
     log, failed = result.log, result.failed
     facts = physics_facts(log, result.outcomes, ctx)

@@ -25,6 +25,7 @@ from trocar.robots import scene
 from trocar.scenario import Scenario
 from trocar.sim import SceneModel
 from trocar.task.context import PhysicsOptions
+from trocar.task.progress import Progress
 from trocar.task.record import RunRecord
 from trocar.task.rundir import create_run_dir, write_atomic, write_json
 from trocar.task.writer import write_run
@@ -70,6 +71,7 @@ def run_scenario(
     out: Path | None = None,
     root: Path = Path("runs"),
     physics_options: PhysicsOptions | None = None,
+    progress: Progress | None = None,
 ) -> RunResult:
     """Run a scenario and write its run directory (``report.html`` included).
 
@@ -82,6 +84,8 @@ def run_scenario(
         root: Parent directory of default run directories.
         physics_options: Settings of the physics mode (default
             :class:`~trocar.task.context.PhysicsOptions`).
+        progress: Told every phase's end and, in physics, every tick
+            (:mod:`trocar.task.progress`); default nothing.
 
     Returns:
         The :class:`RunResult`; ``summary["status"]`` is ``"failed"`` (or ``"aborted"``) with the
@@ -111,11 +115,13 @@ def run_scenario(
         if mode == "physics":
             from trocar.task.physics import run_physics
 
-            record = run_physics(scenario, options=physics_options, fulcrum=fulcrum)
+            record = run_physics(
+                scenario, options=physics_options, fulcrum=fulcrum, progress=progress
+            )
         else:
             from trocar.task.kinematic import run_kinematic
 
-            record = run_kinematic(scenario, fulcrum=fulcrum)
+            record = run_kinematic(scenario, fulcrum=fulcrum, progress=progress)
         written = write_run(run_dir, record, summary)
     except KeyboardInterrupt as error:
         _interrupted(
