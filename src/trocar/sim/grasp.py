@@ -301,7 +301,7 @@ def execute_grasp(
             return empty_log()
         reference = JointReference.from_sampled(sampled, hand=preshape)
         tracker = JointTracker(reference, controller, reset=False, hand=fingers if hand else None)
-        watch = (*monitors, _Settled(fingers)) if settle else monitors
+        watch = (_Settled(fingers), *monitors) if settle else monitors
         result = run_loop(world, tracker, reference.n, monitors=watch)
         if result.stop is not None and result.stop.monitor != _Settled.name:
             stops.append(result.stop)

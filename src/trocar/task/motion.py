@@ -151,7 +151,7 @@ def follow(
         rcm=loop,
         tip=tip_frame(ctx.roll),
     )
-    monitors = (*ctx.options.monitors, LostInstrument())
+    monitors = (LostInstrument(), *ctx.options.monitors)
     return run_loop(world, tracker, reference.n, monitors=monitors)
 
 

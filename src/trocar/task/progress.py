@@ -1,8 +1,9 @@
 """What a run reports while it goes: the :class:`Progress` protocol and its tick monitor.
 
 A run (:func:`~trocar.task.run.run_scenario`) tells a ``Progress`` when each phase ends (its
-:class:`~trocar.task.record.PhaseOutcome`) and, in physics, every tick (through
-:class:`ProgressMonitor`, a monitor of the tick loop that never stops it). What to show, and how
+:class:`~trocar.task.record.PhaseOutcome`) and, in physics, every tick that runs (through
+:class:`ProgressMonitor`, a monitor of the tick loop that never stops it and is checked after
+the others, so that it does not see a tick another monitor stops). What to show, and how
 often, is the progress object's business (the CLI's live display throttles itself); the calls
 are cheap and must stay so.
 """
