@@ -9,7 +9,9 @@ Each control tick ``k`` the loop
 
 Row ``k`` of the :class:`TickLog` is the sample before the command of tick ``k`` and that command
 (its torques as applied, after clipping). Logs of consecutive loops on one world join with ``+``
-(their times continue, since the world's clock does).
+(their times continue, since the world's clock does). Every loop appends its log to the world's
+:attr:`~trocar.sim.world.World.journal`, also when an exception or an interrupt ends it, so that
+no tick that ran is lost.
 """
 
 from __future__ import annotations
@@ -180,43 +182,49 @@ def run_loop(
     previous: Command | None = None
     stop: Stop | None = None
     start = time.perf_counter()
-    for k in range(ticks):
-        sample = world.sense()
-        reason = next(
-            ((m.name, r) for m in monitors if (r := m.check(k, sample, previous)) is not None),
-            None,
+    try:
+        for k in range(ticks):
+            sample = world.sense()
+            reason = next(
+                ((m.name, r) for m in monitors if (r := m.check(k, sample, previous)) is not None),
+                None,
+            )
+            if reason is not None:
+                stop = Stop(monitor=reason[0], reason=reason[1], tick=k, sample=sample)
+                break
+            command = controller.command(k, sample)
+            world.step(command.tau, command.hand)
+            for name in SAMPLE_FIELDS:
+                rows[name].append(getattr(sample, name))
+            for name in COMMAND_FIELDS:
+                rows[name].append(getattr(command, name))
+            rows["tau"][-1] = world.tau
+            tick_s.append(command.tick_s)
+            saturated += int(command.saturated)
+            ik_failed += int(command.ik_failed)
+            previous = command
+    finally:
+        # Also on an exception or an interrupt: the ticks that ran are kept in the world's
+        # journal (an interrupt between two appends leaves one tick half logged: it is dropped).
+        n = min([len(tick_s), *(len(values) for values in rows.values())])
+        empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
+        arrays = {name: _stack(v[:n]) if n else empty[name] for name, v in rows.items()}
+        log = TickLog(
+            arrays=arrays,
+            wall_s=time.perf_counter() - start,
+            tick_s=np.asarray(tick_s[:n], dtype=np.float64),
+            saturated_ticks=saturated,
+            ik_failures=ik_failed,
+            warnings=world.mujoco_warnings - warnings0,
         )
-        if reason is not None:
-            stop = Stop(monitor=reason[0], reason=reason[1], tick=k, sample=sample)
-            break
-        command = controller.command(k, sample)
-        world.step(command.tau, command.hand)
-        for name in SAMPLE_FIELDS:
-            rows[name].append(getattr(sample, name))
-        for name in COMMAND_FIELDS:
-            rows[name].append(getattr(command, name))
-        rows["tau"][-1] = world.tau
-        tick_s.append(command.tick_s)
-        saturated += int(command.saturated)
-        ik_failed += int(command.ik_failed)
-        previous = command
-    wall = time.perf_counter() - start
-    empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
-    arrays = {name: _stack(values) if values else empty[name] for name, values in rows.items()}
-    log = TickLog(
-        arrays=arrays,
-        wall_s=wall,
-        tick_s=np.asarray(tick_s, dtype=np.float64),
-        saturated_ticks=saturated,
-        ik_failures=ik_failed,
-        warnings=world.mujoco_warnings - warnings0,
-    )
+        world.journal.append(log)
     return LoopResult(log=log, stop=stop)
 
 
 def empty_log() -> TickLog:
-    """A log of no ticks, with every field's array shaped (0, ...)."""
-    return TickLog(arrays={**empty_arrays(WorldSample), **empty_arrays(Command)})
+    """A log of no ticks, with the array of every logged field shaped (0, ...)."""
+    every = {**empty_arrays(WorldSample), **empty_arrays(Command)}
+    return TickLog(arrays={name: every[name] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)})
 
 
 def _stack(values: list[object]) -> npt.NDArray[np.generic]:

@@ -17,6 +17,7 @@ at the start of the last physics step (at most one physics step old).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -112,6 +113,9 @@ class World:
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
         self.wall: AbdominalWall | None = None
+        #: The logs of every tick loop run on this world since its last reset, in order
+        #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
+        self.journal: list[Any] = []
         self._grip: FloatArray | None = None
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
@@ -219,6 +223,7 @@ class World:
         mujoco.mj_forward(self.model, d)
         self.clipped_steps = 0
         self._grip = None
+        self.journal = []
 
     def step(self, tau_arm: npt.ArrayLike, hand_ctrl: npt.ArrayLike | None = None) -> bool:
         """Advance one control period with arm torques and hand servo targets held.

@@ -66,7 +66,8 @@ def run_phases(
     """Run ``phases`` in order on ``ctx`` (see the module docstring).
 
     An exception (or an interrupt) raised in a phase passes through with the phase's name in its
-    ``phase`` attribute, so that the run directory can say where it happened.
+    ``phase`` attribute and the outcomes of the phases before it in its ``outcomes`` attribute,
+    so that the run directory can say where it happened and keep what ran.
 
     Args:
         phases: The phases, in order.
@@ -80,6 +81,7 @@ def run_phases(
             result = phase.run(ctx)
         except BaseException as error:
             error.phase = phase.name  # type: ignore[attr-defined]
+            error.outcomes = tuple(outcomes)  # type: ignore[attr-defined]
             raise
         outcomes.append(result)
         if on_outcome is not None:
@@ -89,12 +91,7 @@ def run_phases(
             failed = result
             part = next((p for p in result.parts if not p.ok), result)
             why = f"not run: {part.name} {result.status}: {part.reason}"
-            outcomes += [
-                PhaseOutcome(
-                    name=later.name, status="skipped", reason=why, parts=_skipped(later, why)
-                )
-                for later in phases[index + 1 :]
-            ]
+            outcomes += skipped(phases[index + 1 :], why)
             break
     log = empty_log()
     for result in outcomes:
@@ -103,10 +100,17 @@ def run_phases(
     return PhasesResult(outcomes=tuple(outcomes), log=log, failed=failed)
 
 
-def _skipped(phase: Phase[Any], why: str) -> tuple[PhaseOutcome, ...]:
-    if phase.rows == (phase.name,):
-        return ()
-    return tuple(PhaseOutcome(name=row, status="skipped", reason=why) for row in phase.rows)
+def skipped(phases: Sequence[Phase[Any]], why: str) -> list[PhaseOutcome]:
+    """Skipped outcomes of ``phases`` (one part per row of a phase with several), for ``why``."""
+    out = []
+    for phase in phases:
+        parts: tuple[PhaseOutcome, ...] = ()
+        if phase.rows != (phase.name,):
+            parts = tuple(
+                PhaseOutcome(name=row, status="skipped", reason=why) for row in phase.rows
+            )
+        out.append(PhaseOutcome(name=phase.name, status="skipped", reason=why, parts=parts))
+    return out
 
 
 def outcome(
@@ -157,4 +161,4 @@ def loop_status(result: LoopResult) -> tuple[PhaseStatus, str]:
     return status, f"{stop.monitor} at t = {stop.sample.t:.3f} s: {stop.reason}"
 
 
-__all__ = ["Phase", "PhasesResult", "loop_status", "outcome", "run_phases"]
+__all__ = ["Phase", "PhasesResult", "loop_status", "outcome", "run_phases", "skipped"]

@@ -20,13 +20,13 @@ from trocar.geometry.arrays import FloatArray
 from trocar.results.metrics import RCM_PHASES
 from trocar.robots import iiwa14
 from trocar.scenario import Scenario
-from trocar.sim.loop import TickLog
+from trocar.sim.loop import TickLog, empty_log
 from trocar.sim.world import CONTROL_PERIOD, World
 from trocar.task.context import INSTRUMENT, PhysicsContext, PhysicsOptions
-from trocar.task.phase import Phase, run_phases
+from trocar.task.phase import Phase, outcome, run_phases, skipped
 from trocar.task.phases import Pick, Place, RcmTask, ReturnHome, StartAtHome, Transport
 from trocar.task.progress import Progress, ProgressMonitor
-from trocar.task.record import Failure, PhaseOutcome, RunRecord, RunStatus
+from trocar.task.record import Failure, PhaseOutcome, PhaseStatus, RunRecord, RunStatus
 
 
 def physics_phases() -> tuple[Phase[PhysicsContext], ...]:
@@ -58,33 +58,56 @@ def run_physics(
     if progress is not None:
         o = replace(o, monitors=(*o.monitors, ProgressMonitor(progress)))
     wall_start = time.perf_counter()
+    order = physics_phases() if phases is None else tuple(phases)
     with World(seed=scenario.seed, instrument_name=INSTRUMENT) as world:
         world.reset(np.asarray(scenario.motion.start_q, dtype=np.float64))
         ctx = PhysicsContext(
             scenario=scenario, options=o, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
         )
-        result = run_phases(
-            physics_phases() if phases is None else phases,
-            ctx,
-            on_outcome=None if progress is None else progress.phase_ended,
-        )
+        try:
+            result = run_phases(
+                order, ctx, on_outcome=None if progress is None else progress.phase_ended
+            )
+        except BaseException as error:
+            outcomes, log = _cut_short(error, order, world.journal)
+            failed = outcomes[len(getattr(error, "outcomes", ()))]
+            error.record = _record(  # type: ignore[attr-defined]
+                ctx, outcomes, log, failed, fulcrum, wall_start, world.mujoco_warnings
+            )
+            raise
         warnings = world.mujoco_warnings
-    log, failed = result.log, result.failed
-    facts = physics_facts(log, result.outcomes, ctx)
-    facts.update(mujoco_warnings=warnings, rcm_loop="on" if o.rcm_loop else "off")
+    return _record(ctx, result.outcomes, result.log, result.failed, fulcrum, wall_start, warnings)
+
+
+def _record(
+    ctx: PhysicsContext,
+    outcomes: Sequence[PhaseOutcome],
+    log: TickLog,
+    failed: PhaseOutcome | None,
+    fulcrum: FloatArray,
+    wall_start: float,
+    warnings: int,
+) -> RunRecord:
+    """The run's record from its outcomes and log (``failed``: the first that did not succeed)."""
+    facts = physics_facts(log, outcomes, ctx)
+    facts.update(mujoco_warnings=warnings, rcm_loop="on" if ctx.options.rcm_loop else "off")
     status: RunStatus = "success"
-    if failed is not None:
-        status = "aborted" if failed.status == "aborted" else "failed"
     failure = None
     if failed is not None:
+        statuses: dict[str, RunStatus] = {
+            "aborted": "aborted",
+            "interrupted": "interrupted",
+            "error": "error",
+        }
+        status = statuses.get(failed.status, "failed")
         part = next((p for p in failed.parts if not p.ok), failed)
         failure = Failure(phase=part.name, reason=part.reason)
     return RunRecord(
-        scenario=scenario,
+        scenario=ctx.scenario,
         mode="physics",
         status=status,
         failure=failure,
-        phases=result.outcomes,
+        phases=tuple(outcomes),
         log=log,
         fulcrum=fulcrum,
         wall_time_s=time.perf_counter() - wall_start,
@@ -92,13 +115,42 @@ def run_physics(
     )
 
 
+def _cut_short(
+    error: BaseException, order: Sequence[Phase[PhysicsContext]], journal: Sequence[TickLog]
+) -> tuple[list[PhaseOutcome], TickLog]:
+    """The outcomes and the log of a run an interrupt or an exception ended in some phase.
+
+    The phases before it keep their outcomes; the phase it happened in gets the ticks it ran (from
+    the world's journal, which every tick loop appends to) under the name of its last logged row,
+    ``interrupted`` or ``error``; the rest are skipped.
+    """
+    done: tuple[PhaseOutcome, ...] = getattr(error, "outcomes", ())
+    # The finished phases' logs are the first journal entries, in order.
+    ran = sum(o.log.n for o in done)
+    first = int(np.searchsorted(np.cumsum([0, *(entry.n for entry in journal)]), ran))
+    own = empty_log()
+    for entry in journal[first:]:
+        own = own + entry
+    interrupted = isinstance(error, KeyboardInterrupt)
+    status: PhaseStatus = "interrupted" if interrupted else "error"
+    reason = "interrupted (Ctrl-C)" if interrupted else f"{type(error).__name__}: {error}"
+    phase = order[len(done)]
+    name = str(own["phase"][-1]) if own.n and phase.rows != (phase.name,) else phase.name
+    current = outcome(name, own, status=status, reason=reason)
+    later = skipped(order[len(done) + 1 :], f"not run: {name} {status}")
+    log = empty_log()
+    for part in (*done, current):
+        log = log + part.log
+    return [*done, current, *later], log
+
+
 def physics_facts(
     log: TickLog, outcomes: Sequence[PhaseOutcome], ctx: PhysicsContext
 ) -> dict[str, Any]:
     """The physics blocks of the summary: grasp with its slip over the run, timing, torques."""
     facts: dict[str, Any] = {"free_space": {}}
-    for outcome in outcomes:
-        own = dict(outcome.facts)
+    for done in outcomes:
+        own = dict(done.facts)
         facts["free_space"].update(own.pop("free_space", {}))
         facts.update(own)
     phase = np.asarray(log["phase"])

@@ -16,8 +16,9 @@ from trocar.geometry.arrays import FloatArray
 from trocar.scenario import Scenario
 from trocar.sim.loop import TickLog, empty_log
 
-#: How a phase ended: ``aborted`` is a stop by a monitor of the tick loop (a safety monitor).
-PhaseStatus = Literal["success", "failed", "aborted", "skipped"]
+#: How a phase ended: ``aborted`` is a stop by a monitor of the tick loop (a safety monitor);
+#: ``interrupted`` (Ctrl-C) and ``error`` (an unexpected exception) end the run where they happen.
+PhaseStatus = Literal["success", "failed", "aborted", "skipped", "interrupted", "error"]
 #: How a run ended.
 RunStatus = Literal["success", "failed", "aborted", "error", "interrupted"]
 

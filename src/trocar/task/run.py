@@ -10,6 +10,7 @@ leaves ``summary.json`` saying what happened and in which phase.
 
 from __future__ import annotations
 
+import traceback
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,10 +28,12 @@ from trocar.sim import SceneModel
 from trocar.task.context import PhysicsOptions
 from trocar.task.progress import Progress
 from trocar.task.record import RunRecord
-from trocar.task.rundir import create_run_dir, write_atomic, write_json
+from trocar.task.rundir import RunDirectoryError, create_run_dir, write_atomic, write_json
 from trocar.task.writer import write_run
 
 Mode = Literal["kinematic", "physics"]
+#: The file of a run directory that holds the traceback of an error.
+ERROR_LOG = "error.log"
 
 
 class ModeError(TrocarError, ValueError):
@@ -68,8 +71,8 @@ def run_scenario(
     scenario: Scenario,
     *,
     mode: Mode = "physics",
-    out: Path | None = None,
-    root: Path = Path("runs"),
+    out: Path | str | None = None,
+    root: Path | str = Path("runs"),
     physics_options: PhysicsOptions | None = None,
     progress: Progress | None = None,
 ) -> RunResult:
@@ -91,14 +94,26 @@ def run_scenario(
         The :class:`RunResult`; ``summary["status"]`` is ``"failed"`` (or ``"aborted"``) with the
         phase and the reason when a phase did not succeed.
 
+    An error or an interrupt (Ctrl-C) during the run still writes the run directory with every tick
+    that ran, the phase it happened in marked ``error`` or ``interrupted`` and the rest skipped,
+    and, for an error, ``error.log`` with the traceback; the exception is then raised again with
+    the run directory in its ``run_dir`` attribute.
+
     Raises:
         ModeError: ``mode`` is not ``"kinematic"`` or ``"physics"``.
-        RunDirectoryError: The run directory cannot be created.
+        RunDirectoryError: The run directory cannot be created or written (one message, with the
+            operating system's reason).
     """
     if mode not in ("kinematic", "physics"):
         raise ModeError(f"mode {mode!r} is not available; allowed: 'kinematic', 'physics'")
-    run_dir = create_run_dir(scenario.name, out, root)
-    write_atomic(run_dir / "scenario.toml", scenario.to_toml().encode())
+    run_dir = create_run_dir(scenario.name, None if out is None else Path(out), Path(root))
+    try:
+        write_atomic(run_dir / "scenario.toml", scenario.to_toml().encode())
+    except OSError as error:
+        raise RunDirectoryError(
+            f"cannot write into the run directory {str(run_dir)!r}: {error.strerror or error}; "
+            "choose a writable --out"
+        ) from error
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "mode": mode,
@@ -123,25 +138,33 @@ def run_scenario(
 
             record = run_kinematic(scenario, fulcrum=fulcrum, progress=progress)
         written = write_run(run_dir, record, summary)
-    except KeyboardInterrupt as error:
-        _interrupted(
-            run_dir, summary, "interrupted", getattr(error, "phase", "setup"), "interrupted"
-        )
-        raise
-    except Exception as error:
-        reason = f"{type(error).__name__}: {error}"
-        _interrupted(run_dir, summary, "error", getattr(error, "phase", "setup"), reason)
+    except BaseException as error:
+        _keep(run_dir, summary, error)
         raise
     return RunResult(run_dir=run_dir, summary=written, record=record)
 
 
-def _interrupted(
-    run_dir: Path, summary: dict[str, Any], status: str, phase: str, reason: str
-) -> None:
+def _keep(run_dir: Path, summary: dict[str, Any], error: BaseException) -> None:
+    """Write what a run ended by ``error`` leaves (see :func:`run_scenario`), then tag ``error``."""
+    error.run_dir = run_dir  # type: ignore[attr-defined]
+    interrupted = isinstance(error, KeyboardInterrupt)
+    if not interrupted:
+        text = "".join(traceback.format_exception(error))
+        write_atomic(run_dir / ERROR_LOG, text.encode())
+    record = getattr(error, "record", None)
+    if isinstance(record, RunRecord):
+        try:
+            write_run(run_dir, record, summary)
+            return
+        except Exception as again:  # the partial record cannot be written: say so
+            summary = {**summary, "writing_error": f"{type(again).__name__}: {again}"}
+    status = "interrupted" if interrupted else "error"
+    reason = "interrupted (Ctrl-C)" if interrupted else f"{type(error).__name__}: {error}"
+    phase = getattr(error, "phase", "setup")
     write_json(
         run_dir / "summary.json",
         {**summary, "status": status, "failure": {"phase": phase, "reason": reason}},
     )
 
 
-__all__ = ["Mode", "ModeError", "RunResult", "run_scenario", "true_fulcrum"]
+__all__ = ["ERROR_LOG", "Mode", "ModeError", "RunResult", "run_scenario", "true_fulcrum"]

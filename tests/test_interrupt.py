@@ -1,0 +1,133 @@
+"""An error or an interrupt in the middle of a run keeps every tick that ran, and says where."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
+from trocar.sim.loop import Command
+from trocar.sim.sample import WorldSample
+from trocar.task import run_scenario
+from trocar.task.context import PhysicsOptions
+from trocar.task.run import ERROR_LOG
+from trocar.task.rundir import RunDirectoryError
+
+SCENARIO = load_scenario(resolve_scenario("rp3b"))
+
+
+class Breaks:
+    """A monitor that raises once the simulated time reaches ``t`` [s] (a bug, not a stop)."""
+
+    name = "breaks"
+
+    def __init__(self, t: float) -> None:
+        self.t = t
+
+    def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
+        if sample.t >= self.t:
+            raise RuntimeError(f"broken at t = {sample.t:.3f} s")
+        return None
+
+
+def rows_of(run_dir: Path) -> list[list[str]]:
+    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
+        return [line.strip().split(",") for line in f]
+
+
+def test_an_error_in_a_phase_leaves_the_ticks_that_ran_and_a_traceback(tmp_path: Path) -> None:
+    out = tmp_path / "broken"
+    options = PhysicsOptions(monitors=(Breaks(0.2),))
+    with pytest.raises(RuntimeError, match=r"broken at t = 0\.200 s") as raised:
+        run_scenario(SCENARIO, out=out, physics_options=options)
+    assert raised.value.run_dir == out  # type: ignore[attr-defined]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "error"
+    assert summary["failure"]["phase"] == "pick"
+    assert summary["failure"]["reason"] == "RuntimeError: broken at t = 0.200 s"
+    rows_ = [(row["name"], row["status"]) for row in summary["phases"]]
+    assert rows_[:2] == [("home", "success"), ("pick", "error")]
+    assert {status for _, status in rows_[2:]} == {"skipped"}
+    assert len(rows_) == 12
+    rows = rows_of(out)
+    assert rows[0] == summary["columns"]
+    assert len(rows) - 1 == 200  # ticks 0 .. 199 ran; the one at 0.2 s raised
+    log = (out / ERROR_LOG).read_text()
+    assert "Traceback" in log
+    assert "RuntimeError: broken at t = 0.200 s" in log
+    assert (out / "report.html").is_file()
+
+
+@pytest.mark.parametrize("after_s", [7.0, 26.0])
+def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
+    tmp_path: Path, after_s: float
+) -> None:
+    out = tmp_path / "interrupted"
+    code = (
+        "from trocar.scenario import load_scenario, resolve_scenario\n"
+        "from trocar.task import run_scenario\n"
+        f"run_scenario(load_scenario(resolve_scenario('rp3b')), out={str(out)!r})\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], env={**os.environ}, stderr=subprocess.PIPE
+    )
+    time.sleep(after_s)
+    if child.poll() is not None:
+        pytest.fail(
+            f"the run ended before the interrupt: {child.communicate()[1].decode()[-2000:]}"
+        )
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode != 0
+    assert b"KeyboardInterrupt" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    phases = summary["phases"]
+    stopped = [row for row in phases if row["status"] == "interrupted"]
+    assert len(stopped) == 1
+    assert summary["failure"] == {"phase": stopped[0]["name"], "reason": "interrupted (Ctrl-C)"}
+    k = phases.index(stopped[0])
+    assert all(row["status"] == "success" for row in phases[:k])
+    assert all(row["status"] == "skipped" for row in phases[k + 1 :])
+    rows = rows_of(out)
+    assert rows[0] == summary["columns"]
+    logged = sum(row["samples"] for row in phases)
+    assert len(rows) - 1 == logged > 0
+    assert (out / "report.html").is_file()
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '[port]\nname = "custom"\nposition = [5, 5, 5]\nrotation_x = 0\n',
+        '[port]\nname = "custom"\nposition = [-0.6, 0, 0.4]\nrotation_x = 0\n',
+        "[motion]\napproach_height = 0.3\n",
+    ],
+    ids=["far", "behind", "approach_height_max"],
+)
+def test_a_port_out_of_reach_is_a_failed_phase_with_the_planners_reason(
+    tmp_path: Path, text: str
+) -> None:
+    out = tmp_path / "unreachable"
+    result = run_scenario(scenario_from_text(text), mode="kinematic", out=out)
+    assert result.status == "failed"
+    failure = result.summary["failure"]
+    assert failure["phase"] == "approach"
+    assert "the insertion start is unreachable" in failure["reason"]
+    assert (out / "report.html").is_file()
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+
+
+def test_a_run_directory_that_cannot_be_made_is_one_clear_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    with pytest.raises(RunDirectoryError, match="cannot create run directory"):
+        run_scenario(SCENARIO, mode="kinematic", out=blocker / "run")
