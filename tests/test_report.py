@@ -14,10 +14,11 @@ from matplotlib.image import imread
 
 from trocar import TrocarError
 from trocar.results.figures import FIGURES
+from trocar.results.html_format import as_dict, as_number, sig3
+from trocar.results.metrics import RCM_PHASES
 from trocar.results.physics_figures import PHYSICS_FIGURES
 from trocar.results.plotting import format_length
 from trocar.results.report import ReportError, write_report
-from trocar.results.report_html import sig3
 from trocar.results.series import read_timeseries
 from trocar.robots import bh282
 from trocar.robots.iiwa14 import TAU_MAX
@@ -335,9 +336,56 @@ def tactile_cells() -> list[float]:
     return [float(v) for v in cells.ravel()]
 
 
+OUT_OF_PORT = ("pick", "transport", "approach", "place", "home")
+FREE_MOVE = {
+    "planner": "rrtconnect",
+    "success": True,
+    "reason": "",
+    "planning_time_s": 0.0201,
+    "tries": 1,
+    "direct": True,
+    "min_clearance_m": 0.05,
+    "path_length_rad": 2.5936,
+    "straight_length_rad": 2.5936,
+    "duration_s": 5.303,
+    "recheck_states": 4815,
+}
+
+
 def physics_summary(**grasp: object) -> dict[str, object]:
+    """A physics summary: the kinematic one plus the blocks only a physics run writes.
+
+    Its RCM statistics hold every phase, those outside the port at 0.7 m as a real run has them,
+    and its two times disagree as the last tick's time and the tick count could.
+    """
     data = summary()
+    far = {"mean_m": 0.72, "std_m": 0.52, "max_m": 1.32, "n": 4276}
+    rcm = as_dict(data["rcm"])
+    listed = data["phases"]
+    assert isinstance(listed, list)
+    rcm["per_phase"] = {name: far for name in OUT_OF_PORT} | {
+        name: {"mean_m": 5e-8, "std_m": 7e-8, "max_m": 3e-7, "n": 1000} for name in RCM_PHASES
+    }
+    phases = [
+        {"name": "home", "status": "success", "duration_s": 0.0, "start_s": 0.0, "samples": 0},
+        {"name": "pick", "status": "success", "duration_s": 10.2, "start_s": 0.0, "samples": 10167},
+    ]
     data.update(
+        phases=phases + listed,
+        duration_s=50.3,
+        simulated_time_s=62.9,
+        place={
+            "success": True,
+            "reason": "",
+            "margin_rad": 0.674,
+            "release_height_m": 0.002,
+            "position_error_m": 0.000966,
+            "height_error_m": 2.2e-12,
+            "rotation_error_rad": 0.00035,
+            "hand_contacts_after_rise": 0,
+        },
+        home={"hand_contacts": 0, "instrument_moved_m": 8.9e-14},
+        free_space={name: FREE_MOVE for name in ("pick", "transport", "place", "home")},
         mode="physics",
         rcm_loop="on",
         mujoco_warnings=0,
@@ -430,7 +478,7 @@ def test_the_physics_captions_say_what_is_plotted(physics_run: tuple[Path, str])
     assert "measured in the simulation" in html
     assert "slip position" not in html  # legends stay in the PNG
     assert "maximum 0.06 mm at t = 3.00 s" in html  # slip_m = 2e-5 t, t up to 2.999 s
-    assert "96 in all: the issue&#x27;s 120 is a miscount" in html
+    assert "96 in all." in html
     assert "finger 3 8.01 N, palm 0.50 N" in html
     assert "320, 320, 176, 176, 110, 40, 40 N m" in html
 
@@ -466,3 +514,97 @@ def test_a_failed_grasp_with_no_rows_still_gets_the_heat_map(tmp_path: Path) -> 
     assert "<td>reason</td><td>no force closure: epsilon 0</td>" in html
     assert '<span class="failed">failed</span>' in html
     assert "Slip of the instrument in the hand: not drawn (no rows logged)" in html
+
+
+# --- what the report says and how --------------------------------------------------------------
+
+
+def _section(html: str, title: str) -> str:
+    """The HTML from the heading ``title`` to the next heading."""
+    start = html.index(f"<h2>{title}</h2>")
+    return html[start : html.index("<h2>", start + 4)]
+
+
+def test_the_report_cites_the_paper_not_a_file_outside_the_repository(
+    complete_run: tuple[Path, str], physics_run: tuple[Path, str]
+) -> None:
+    for _, html in (complete_run, physics_run):
+        assert "REFERENCE" not in html
+        assert "issue" not in html
+        assert "Virtual Reality Simulation of a Robotic Laparoscopic Surgical System" in html
+        assert "Section IV" in html
+
+
+def test_rcm_rows_are_only_for_the_phases_with_the_tip_in_the_port(
+    physics_run: tuple[Path, str],
+) -> None:
+    _, html = physics_run
+    rcm = _section(html, "RCM error")
+    for name in RCM_PHASES:
+        assert f"<td>phase {name}</td>" in rcm
+    for name in OUT_OF_PORT:
+        assert f"<td>phase {name}</td>" not in rcm
+    assert "7.20&times;10<sup>5</sup>" not in html  # 0.72 m in µm
+    assert "all but approach" not in html
+    assert "<td>all phases with the tip in the port (insertion, pivot, still, " in rcm
+
+
+def test_rcm_rows_from_the_time_series_are_only_for_the_port_phases(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    (run_dir / "summary.json").write_text(json.dumps({**summary(), "rcm": None}))
+    rcm = _section(write_report(run_dir).read_text(encoding="utf-8"), "RCM error")
+    assert "computed from timeseries.csv.gz" in rcm
+    assert "<td>phase pivot</td>" in rcm
+    assert "<td>phase approach</td>" not in rcm
+
+
+def test_the_place_and_home_tables_have_readable_names_with_their_units(
+    physics_run: tuple[Path, str],
+) -> None:
+    _, html = physics_run
+    place = _section(html, "Place")
+    assert "<td>position error (distance from where it was picked)</td><td>0.966 mm</td>" in place
+    assert "<td>height error (signed, up positive)</td><td>2.2 pm</td>" in place
+    assert "<td>rotation error</td><td>0.350 mrad</td>" in place
+    assert "<td>release height above the resting pose</td><td>2.00 mm</td>" in place
+    assert "<td>hand contacts with the instrument after the hand rose</td><td>0</td>" in place
+    home = _section(html, "Home")
+    assert "<td>hand contacts with the instrument at home</td><td>0</td>" in home
+    assert "<td>motion of the put-down instrument during the move home</td><td>89 fm</td>" in home
+    for key in ("position_error_m", "height_error_m", "margin_rad", "instrument_moved_m"):
+        assert key not in html
+
+
+def test_the_free_space_table_has_one_row_per_move(physics_run: tuple[Path, str]) -> None:
+    _, html = physics_run
+    moves = _section(html, "Free-space moves")
+    assert moves.count("<tr>") == 1 + 4
+    assert "<th>planning [ms]</th>" in moves
+    assert "<th>smallest clearance [mm]</th>" in moves
+    row = (
+        "<td>pick: home to the pregrasp</td><td>rrtconnect</td>"
+        '<td><span class="success">success</span></td><td>20.1</td><td>1</td><td>yes</td>'
+        "<td>&ge; 50.0</td><td>2.59</td><td>2.59</td><td>5.30</td>"
+    )
+    assert row in moves
+    assert "nothing within that distance" in moves
+
+
+def test_the_report_shows_one_defined_simulated_time(
+    complete_run: tuple[Path, str], physics_run: tuple[Path, str]
+) -> None:
+    _, physics = physics_run
+    assert physics.count("<td>simulated") == 1
+    label = "simulated time (of the logged ticks, from the first move of the pick to the end of "
+    label += "the run)"
+    assert f"<td>{label}</td><td>62.90 s</td>" in physics
+    assert "50.30" not in physics
+    _, kinematic = complete_run
+    assert kinematic.count("<td>simulated") == 1
+    assert "from the first move of the approach to the end of the run)</td><td>3.00 s" in kinematic
+
+
+def test_summary_numbers_are_read_strictly() -> None:
+    assert as_number(True) is None
+    assert as_number("1.0") is None
+    assert as_number(3) == 3.0

@@ -32,6 +32,7 @@ from trocar.results.series import TimeSeries
 MEASURED = "measured from the instrument body and the true trocar point in the simulation, not "
 MEASURED += "from commanded values"
 _PIVOTING = ("pivot", "pivot_reverse")
+_IN_PORT = ", ".join(RCM_PHASES)
 _XYZ = ("x", "y", "z")
 _LINTHRESH_M = 1e-12
 
@@ -71,11 +72,18 @@ def rcm_error(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
     ax.set(ylabel="RCM error $e_{rcm}$ [m]", title="RCM error (distance trocar point - shaft)")
     fig.legend(loc="outside lower center", ncols=3)
     floored = int(np.count_nonzero(e < FLOOR_M))
+    below = (
+        f"{floored} of the {e.size} values are below {FLOOR_M:.0e} m (exact zeros included) and "
+        "drawn at that floor"
+        if floored
+        else f"none of the {e.size} values is below {FLOOR_M:.0e} m"
+    )
     return fig, (
         "Distance e_rcm from the true trocar point to the instrument's shaft line at every logged "
-        f"1 kHz tick, {MEASURED}; the {floored} of {e.size} values below {FLOOR_M:.0e} m "
-        "(exact zeros included) are drawn at that floor, the dashed line is the planner's 1 nm "
-        f"tolerance and the dotted line the paper's pivoting mean of {paper} (Table I)."
+        f"1 kHz tick, {MEASURED}. It is an RCM error only with the tip in the port ({_IN_PORT}); "
+        f"before and after, the tip is outside and the distance is no RCM error. {below}; the "
+        "dashed line is the pivot planner's 1 nm tolerance and the dotted line the paper's "
+        f"pivoting mean of {paper} (Table I)."
     )
 
 
@@ -83,7 +91,7 @@ def rcm_distribution(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
     """Paper Fig. 12: histograms of the RCM error for all rows, pivoting and still."""
     e = ts["e_rcm"]
     groups = (
-        ("all but approach", ts.in_phases(RCM_PHASES), None),
+        ("tip in the port (insertion to retraction)", ts.in_phases(RCM_PHASES), None),
         ("pivoting (pivot + pivot_reverse)", ts.in_phases(_PIVOTING), opt.paper_pivoting_mean_m),
         ("inserted and still", ts.in_phases(("still",)), opt.paper_still_mean_m),
     )
@@ -116,9 +124,9 @@ def rcm_distribution(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
         ax.set_ylim(0, 1.45 * ax.get_ylim()[1])
         ax.legend(loc="upper left", fontsize=8)
     return fig, (
-        "Histograms (log-spaced bins) of the RCM error e_rcm over the rows of every phase but the "
-        "approach (the shaft is outside the port then), the pivot and pivot_reverse rows, and the "
-        f"still rows, {MEASURED}; values below {FLOOR_M:.0e} m are "
+        "Histograms (log-spaced bins) of the RCM error e_rcm over the rows of the phases with the "
+        f"tip in the port ({_IN_PORT}; before and after, the tip is outside the port), the pivot "
+        f"and pivot_reverse rows, and the still rows, {MEASURED}; values below {FLOOR_M:.0e} m are "
         "counted in the first bin, the statistics are those of the unclipped values, and the "
         "dotted lines are the paper's means (Table I)."
     )
@@ -188,8 +196,12 @@ def joints(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
 
 def path_3d(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
     """Paper Fig. 10: tip path (actual, planned), flange path, fulcrum and shaft lines in 3D."""
-    rows = ~ts.in_phases(("approach",))
-    omitted = " from insertion on (approach omitted)" if rows.any() and not rows.all() else ""
+    rows = ts.in_phases(RCM_PHASES)
+    omitted = (
+        f" in the phases with the tip in the port ({_IN_PORT})"
+        if rows.any() and not rows.all()
+        else ""
+    )
     rows = rows if rows.any() else np.ones(len(ts), dtype=bool)
     fig = Figure(figsize=(8.0, 7.0), layout="constrained")
     ax: Axes3D = fig.add_subplot(projection="3d")
@@ -281,7 +293,8 @@ def rcm_components(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
         f"tool's two axes normal to the shaft, {MEASURED}, on a symmetric log axis linear within "
         "1 pm (dashed: +-1 nm)"
         + (
-            ", and the wall force lambda e_s outside the approach (floored at 1e-15 N)."
+            ", and the wall force lambda e_s in the phases with the tip in the port (floored at "
+            "1e-15 N)."
             if wall
             else "."
         )

@@ -21,12 +21,18 @@ RCM_PHASES = ("insertion", "pivot", "still", "pivot_reverse", "retraction")
 #: Phases the paper calls "pivoting".
 PIVOTING = ("pivot", "pivot_reverse")
 
-#: The paper's Table I (REFERENCE section 6), for comparison in summaries and reports.
+#: The paper whose experiments trocar repeats and whose results it compares against.
+PAPER = (
+    "A. Karadimos, A. Tzes, N. Evangeliou and E. Dermatas, "
+    '"Virtual Reality Simulation of a Robotic Laparoscopic Surgical System"'
+)
+#: The paper's Table I (Section IV, 10 runs), for comparison in summaries and reports.
 PAPER_TABLE_I = {
     "pivoting_mean_m": 2.11e-6,
     "pivoting_std_m": 1.61e-6,
     "pivoting_n": 2309,
     "still_mean_m": 0.29e-6,
+    "still_std_m": 0.29e-6,
     "still_n": 2696,
 }
 

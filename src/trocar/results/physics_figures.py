@@ -86,13 +86,18 @@ def wall_contact(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
     if rim:
         ax = axes[-1]
         ax.plot(ts.t, ts["rim_force"], color="C3", lw=1.0, label="port rim contact force")
-        rim_peak = _max_marker(ax, ts.t, ts["rim_force"], "N")
+        touched = bool((np.nan_to_num(ts["rim_force"]) > 0).any())
+        contact = (
+            f"maximum {_max_marker(ax, ts.t, ts['rim_force'], 'N')}"
+            if touched
+            else "0 N: no contact"
+        )
         ax.set(ylabel="rim force [N]", title="Contact of the instrument with the phantom")
         ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
         headroom(ax, 0.15)
         caption += (
             "; last, the summed normal force of the MuJoCo contacts between the instrument and "
-            f"the phantom (the shaft on the port's rim) [N] (maximum {rim_peak})"
+            f"the phantom (the shaft on the port's rim) [N] ({contact})"
         )
     fig.legend(loc="outside lower center", ncols=2, fontsize=8)
     return fig, caption + "."
@@ -222,7 +227,7 @@ def tactile(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
         "Normal force [N] read by each of the hand's 96 tactile cells (MuJoCo touch sensors) at "
         "the last tick of the grasp closing, as measured in the simulation (summary.json "
         "grasp.tactile_n). The hand has 24 cells on each of the 3 finger pads and 24 on the "
-        "palm, 96 in all: the issue's 120 is a miscount. Each finger pad is drawn on its 8 x 3 "
+        "palm, 96 in all. Each finger pad is drawn on its 8 x 3 "
         "grid in the distal link's frame, rows along the link from the distal joint (row 0, "
         "bottom) to the tip (row 7), columns across it from -y (column 0, left) to +y; the palm "
         "on its 4 x 6 grid in the hand frame H, rows from -y_H (row 0, bottom) and columns from "

@@ -21,9 +21,10 @@ from trocar.results.series import TimeSeries
 FLOOR_M = 1e-15
 """Values below this floor [m] (exact zeros included) are drawn at it on log axes."""
 TOLERANCE_M = 1e-9
-"""The planner's RCM tolerance [m] (issue 3), drawn as a reference line."""
+"""The pivot planner's default RCM tolerance [m] (scenario ``[planner] tolerance``), drawn as a
+reference line."""
 PAPER_PIVOTING_MEAN_M = PAPER_TABLE_I["pivoting_mean_m"]
-"""The paper's mean RCM error while pivoting [m] (Table I, REFERENCE section 6)."""
+"""The paper's mean RCM error while pivoting [m] (its Table I, Section IV)."""
 DPI = 150
 
 PHASE_COLOURS: Mapping[str, str] = {

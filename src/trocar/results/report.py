@@ -1,7 +1,7 @@
 """The HTML report of a run directory: ``write_report(run_dir)`` -> ``run_dir/report.html``.
 
-It reads ``summary.json`` and ``timeseries.csv.gz`` as the main job wrote them (DESIGN.md, "The
-main job and its outputs"), draws the figures of :mod:`trocar.results.figures` into
+It reads ``summary.json`` and ``timeseries.csv.gz`` as the main job wrote them (the README, "The
+run directory"), draws the figures of :mod:`trocar.results.figures` into
 ``run_dir/figures/`` and writes one self-contained HTML page (inline CSS, figures as relative
 links). A failed or interrupted run gets a report too: it shows what exists, says what is missing
 and puts the failed phase and its reason at the top. Every text taken from the files is escaped.
@@ -18,17 +18,10 @@ import numpy as np
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
 from trocar.results.figures import FIGURES
+from trocar.results.html_format import as_dict, as_joint_vector, as_number
 from trocar.results.metrics import PAPER_TABLE_I
 from trocar.results.plotting import FigureOptions, write_figures
-from trocar.results.report_html import (
-    FIGURE_DIR,
-    SUMMARY,
-    TIMESERIES,
-    as_dict,
-    as_joint_vector,
-    as_number,
-    render_html,
-)
+from trocar.results.report_html import FIGURE_DIR, SUMMARY, TIMESERIES, render_html
 from trocar.results.series import TimeSeries, read_timeseries
 from trocar.robots import bh282, iiwa14
 

@@ -1,7 +1,8 @@
 """The logged time series of a run (``timeseries.csv.gz``), read back with the standard library.
 
 The main job writes one row per logged 1 kHz tick: ``t`` [s], ``phase`` (a string) and float
-columns (REFERENCE section 4 metrics, joint states, tip, shaft axis, fulcrum and flange points).
+columns (the RCM metrics, joint states, tip, shaft axis, fulcrum and flange points; the README,
+"The run directory", lists them with their units).
 The reader needs nothing but ``csv``, ``gzip`` and numpy, keeps what an interrupted run left and
 says what it could not read.
 """
