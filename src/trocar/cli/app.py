@@ -7,16 +7,50 @@ each one.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NoReturn, TypeVar
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from trocar import __version__
+from trocar.cli.progress import RunProgress, stage
+
+if TYPE_CHECKING:
+    from trocar.scenario import Scenario
+    from trocar.task.dry_run import DryRunResult
+    from trocar.task.run import RunResult
+
+T = TypeVar("T")
+#: The simulation modes of ``trocar run``.
+RunMode = Literal["physics", "kinematic"]
+
+#: Exit codes (DESIGN.md): success, a phase failed, bad input, a safety abort, an internal error,
+#: interrupted.
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_ABORTED, EXIT_ERROR, EXIT_INTERRUPTED = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    130,
+)
+#: The exit code of a run by its summary's status.
+RUN_STATUS_EXIT = {
+    "success": EXIT_OK,
+    "failed": EXIT_FAILED,
+    "aborted": EXIT_ABORTED,
+    "error": EXIT_ERROR,
+    "interrupted": EXIT_INTERRUPTED,
+}
+#: The file of a run directory that holds the traceback of an internal error.
+ERROR_LOG = "error.log"
 
 app = typer.Typer(
     name="trocar",
@@ -64,6 +98,7 @@ def bench_ik(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
 ) -> None:
     """Closed-form iiwa IK (all 8 configurations) against numeric IK baselines.
 
@@ -74,7 +109,9 @@ def bench_ik(
     """
     from trocar.bench.ik import run_ik_benchmark
 
-    result = run_ik_benchmark(poses=poses, seed=seed, numeric_poses=numeric_poses)
+    text = f"bench ik: {poses} poses (closed form), {numeric_poses} numeric"
+    with stage(_progress_console(quiet), text):
+        result = run_ik_benchmark(poses=poses, seed=seed, numeric_poses=numeric_poses)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -89,6 +126,7 @@ def bench_rcm(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
 ) -> None:
     """Pivot planner: planning time per path type and success on random pivot tasks.
 
@@ -99,14 +137,15 @@ def bench_rcm(
     """
     from trocar.bench.rcm import run_rcm_benchmark
 
-    result = run_rcm_benchmark(tasks=tasks, repeats=repeats, seed=seed)
+    text = f"bench rcm: {tasks} tasks, {repeats} repeats per path type"
+    with stage(_progress_console(quiet), text):
+        result = run_rcm_benchmark(tasks=tasks, repeats=repeats, seed=seed)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
     _print_table(f"trocar bench rcm ({tasks} tasks, seed {seed})", result)
     types = Table(title="planning time per path type (median)")
-    for column in ("path type", "success", "plan [ms]", "length [m]", "max RCM error [m]"):
-        types.add_column(column)
+    _columns(types, "path type", "success", "plan [ms]", "length [m]", "max RCM error [m]")
     for kind, row in result["per_path_type"].items():
         types.add_row(
             kind,
@@ -126,6 +165,7 @@ def bench_sim(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
 ) -> None:
     """Physics: seeded rp3b runs with the RCM loop on, and the same seeds with it off.
 
@@ -136,14 +176,18 @@ def bench_sim(
     """
     from trocar.bench.sim import run_sim_benchmark
 
-    result = run_sim_benchmark(runs=runs, processes=processes, seed=seed)
+    text = (
+        f"bench sim: {2 * runs} physics runs (RCM loop on and off) in {processes} processes,"
+        " about 30-40 s per run"
+    )
+    with stage(_progress_console(quiet), text):
+        result = run_sim_benchmark(runs=runs, processes=processes, seed=seed)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
     _print_table(f"trocar bench sim ({runs} runs, seeds from {seed})", result)
     per_run = Table(title="per run")
-    for column in ("seed", "RCM loop", "status", "pivot RCM mean [m]", "pivot RCM max [m]"):
-        per_run.add_column(column)
+    _columns(per_run, "seed", "RCM loop", "status", "pivot RCM mean [m]", "pivot RCM max [m]")
     for row in result["per_run"]:
         pivot = row["pivoting"]
         per_run.add_row(
@@ -174,6 +218,7 @@ def bench_plan(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
 ) -> None:
     """Free-space planner in the OR scene: RRTConnect and RRT* on random queries, task moves.
 
@@ -185,21 +230,24 @@ def bench_plan(
     """
     from trocar.bench.plan import run_plan_benchmark
 
-    result = run_plan_benchmark(
-        queries=queries,
-        rrtstar_queries=rrtstar_queries,
-        budget_s=budget_s,
-        seed=seed,
-        processes=processes,
-        dump=dump,
-    )
+    text = f"bench plan: {queries} queries in {processes} processes, budget {budget_s:g} s"
+    with stage(_progress_console(quiet), text):
+        result = run_plan_benchmark(
+            queries=queries,
+            rrtstar_queries=rrtstar_queries,
+            budget_s=budget_s,
+            seed=seed,
+            processes=processes,
+            dump=dump,
+        )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
     _print_table(f"trocar bench plan ({queries} queries, seed {seed})", result)
     planners = Table(title="per planner")
-    for column in ("planner", "queries", "success", "plan median [ms]", "p95 [ms]", "length ratio"):
-        planners.add_column(column)
+    _columns(
+        planners, "planner", "queries", "success", "plan median [ms]", "p95 [ms]", "length ratio"
+    )
     for name, row in result["per_planner"].items():
         planners.add_row(
             name,
@@ -211,8 +259,7 @@ def bench_plan(
         )
     Console().print(planners)
     moves = Table(title="rp3b task moves")
-    for column in ("move", "success", "plan [ms]", "length [rad]", "reason"):
-        moves.add_column(column)
+    _columns(moves, "move", "success", "plan [ms]", "length [rad]", "reason")
     for name, row in result["task_moves"].items():
         if "success" not in row:
             continue
@@ -226,6 +273,11 @@ def bench_plan(
     Console().print(moves)
 
 
+def _progress_console(quiet: bool) -> Console | None:
+    """The console progress goes to: stderr, or None with ``--quiet``."""
+    return None if quiet else Console(stderr=True)
+
+
 def _print_table(title: str, result: dict[str, object]) -> None:
     table = Table(title=title)
     table.add_column("metric")
@@ -234,7 +286,7 @@ def _print_table(title: str, result: dict[str, object]) -> None:
         if isinstance(value, dict):
             continue
         text = f"{value:.4g}" if isinstance(value, float) else str(value)
-        table.add_row(key, text)
+        table.add_row(escape(key), escape(text))
     Console().print(table)
 
 
@@ -245,14 +297,18 @@ def run(
         typer.Argument(help="Scenario TOML file, or the name of a shipped scenario (e.g. rp3b)."),
     ] = "rp3b",
     mode: Annotated[
-        str,
+        RunMode,
         typer.Option(
             help="Simulation mode: physics (torque control, grasp and wall in MuJoCo) or "
             "kinematic (the planned trajectories played on the model)."
         ),
     ] = "physics",
     out: Annotated[
-        Path | None, typer.Option(help="Run directory (new or empty). Default runs/<UTC>-<name>.")
+        Path | None,
+        typer.Option(
+            help="Run directory (new or empty). Default: runs/UTC-STAMP-NAME (the UTC time as "
+            "yyyymmdd-HHMMSS and the scenario name)."
+        ),
     ] = None,
     seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
     rcm_loop: Annotated[
@@ -262,69 +318,195 @@ def run(
             help="Physics: whether the adaptive RCM loop corrects the arm (off: it only logs).",
         ),
     ] = True,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run",
+            help="Plan every phase of the physics task and print the plan; simulate nothing, "
+            "write nothing. Exit code 0 when every phase plans, 1 otherwise.",
+        ),
+    ] = False,
 ) -> None:
     """Run one complete surgical task headless and write its run directory.
 
     Phases in physics (the default): home, pick, transport, approach, insertion, pivot, still,
     pivot_reverse, still, retraction, place, home; in kinematic mode the task from approach to
     retraction with the instrument fixed in the hand. The run directory holds scenario.toml
-    (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures. Exit
-    code 0 on success, 1 when a phase fails (the directory then says which and why), 2 on bad
-    input, 3 when a monitor of the tick loop aborted the run.
+    (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures.
+    Progress goes to stderr (a live display on a terminal, one line per phase otherwise).
+
+    Exit codes: 0 success, 1 a phase failed (the run directory says which and why), 2 bad input
+    (the scenario, an option, an output directory that cannot be written), 3 a monitor of the
+    tick loop aborted the run, 4 an internal error (traceback in the run directory's error.log),
+    130 interrupted (Ctrl-C; the run directory keeps what ran).
     """
-    from trocar.errors import TrocarError
+    err = Console(stderr=True)
+    if dry_run:
+        if mode != "physics":
+            raise typer.BadParameter("--dry-run plans the physics task", param_hint="--mode")
+        _dry_run(err, scenario, seed=seed, quiet=quiet)
+    progress = None if quiet else RunProgress(err, title=Path(scenario).stem)
+    result = _guarded(
+        err,
+        lambda: _run_task(
+            scenario, mode=mode, out=out, seed=seed, rcm_loop=rcm_loop, progress=progress
+        ),
+        progress,
+    )
     from trocar.results.report import REPORT
-    from trocar.scenario import load_scenario, resolve_scenario
-    from trocar.task import run_scenario
-    from trocar.task.physics import PhysicsOptions
 
     console = Console()
-    try:
-        spec = load_scenario(resolve_scenario(scenario))
-        if seed is not None:
-            spec = replace(spec, seed=seed)
-        if mode not in ("kinematic", "physics"):
-            raise typer.BadParameter(f"mode {mode!r} is not available; allowed: kinematic, physics")
-        if mode == "physics":
-            options = PhysicsOptions(rcm_loop=rcm_loop)
-            result = run_scenario(spec, mode="physics", out=out, physics_options=options)
-        else:
-            result = run_scenario(spec, mode="kinematic", out=out)
-    except TrocarError as error:
-        console.print(f"[red]error:[/red] {escape(str(error))}")
-        raise typer.Exit(2) from error
-    report = result.run_dir / REPORT
     _print_run(console, result.summary)
-    console.print(f"run directory: {result.run_dir}")
-    console.print(f"report: {report}")
-    if result.status == "aborted":
-        raise typer.Exit(3)
-    if result.status != "success":
-        raise typer.Exit(1)
+    console.print(f"run directory: {escape(str(result.run_dir))}", soft_wrap=True)
+    console.print(f"report: {escape(str(result.run_dir / REPORT))}", soft_wrap=True)
+    raise typer.Exit(RUN_STATUS_EXIT.get(result.status, EXIT_ERROR))
+
+
+def _dry_run(err: Console, argument: str, *, seed: int | None, quiet: bool) -> NoReturn:
+    """Plan the scenario named by ``argument``, print the plan and exit (see :func:`run`)."""
+
+    def plan() -> tuple[str, DryRunResult]:
+        from trocar.task.dry_run import dry_run
+
+        spec = _load(argument, seed)
+        with stage(None if quiet else err, f"{spec.name}: planning every phase"):
+            return spec.name, dry_run(spec)
+
+    name, result = _guarded(err, plan)
+    console = Console()
+    status = "success" if result.success else "failed"
+    table = Table(title=escape(f"{name} (dry run): {status}"))
+    table.add_column("phase", no_wrap=True)
+    table.add_column("status")
+    for header in ("planning [ms]", "planned duration [s]"):
+        table.add_column(escape(header), justify="right")
+    for row in result.rows:
+        planned, tried = row["status"] == "success", row["status"] != "skipped"
+        table.add_row(
+            escape(str(row["name"])),
+            escape(str(row["status"])),
+            f"{1e3 * row['planning_time_s']:.1f}" if tried else "-",
+            f"{row['duration_s']:.2f}" if planned else "-",
+        )
+    console.print(table)
+    if not result.success:
+        phase, reason = escape(str(result.failure_phase)), escape(result.reason)
+        console.print(f"[red]does not plan in {phase}:[/red] {reason}", soft_wrap=True)
+    console.print(
+        f"planned duration {result.duration_s:.2f} s, planning {result.planning_time_s:.2f} s,"
+        f" wall {result.wall_time_s:.2f} s (the hand's closing is not in the durations)",
+        soft_wrap=True,
+    )
+    raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
+
+
+def _load(argument: str, seed: int | None) -> Scenario:
+    """The scenario named by ``argument`` (a file or a shipped name), with ``seed`` if given."""
+    from trocar.scenario import load_scenario, resolve_scenario
+
+    spec = load_scenario(resolve_scenario(argument))
+    return spec if seed is None else replace(spec, seed=seed)
+
+
+def _run_task(
+    argument: str,
+    *,
+    mode: RunMode,
+    out: Path | None,
+    seed: int | None,
+    rcm_loop: bool,
+    progress: RunProgress | None,
+) -> RunResult:
+    """Load the scenario named by ``argument`` and run it (see :func:`run`)."""
+    from trocar.sim import SceneModel
+    from trocar.task import run_scenario
+    from trocar.task.physics import PhysicsOptions
+    from trocar.task.run import true_fulcrum
+
+    spec = _load(argument, seed)
+    if progress is not None:
+        fulcrum = true_fulcrum(SceneModel(), spec)
+        progress.prepare(name=spec.name, mode=mode, rows=_phase_rows(mode), fulcrum=fulcrum)
+    if mode == "physics":
+        options = PhysicsOptions(rcm_loop=rcm_loop)
+        return run_scenario(
+            spec, mode="physics", out=out, physics_options=options, progress=progress
+        )
+    return run_scenario(spec, mode="kinematic", out=out, progress=progress)
+
+
+def _phase_rows(mode: RunMode) -> tuple[str, ...]:
+    """The summary rows of a run in ``mode``, in order."""
+    if mode == "physics":
+        from trocar.task.physics import physics_phases
+
+        return tuple(row for phase in physics_phases() for row in phase.rows)
+    from trocar.planning.pivot_task import PHASES
+
+    return PHASES
+
+
+def _guarded(err: Console, call: Callable[[], T], progress: RunProgress | None = None) -> T:
+    """Run ``call`` (inside ``progress``), turning what it raises into one line and an exit code.
+
+    ``TrocarError`` (bad input) and ``OSError`` (a path that cannot be written): exit 2;
+    ``KeyboardInterrupt``: exit 130 with where the run directory is; any other exception: exit 4
+    with its type, message and where its traceback is (the ``run_dir`` attribute that
+    :func:`~trocar.task.run.run_scenario` gives an exception of a run).
+    """
+    from trocar.errors import TrocarError
+
+    try:
+        with progress if progress is not None else nullcontext():
+            return call()
+    except KeyboardInterrupt as error:
+        run_dir = getattr(error, "run_dir", None)
+        where = (
+            f"the run directory keeps what ran: {run_dir}"
+            if run_dir is not None
+            else "no run directory was written"
+        )
+        _exit(err, EXIT_INTERRUPTED, f"interrupted; {where}")
+    except TrocarError as error:
+        _exit(err, EXIT_BAD_INPUT, f"error: {error}")
+    except OSError as error:
+        name = f" {error.filename}" if error.filename else ""
+        _exit(err, EXIT_BAD_INPUT, f"error: cannot write{name}: {error.strerror or error}")
+    except Exception as error:
+        run_dir = getattr(error, "run_dir", None)
+        where = (
+            f"traceback in {Path(run_dir) / ERROR_LOG}"
+            if run_dir is not None
+            else "no run directory was written"
+        )
+        _exit(err, EXIT_ERROR, f"error: {type(error).__name__}: {error} ({where})")
+
+
+def _exit(err: Console, code: int, line: str) -> NoReturn:
+    """Print ``line`` on ``err`` (one line: no markup, no wrapping) and exit with ``code``."""
+    err.print(Text(line, style="red" if code else ""), soft_wrap=True, highlight=False)
+    raise typer.Exit(code)
 
 
 def _print_run(console: Console, summary: dict[str, Any]) -> None:
-    table = Table(title=f"{summary['scenario']} ({summary['mode']}): {summary['status']}")
-    for column in (
-        "phase",
-        "status",
-        "planning [ms]",
-        "duration [s]",
-        "RCM mean [m]",
-        "RCM max [m]",
-    ):
-        table.add_column(column)
     from trocar.results.metrics import RCM_PHASES
 
+    table = Table(title=escape(f"{summary['scenario']} ({summary['mode']}): {summary['status']}"))
+    # Units on a second header line: the table fits 80 columns with every phase name whole.
+    table.add_column("phase", no_wrap=True)
+    table.add_column("status")
+    for header in ("planning\n[ms]", "duration\n[s]", "RCM mean\n[m]", "RCM max\n[m]"):
+        table.add_column(escape(header), justify="right")
     per_phase = summary.get("rcm", {}).get("per_phase", {})
     for row in summary.get("phases", []):
-        # The RCM error of a phase whose tool is not in (or at) the port says nothing.
-        near_port = row["name"] in (*RCM_PHASES, "approach") and row.get("samples")
+        # The RCM error of a phase whose tip is not in the port says nothing.
+        near_port = row["name"] in RCM_PHASES and row.get("samples")
         stats = per_phase.get(row["name"], {}) if near_port else {}
         mean, peak = stats.get("mean_m"), stats.get("max_m")
         table.add_row(
-            row["name"],
-            row["status"],
+            escape(row["name"]),
+            escape(row["status"]),
             f"{1e3 * row['planning_time_s']:.2f}",
             f"{row['duration_s']:.2f}",
             "-" if mean is None else f"{mean:.2e}",
@@ -334,21 +516,37 @@ def _print_run(console: Console, summary: dict[str, Any]) -> None:
     failure = summary.get("failure")
     if failure:
         phase, reason = escape(str(failure["phase"])), escape(str(failure["reason"]))
-        console.print(f"[red]failed in {phase}:[/red] {reason}")
+        console.print(f"[red]failed in {phase}:[/red] {reason}", soft_wrap=True)
     rcm = summary.get("rcm", {})
-    for group in ("pivoting", "still"):
-        stats = rcm.get(group, {})
-        if stats.get("n"):
-            console.print(
-                f"RCM error {group}: mean {stats['mean_m']:.3e} m, std {stats['std_m']:.3e} m,"
-                f" max {stats['max_m']:.3e} m, n = {stats['n']}"
-            )
     paper = summary.get("paper", {})
+    groups = [g for g in ("pivoting", "still") if rcm.get(g, {}).get("n")]
+    if not groups:
+        return
+    caption = "paper: Table I, a one-component metric (see README)" if paper else None
+    stats_table = Table(title="RCM error", caption=caption)
+    _columns(stats_table, "", "mean [m]", "std [m]", "max [m]", "samples")
     if paper:
-        console.print(
-            f"paper (Table I): pivoting mean {paper['pivoting_mean_m']:.2e} m,"
-            f" still mean {paper['still_mean_m']:.2e} m (a one-component metric, see README)"
-        )
+        _columns(stats_table, "paper mean [m]")
+    for group in groups:
+        stats = rcm[group]
+        cells = [
+            group,
+            f"{stats['mean_m']:.3e}",
+            f"{stats['std_m']:.3e}",
+            f"{stats['max_m']:.3e}",
+            str(stats["n"]),
+        ]
+        if paper:
+            value = paper.get(f"{group}_mean_m")
+            cells.append("-" if value is None else f"{value:.2e}")
+        stats_table.add_row(*cells)
+    console.print(stats_table)
+
+
+def _columns(table: Table, *headers: str) -> None:
+    """Add columns whose headers are plain text (units such as ``[ms]`` are not rich markup)."""
+    for header in headers:
+        table.add_column(escape(header))
 
 
 def main() -> None:
