@@ -95,7 +95,8 @@ def rcm_distribution(ts: TimeSeries, opt: FigureOptions) -> tuple[Figure, str]:
         ("pivoting (pivot + pivot_reverse)", ts.in_phases(_PIVOTING), opt.paper_pivoting_mean_m),
         ("inserted and still", ts.in_phases(("still",)), opt.paper_still_mean_m),
     )
-    shown = _floored(e[np.isfinite(e)])
+    in_port = ts.in_phases(RCM_PHASES) & np.isfinite(e)
+    shown = _floored(e[in_port if in_port.any() else np.isfinite(e)])  # the bins' range
     refs = [paper for _, _, paper in groups if paper is not None]
     lo = np.floor(np.log10(min(shown.min(initial=np.inf), *refs)))
     hi = max(np.ceil(np.log10(max(shown.max(initial=0.0), *refs))), lo + 1)
