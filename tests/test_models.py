@@ -13,7 +13,7 @@ from trocar.robots import asset_path, bh282, iiwa14, instrument, scene
 
 G = 9.81
 
-# REFERENCE section 3, typed in again here so that a slip in scene.py cannot hide.
+# The paper's layout, typed in again here so that a slip in scene.py cannot hide.
 PORTS = {
     "F1": ([0.526212, 0.213600, 1.341008], -0.477707),
     "F2": ([0.529996, 0.059271, 1.398114], -0.271542),

@@ -196,7 +196,7 @@ def test_circle_in_the_xy_plane_is_the_reference_formula() -> None:
 def test_reference_helix_is_beta_per_turn_along_z() -> None:
     for direction, sign in (("deeper", -1.0), ("shallower", 1.0)):
         helix = reference_helix(direction=direction)  # type: ignore[arg-type]
-        s_ref = np.linspace(0.0, 3.0, 31)  # REFERENCE's s in [0, tau], tau = 3 turns
+        s_ref = np.linspace(0.0, 3.0, 31)  # the paper's s in [0, tau], tau = 3 turns
         p = helix.position(s_ref / 3.0)
         np.testing.assert_allclose(p[:, 2], -0.3 + sign * 0.05 * s_ref, atol=1e-15)
         circle = 0.1 * np.stack([np.cos(2 * np.pi * s_ref), np.sin(2 * np.pi * s_ref)], -1)

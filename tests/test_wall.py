@@ -78,7 +78,7 @@ def test_the_force_is_lambda_e_s_toward_the_fulcrum_with_the_torque_of_its_cross
     np.testing.assert_allclose(result.force, STIFFNESS * (O_F - crossing), atol=1e-12)
 
     # Along the error direction: the part normal to the shaft is lambda times the RCM error
-    # vector, so e_rcm = e_s sin(angle of f to the shaft) exactly. REFERENCE's e_s = e / cos(gamma)
+    # vector, so e_rcm = e_s sin(angle of f to the shaft) exactly. The paper's e_s = e / cos(gamma)
     # (gamma: angle of the error to the wall) is exact only for an offset in the tilt plane; here
     # (offset 69 deg off it, 3 deg tilt) it is good to 1e-6.
     p = data.site(f"{NAME}_axis").xpos

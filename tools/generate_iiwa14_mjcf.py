@@ -31,7 +31,7 @@ DAMPING = [0.5, 0.5, 0.3, 0.3, 0.1, 0.05, 0.05]  # [N m s / rad]
 HEADER = """<!--
   KUKA LBR iiwa 14 R820, primitive geometry.
 
-  Kinematic tree: modified (Craig) DH of REFERENCE section 1, a = 0,
+  Kinematic tree: modified (Craig) DH of the KUKA data sheet, a = 0,
   T_(i-1,i) = RotX(alpha_(i-1)) TransZ(d_i) RotZ(q_i); body iiwa_link_i is DH frame i, so each
   body's pos is RotX(alpha_(i-1)) (0, 0, d_i) and its orientation is RotX(alpha_(i-1)). The site
   `flange` is the mechanical flange, 0.126 m along z7 from the wrist centre.

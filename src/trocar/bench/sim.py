@@ -43,7 +43,7 @@ from trocar.task.run import run_scenario
 SCENARIO = "rp3b"
 #: Standard deviation of the seeded grasp offset per horizontal axis [m] (see module docstring).
 GRASP_JITTER_M = 0.002
-#: The issue's goal numbers (10 seeded runs).
+#: The goal numbers of the benchmark (10 seeded runs).
 GOALS: dict[str, Any] = {
     "pivot_rcm_mean_m_max": 1e-6,
     "pivot_rcm_max_m_max": 5e-6,

@@ -1,4 +1,4 @@
-"""Forward and inverse kinematics of one Barrett BH8-282 finger (REFERENCE section 2).
+"""Forward and inverse kinematics of one Barrett BH8-282 finger (Barrett's data sheet).
 
 A finger is a spread joint phi1 about z of its base frame K, then two parallel joints phi2
 (proximal) and phi3 (distal) about a horizontal axis at the end of the knuckle; see

@@ -1,4 +1,4 @@
-"""The elbow-up constraint of the paper (REFERENCE section 1), in its two equivalent forms.
+"""The elbow-up constraint of the paper, in its two equivalent forms.
 
 The elbow is the origin of DH frame 3, ``p_3 = p_s + d_se u`` with ``p_s = (0, 0, d_bs)`` and
 ``u = z_3`` the direction of the upper arm. Hence

@@ -1,6 +1,6 @@
 """Top-down grasp of an instrument's handle: palm poses and their joint configurations.
 
-Geometry (frames of DESIGN.md: W world, B robot base, E flange, H palm, I instrument). The
+Geometry (frames: W world, B robot base, E flange, H palm, I instrument). The
 instrument lies on the table with its handle block ``[-0.05, 0.05] x [-0.025, 0.025] x
 [-0.15, 0]`` in I. The hand comes from above: ``z_H`` points down (``-z_W``), ``y_H`` (the line
 along which fingers 1-2 and finger 3 close toward each other) is the handle's 0.10 m width

@@ -1,6 +1,6 @@
 """Fulcrum and tool frames, and the transform chain from a tip pose to the flange target.
 
-Frames (DESIGN.md conventions): W world, B robot base, E flange, F fulcrum (trocar point; z is the
+Frames: W world, B robot base, E flange, F fulcrum (trocar point; z is the
 outward normal of the body surface, so the body interior is ``z_F < 0``), T instrument tip with
 ``z_T`` along the shaft toward the tip.
 
@@ -143,7 +143,7 @@ def flange_target(
     X_ET: npt.ArrayLike,
     X_WB: npt.ArrayLike,
 ) -> FloatArray:
-    """The transform chain of REFERENCE section 4: ``X_BE = X_WB^-1 X_WF X_FT X_ET^-1``.
+    """The transform chain of the paper: ``X_BE = X_WB^-1 X_WF X_FT X_ET^-1``.
 
     Args:
         X_WF: Fulcrum (port) pose in the world, (4, 4).

@@ -1,4 +1,4 @@
-"""RCM metrics from the simulated tool axis and the true trocar point (REFERENCE section 4).
+"""RCM metrics from the simulated tool axis and the true trocar point (the paper).
 
 The tool axis is the line through ``p`` with unit direction ``x_hat`` (toward the tip).
 
@@ -93,7 +93,7 @@ def wall_contact(
     x_hat: npt.ArrayLike,
     stiffness: float,
 ) -> WallContact:
-    """Wall offset ``e_s`` and the elastic wall force ``lambda e_s`` (REFERENCE section 4).
+    """Wall offset ``e_s`` and the elastic wall force ``lambda e_s`` (the paper).
 
     Args:
         O_F: Fulcrum points (..., 3) [m].

@@ -1,4 +1,4 @@
-"""Constants of the Barrett BH8-282 hand (REFERENCE section 2) and the writer of its MJCF.
+"""Constants of the Barrett BH8-282 hand (Barrett's data sheet) and the writer of its MJCF.
 
 Frames
     E is the iiwa flange, H the palm. H sits :data:`X_EH` from E (a 10 mm adapter plate along the

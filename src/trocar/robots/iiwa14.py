@@ -1,18 +1,18 @@
-"""Constants of the KUKA LBR iiwa 14 R820 (REFERENCE section 1).
+"""Constants of the KUKA LBR iiwa 14 R820 (the KUKA data sheet and the paper).
 
 Kinematics use the modified (Craig) Denavit-Hartenberg convention with all link lengths a = 0:
 ``T_{i-1,i} = RotX(alpha_{i-1}) TransZ(d_i) RotZ(q_i)``. DH frame 7 sits at the wrist centre; the
 mechanical flange E is :data:`D_WF` further along z7. At q = 0 the arm points straight up and the
 joint axes in the base frame are J1 +z, J2 +y, J3 +z, J4 -y, J5 +z, J6 +y, J7 +z.
 
-Inertial data are the identified values of REFERENCE section 1: link masses, centres of mass in
+Inertial data are the identified values of the KUKA data sheet: link masses, centres of mass in
 the base frame at q = 0, and principal moments of inertia whose principal axes are taken along
 the base-frame axes at q = 0 (the arm is vertical there, so each link's long axis is z).
 
-One correction: REFERENCE lists link 3 as (0.02, 0.02, 0.06) kg m^2, which violates the triangle
-inequality of principal moments (0.02 + 0.02 < 0.06), so no rigid body has it and MuJoCo rejects
-it. We keep the two transverse moments and use 0.006 kg m^2 about the long axis, the value of a
-solid cylinder of the link's mass and radius (m r^2 / 2 = 2.54 * 0.065^2 / 2 = 0.0054).
+One correction: the identified data list link 3 as (0.02, 0.02, 0.06) kg m^2, which violates the
+triangle inequality of principal moments (0.02 + 0.02 < 0.06), so no rigid body has it and MuJoCo
+rejects it. We keep the two transverse moments and use 0.006 kg m^2 about the long axis, the value
+of a solid cylinder of the link's mass and radius (m r^2 / 2 = 2.54 * 0.065^2 / 2 = 0.0054).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ LINK_INERTIA_B = frozen(
     [
         [0.069, 0.071, 0.020],
         [0.08, 0.08, 0.01],
-        [0.02, 0.02, 0.006],  # REFERENCE: 0.06 about z, physically impossible (see above)
+        [0.02, 0.02, 0.006],  # listed: 0.06 about z, physically impossible (see above)
         [0.04, 0.03, 0.01],
         [0.01, 0.01, 0.01],
         [0.007, 0.006, 0.005],

@@ -1,4 +1,4 @@
-"""Constants of the laparoscopic instrument (REFERENCE section 3) and the writer of its MJCF.
+"""Constants of the laparoscopic instrument (the paper's layout) and the writer of its MJCF.
 
 Body frame I: the z axis is the shaft axis, an exact line x = y = 0, pointing toward the tip; the
 origin is where the shaft leaves the handle. The handle (motor) block spans

@@ -1,4 +1,4 @@
-"""Constants of the operating-room scene (REFERENCE section 3) and the writer of its MJCF.
+"""Constants of the operating-room scene (the paper's layout) and the writer of its MJCF.
 
 World frame W: z up, floor at z = 0. The robot base B (iiwa link 0) is at :data:`X_WB`, on a
 0.5 x 0.5 x 1.0 pedestal; the hand is mounted on the ``flange`` site through
@@ -26,7 +26,7 @@ surface, has an inradius of r(h) = 8.4 mm for layers h = 1 mm thick. No opening 
 1 mm of clearance on the axis and a 45 deg tilt: a shaft tilted by theta about a point of a
 circle's plane reaches a / cos(theta) from the point in that plane, 7.07 mm at 45 deg.
 Port site ``fulcrum_Fk`` sits at the port on the outer surface, its frame the pure rotation about
-world x of REFERENCE (z = outward normal), exactly.
+world x of the paper's layout (z = outward normal), exactly.
 
 Instruments: four copies of ``instrument.xml`` named ``instrument_1`` .. ``instrument_4``, free
 bodies lying on the tool table with the shaft pointing along -y (away from the robot) and the
@@ -76,7 +76,7 @@ TABLE_SIZE = frozen([1.5, 0.8])
 TABLE_TOP_Z = 1.015
 TABLE_THICKNESS = 0.03
 
-#: Trocar ports: names, positions in W [m] and rotation about world x [rad] (REFERENCE 3).
+#: Trocar ports: names, positions in W [m] and rotation about world x [rad] (the paper's layout).
 PORT_NAMES = ("F1", "F2", "F3", "F4")
 PORT_POSITIONS = frozen(
     [

@@ -151,7 +151,7 @@ class WallSpec:
 
     Attributes:
         stiffness: Wall elasticity lambda [N/m], finite, >= 0: the wall force is
-            ``lambda * e_s`` (REFERENCE section 4).
+            ``lambda * e_s`` (the paper).
     """
 
     stiffness: float = 500.0

@@ -1,4 +1,4 @@
-"""The abdominal wall acting on a simulated instrument (REFERENCE section 4), in MuJoCo.
+"""The abdominal wall acting on a simulated instrument (the paper), in MuJoCo.
 
 The wall is a linear spring in the wall plane (through the fulcrum ``O_F``, normal ``z_F``): where
 the shaft axis crosses that plane, at ``c``, it pushes the shaft back toward the fulcrum with
@@ -6,7 +6,7 @@ the shaft axis crosses that plane, at ``c``, it pushes the shaft back toward the
     f = lambda (O_F - c),   |f| = lambda e_s,   e_s = |O_F - c|,
 
 the geometry of :func:`trocar.rcm.metrics.wall_contact` (reused here, not re-derived). Exactly,
-``e_rcm = e_s sin(angle of O_F - c to the shaft)``; REFERENCE's ``e_s = e_rcm / cos(gamma)`` (gamma:
+``e_rcm = e_s sin(angle of O_F - c to the shaft)``; the paper's ``e_s = e_rcm / cos(gamma)`` (gamma:
 angle of the error to the wall) is exact when the offset lies in the plane of the tilt. The force
 acts at ``c``, so about the instrument's centre of mass ``p_com`` it carries the torque
 ``(c - p_com) x f``; :func:`mujoco.mj_applyFT` maps that wrench onto the generalised force of the

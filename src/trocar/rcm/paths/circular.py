@@ -1,4 +1,4 @@
-"""Circle, arc and helix: constant-speed tip paths about an axis (REFERENCE section 4).
+"""Circle, arc and helix: constant-speed tip paths about an axis (the paper).
 
 They share one parameterisation about an axis through ``center`` along the
 unit ``normal`` n, with the right-handed orthonormal basis (e1, e2, n) of :func:`plane_basis`:
@@ -163,7 +163,7 @@ class Circle(_Revolution):
 class Arc(_Revolution):
     """Circular arc ``p(s) = c + r (cos(phase + s sweep) e1 + sin(phase + s sweep) e2)`` [m].
 
-    REFERENCE's arc (phase phi0, ``s_ref`` in [0, phi / 2 pi]) is ``sweep = phi``,
+    the paper's arc (phase phi0, ``s_ref`` in [0, phi / 2 pi]) is ``sweep = phi``,
     ``s = 2 pi s_ref / phi``. Length ``r |sweep|``.
     """
 
@@ -235,7 +235,7 @@ class Helix(_Revolution):
     body when n = z_F). ``center`` is the axis point of the start (s = 0), the end lies
     ``P T`` further along n. Length ``T hypot(2 pi r, P)``.
 
-    REFERENCE's helix ``z = z0 +- beta s_ref``, ``s_ref`` in [0, tau], is ``turns = tau``,
+    the paper's helix ``z = z0 +- beta s_ref``, ``s_ref`` in [0, tau], is ``turns = tau``,
     ``pitch = +-beta`` (beta is the advance per turn), ``s = s_ref / tau``, centre
     ``(x0, y0, z0)``; its parameter set r0 = 0.1, 3 turns, beta = 0.05 about (0, 0, -0.3) is
     ``Helix((0, 0, -0.3), 0.1, pitch=-0.05, turns=3)`` (deeper, to z = -0.45) or ``pitch=0.05``

@@ -1,4 +1,4 @@
-"""The straight tip line of REFERENCE section 4: ``p(s) = (1 - s) p1 + s p2``."""
+"""The straight tip line of the paper: ``p(s) = (1 - s) p1 + s p2``."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ def plane_basis(
     ``n = normal / |normal|``. ``e1`` is the unit projection onto the plane of ``x_axis`` when
     given, else of the {F} x axis (1, 0, 0), or of the {F} y axis (0, 1, 0) when the normal lies
     within about 0.08 deg of +-x (``|n_x| > 1 - 1e-6``). ``e2 = n x e1``. So the normal
-    (0, 0, 1) gives e1 = x, e2 = y (REFERENCE's circle ``(cos 2 pi s, sin 2 pi s, 0)``);
+    (0, 0, 1) gives e1 = x, e2 = y (the paper's circle ``(cos 2 pi s, sin 2 pi s, 0)``);
     (0, 0, -1) gives e1 = x, e2 = -y; (1, 0, 0) gives e1 = y, e2 = z.
 
     Args:

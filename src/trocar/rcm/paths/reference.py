@@ -1,4 +1,4 @@
-"""The tip paths of the paper's experiments (REFERENCE section 4), in the fulcrum frame {F}."""
+"""The tip paths of the paper's experiments (the paper), in the fulcrum frame {F}."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def reference_circle() -> Circle:
 def reference_helix(*, direction: Literal["deeper", "shallower"]) -> Helix:
     """Helix r0 = 0.1 m, 3 turns, beta = 0.05 m per turn, starting on the axis point (0, 0, -0.3).
 
-    REFERENCE gives ``z = z0 +- beta s`` without fixing the sign, so the caller chooses:
+    The paper gives ``z = z0 +- beta s`` without fixing the sign, so the caller chooses:
     ``"deeper"`` (pitch -0.05, ends at z = -0.45 m) or ``"shallower"`` (pitch +0.05, ends at
     z = -0.15 m).
 

@@ -133,7 +133,7 @@ class HermiteSpline(TipPath):
 
 @dataclass(frozen=True, init=False, eq=False)
 class Bezier(TipPath):
-    """Cubic Bezier curve (REFERENCE section 4) [m].
+    """Cubic Bezier curve (the paper) [m].
 
     ``C(s) = (1-s)^3 P0 + 3 (1-s)^2 s P1 + 3 (1-s) s^2 P2 + s^3 P3``, so ``C(0) = P0``,
     ``C(1) = P3``, ``C'(0) = 3 (P1 - P0)``, ``C'(1) = 3 (P3 - P2)``.
