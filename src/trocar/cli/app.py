@@ -172,13 +172,13 @@ def bench_sim(
     Each seed offsets the position the grasp is planned from by a few mm, so the runs differ.
     Reports the grasp success rate, RCM error while pivoting and still (pooled over the runs),
     slip, wall force, MuJoCo warnings, the real-time factor and the controller's tick time,
-    against the paper's Table I and the issue's goals. About 30-40 s per run and process.
+    against the paper's Table I and the issue's goals. About 45-55 s per run and process (2 cores).
     """
     from trocar.bench.sim import run_sim_benchmark
 
     text = (
         f"bench sim: {2 * runs} physics runs (RCM loop on and off) in {processes} processes,"
-        " about 30-40 s per run"
+        " about 45-55 s per run"
     )
     with stage(_progress_console(quiet), text):
         result = run_sim_benchmark(runs=runs, processes=processes, seed=seed)
