@@ -137,14 +137,27 @@ def test_an_interrupt_exits_130_and_says_where_the_run_directory_is(
     assert_no_traceback(result.output)
 
 
+def test_an_internal_error_of_a_benchmark_exits_4_in_one_line(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import trocar.bench.rcm
+
+    monkeypatch.setattr(trocar.bench.rcm, "run_rcm_benchmark", raising(ValueError("no tasks")))
+    result = runner.invoke(app, ["bench", "rcm", "--json"])
+    assert result.exit_code == 4
+    assert result.stderr.splitlines() == [
+        "bench rcm: 1000 tasks, 20 repeats per path type ...",
+        "error: ValueError: no tasks (TROCAR_TRACEBACK=1 shows the traceback)",
+    ]
+    assert result.stdout == ""
+
+
 def test_an_os_error_of_the_run_exits_2(monkeypatch: pytest.MonkeyPatch) -> None:
     error = PermissionError(13, "Permission denied", "runs/x/summary.json")
     monkeypatch.setattr(trocar.task, "run_scenario", raising(error))
     result = runner.invoke(app, ["run", "rp3b", "--quiet"])
     assert result.exit_code == 2
-    assert result.stderr.splitlines() == [
-        "error: cannot write runs/x/summary.json: Permission denied"
-    ]
+    assert result.stderr.splitlines() == ["error: Permission denied: runs/x/summary.json"]
 
 
 def test_a_dry_run_that_plans_exits_0_and_one_that_does_not_exits_1(tmp_path: Path) -> None:

@@ -7,8 +7,9 @@ each one.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
-from contextlib import nullcontext
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal, NoReturn, TypeVar
@@ -110,8 +111,11 @@ def bench_ik(
     from trocar.bench.ik import run_ik_benchmark
 
     text = f"bench ik: {poses} poses (closed form), {numeric_poses} numeric"
-    with stage(_progress_console(quiet), text):
-        result = run_ik_benchmark(poses=poses, seed=seed, numeric_poses=numeric_poses)
+    result = _guarded(
+        Console(stderr=True),
+        lambda: run_ik_benchmark(poses=poses, seed=seed, numeric_poses=numeric_poses),
+        stage(_progress_console(quiet), text),
+    )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -138,8 +142,11 @@ def bench_rcm(
     from trocar.bench.rcm import run_rcm_benchmark
 
     text = f"bench rcm: {tasks} tasks, {repeats} repeats per path type"
-    with stage(_progress_console(quiet), text):
-        result = run_rcm_benchmark(tasks=tasks, repeats=repeats, seed=seed)
+    result = _guarded(
+        Console(stderr=True),
+        lambda: run_rcm_benchmark(tasks=tasks, repeats=repeats, seed=seed),
+        stage(_progress_console(quiet), text),
+    )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -180,8 +187,11 @@ def bench_sim(
         f"bench sim: {2 * runs} physics runs (RCM loop on and off) in {processes} processes,"
         " about 45-55 s per run"
     )
-    with stage(_progress_console(quiet), text):
-        result = run_sim_benchmark(runs=runs, processes=processes, seed=seed)
+    result = _guarded(
+        Console(stderr=True),
+        lambda: run_sim_benchmark(runs=runs, processes=processes, seed=seed),
+        stage(_progress_console(quiet), text),
+    )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -231,15 +241,18 @@ def bench_plan(
     from trocar.bench.plan import run_plan_benchmark
 
     text = f"bench plan: {queries} queries in {processes} processes, budget {budget_s:g} s"
-    with stage(_progress_console(quiet), text):
-        result = run_plan_benchmark(
+    result = _guarded(
+        Console(stderr=True),
+        lambda: run_plan_benchmark(
             queries=queries,
             rrtstar_queries=rrtstar_queries,
             budget_s=budget_s,
             seed=seed,
             processes=processes,
             dump=dump,
-        )
+        ),
+        stage(_progress_console(quiet), text),
+    )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -447,38 +460,39 @@ def _phase_rows(mode: RunMode) -> tuple[str, ...]:
     return PHASES
 
 
-def _guarded(err: Console, call: Callable[[], T], progress: RunProgress | None = None) -> T:
-    """Run ``call`` (inside ``progress``), turning what it raises into one line and an exit code.
+def _guarded(
+    err: Console, call: Callable[[], T], within: AbstractContextManager[object] | None = None
+) -> T:
+    """Run ``call`` (inside ``within``, a progress), turning what it raises into a line and a code.
 
     ``TrocarError`` (bad input) and ``OSError`` (a path that cannot be written): exit 2;
-    ``KeyboardInterrupt``: exit 130 with where the run directory is; any other exception: exit 4
-    with its type, message and where its traceback is (the ``run_dir`` attribute that
-    :func:`~trocar.task.run.run_scenario` gives an exception of a run).
+    ``KeyboardInterrupt``: exit 130, saying where the run directory is; any other exception:
+    exit 4 with its type, message and where its traceback is (the ``run_dir`` attribute that
+    :func:`~trocar.task.run.run_scenario` gives an exception of a run). With the environment
+    variable ``TROCAR_TRACEBACK=1`` an internal error is raised with its traceback instead.
     """
     from trocar.errors import TrocarError
 
     try:
-        with progress if progress is not None else nullcontext():
+        with within if within is not None else nullcontext():
             return call()
     except KeyboardInterrupt as error:
         run_dir = getattr(error, "run_dir", None)
-        where = (
-            f"the run directory keeps what ran: {run_dir}"
-            if run_dir is not None
-            else "no run directory was written"
-        )
-        _exit(err, EXIT_INTERRUPTED, f"interrupted; {where}")
+        where = "" if run_dir is None else f"; the run directory keeps what ran: {run_dir}"
+        _exit(err, EXIT_INTERRUPTED, f"interrupted{where}")
     except TrocarError as error:
         _exit(err, EXIT_BAD_INPUT, f"error: {error}")
     except OSError as error:
-        name = f" {error.filename}" if error.filename else ""
-        _exit(err, EXIT_BAD_INPUT, f"error: cannot write{name}: {error.strerror or error}")
+        name = f": {error.filename}" if error.filename else ""
+        _exit(err, EXIT_BAD_INPUT, f"error: {error.strerror or error}{name}")
     except Exception as error:
+        if os.environ.get("TROCAR_TRACEBACK") == "1":
+            raise
         run_dir = getattr(error, "run_dir", None)
         where = (
             f"traceback in {Path(run_dir) / ERROR_LOG}"
             if run_dir is not None
-            else "no run directory was written"
+            else "TROCAR_TRACEBACK=1 shows the traceback"
         )
         _exit(err, EXIT_ERROR, f"error: {type(error).__name__}: {error} ({where})")
 
