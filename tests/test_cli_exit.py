@@ -175,3 +175,10 @@ def test_a_dry_run_that_plans_exits_0_and_one_that_does_not_exits_1(tmp_path: Pa
     assert "the insertion start is unreachable" in result.stdout
     assert result.stderr == ""
     assert_no_traceback(result.output)
+
+
+def test_the_cli_names_the_error_log_as_the_run_does() -> None:
+    import trocar.cli.app as cli
+    import trocar.task.run as run
+
+    assert cli.ERROR_LOG == run.ERROR_LOG

@@ -50,7 +50,9 @@ RUN_STATUS_EXIT = {
     "error": EXIT_ERROR,
     "interrupted": EXIT_INTERRUPTED,
 }
-#: The file of a run directory that holds the traceback of an internal error.
+#: The file of a run directory that holds the traceback of an internal error: the same name as
+#: ``trocar.task.run.ERROR_LOG`` (a test checks), not imported from there because the CLI shows
+#: its first output before it imports the simulator.
 ERROR_LOG = "error.log"
 
 app = typer.Typer(

@@ -135,13 +135,44 @@ def _cut_short(
     status: PhaseStatus = "interrupted" if interrupted else "error"
     reason = "interrupted (Ctrl-C)" if interrupted else f"{type(error).__name__}: {error}"
     phase = order[len(done)]
-    name = str(own["phase"][-1]) if own.n and phase.rows != (phase.name,) else phase.name
-    current = outcome(name, own, status=status, reason=reason)
-    later = skipped(order[len(done) + 1 :], f"not run: {name} {status}")
+    parts = _cut_parts(phase.rows, own, status, reason) if phase.rows != (phase.name,) else ()
+    current = outcome(phase.name, own, status=status, reason=reason, parts=parts)
+    last = next((p.name for p in parts if p.status == status), phase.name)
+    later = skipped(order[len(done) + 1 :], f"not run: {last} {status}")
     log = empty_log()
     for part in (*done, current):
         log = log + part.log
     return [*done, current, *later], log
+
+
+def _cut_parts(
+    rows: tuple[str, ...], log: TickLog, status: PhaseStatus, reason: str
+) -> tuple[PhaseOutcome, ...]:
+    """Rows of a phase with sub-phases cut short: those that ran, the one it stopped in, the rest.
+
+    The ticks' phase labels come in runs, one per sub-phase in the order of ``rows``; the runs
+    before the last ran to their end, the last is the one the run stopped in.
+    """
+    labels = np.asarray(log["phase"])
+    starts = [0, *(np.flatnonzero(labels[1:] != labels[:-1]) + 1).tolist()] if log.n else []
+    bounds = list(zip(starts, [*starts[1:], log.n], strict=True))
+    parts: list[PhaseOutcome] = []
+    for k, (a, b) in enumerate(bounds):
+        piece = TickLog(arrays={key: v[a:b] for key, v in log.arrays.items()})
+        stopped = k == len(bounds) - 1
+        parts.append(
+            outcome(
+                str(labels[a]),
+                piece,
+                status=status if stopped else "success",
+                reason=reason if stopped else "",
+            )
+        )
+    if not parts:
+        parts.append(PhaseOutcome(name=rows[0], status=status, reason=reason))
+    why = f"not run: {parts[-1].name} {status}"
+    parts += [PhaseOutcome(name=row, status="skipped", reason=why) for row in rows[len(parts) :]]
+    return tuple(parts)
 
 
 def physics_facts(
