@@ -102,6 +102,32 @@ def real(
     return number
 
 
+def within(
+    value: float, key: str, *, unit: str, low: float = -math.inf, high: float = math.inf, why: str
+) -> float:
+    """Return ``value`` (a valid number already) if it lies in the sensible range ``[low, high]``.
+
+    For bounds past which a value is allowed by its type and sign but is meaningless or breaks the
+    simulation; the message says why.
+
+    Args:
+        value: The number, already checked by :func:`real`.
+        key: Dotted path used in messages.
+        unit: Unit shown in messages (``""``: dimensionless).
+        low: Smallest sensible value.
+        high: Largest sensible value.
+        why: Why the range ends there, one clause ("a stiffer wall makes the 1 ms step unstable").
+
+    Raises:
+        ScenarioError: ``value`` outside ``[low, high]``.
+    """
+    if low <= value <= high:
+        return value
+    bound = f"at most {high:g}" if value > high else f"at least {low:g}"
+    shown = f" [{unit}]" if unit else ""
+    raise ScenarioError(f"{key} must be {bound}{shown} ({why}), got {value!r}", key=key)
+
+
 def integer(value: object, key: str, *, low: int, high: int | None = None) -> int:
     """Return ``value`` as an int in ``[low, high]`` (no upper bound when ``high`` is None).
 

@@ -18,6 +18,7 @@ that class's constructor arguments, passed to :func:`trocar.rcm.paths.path_from_
 from __future__ import annotations
 
 import inspect
+import math
 import os
 import tomllib
 from collections.abc import Mapping
@@ -53,6 +54,9 @@ TOP_LEVEL_KEYS = (
 )
 #: Keys of ``[port]``; all but ``name`` only for ``name = "custom"``.
 PORT_KEYS = ("name", "position", "rotation_x", "quaternion_wxyz")
+#: Largest sensible tool roll [rad]: the wrist (joint 7) turns +-175 deg, so no arm follows a
+#: roll of more than a turn.
+MAX_ROLL = 2.0 * math.pi
 #: Keys of ``[path.roll]`` besides ``kind``, by kind, and their defaults (None: required).
 ROLL_KEYS: dict[str, dict[str, float | None]] = {
     "constant": {"roll": 0.0},
@@ -94,6 +98,13 @@ def _spec(cls: type[Any], value: object, key: str) -> Any:
     return cls(**table)
 
 
+def _roll_value(value: object, key: str) -> float:
+    """A roll [rad] within +-:data:`MAX_ROLL`."""
+    why = "the wrist turns +-175 deg"
+    number = f.real(value, key, unit="rad")
+    return f.within(number, key, unit="rad", low=-MAX_ROLL, high=MAX_ROLL, why=why)
+
+
 def _roll(value: object) -> RollProfile:
     table = f.table(value, "path.roll")
     kind = f.choice(table.get("kind", "constant"), "path.roll.kind", tuple(ROLL_KEYS))
@@ -107,12 +118,14 @@ def _roll(value: object) -> RollProfile:
                 key=f"path.roll.{name}",
             )
     if kind == "constant":
-        return RollProfile.constant(f.real(table.get("roll", 0.0), "path.roll.roll", unit="rad"))
+        return RollProfile.constant(_roll_value(table.get("roll", 0.0), "path.roll.roll"))
     if kind == "linear":
-        roll0 = f.real(table["roll0"], "path.roll.roll0", unit="rad")
-        return RollProfile.linear(roll0, f.real(table["roll1"], "path.roll.roll1", unit="rad"))
+        roll0 = _roll_value(table["roll0"], "path.roll.roll0")
+        return RollProfile.linear(roll0, _roll_value(table["roll1"], "path.roll.roll1"))
     s_knots = f.vector(table["s_knots"], "path.roll.s_knots", unit="", min_length=2)
     rolls = f.vector(table["rolls"], "path.roll.rolls", unit="rad", min_length=2)
+    for i, value in enumerate(rolls.tolist()):
+        _roll_value(value, f"path.roll.rolls[{i}]")
     try:
         return RollProfile.piecewise(s_knots, rolls)
     except TrocarError as error:

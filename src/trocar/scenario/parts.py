@@ -42,7 +42,7 @@ class InstrumentSpec(f.ArrayEquality):
         shaft_in_flange: Shaft direction toward the tip in E, (3,), nonzero; kept as given,
             :attr:`X_ET` uses its direction (default ``-x_E``).
         max_insertion: Deepest tip distance from the fulcrum the shaft allows [m], in
-            (0, 0.415] (the shaft length).
+            [:data:`MIN_INSERTION`, 0.415] (the shaft length).
     """
 
     tip_in_flange: FloatArray = field(default_factory=lambda: DEFAULT_TIP_IN_FLANGE)
@@ -72,16 +72,40 @@ class InstrumentSpec(f.ArrayEquality):
         f.assign(self, "shaft_in_flange", shaft)
         limit = instrument.SHAFT_LENGTH
         key = "instrument.max_insertion"
-        f.assign(
-            self,
-            "max_insertion",
-            f.real(self.max_insertion, key, unit="m", low=0.0, high=limit, low_open=True),
-        )
+        depth = f.real(self.max_insertion, key, unit="m", low=0.0, high=limit, low_open=True)
+        why = "the tip must reach 5 mm below the port plane and move there"
+        f.assign(self, "max_insertion", f.within(depth, key, unit="m", low=MIN_INSERTION, why=why))
 
     @property
     def X_ET(self) -> FloatArray:
-        """Tip frame in the flange frame (4, 4): :func:`trocar.rcm.frames.tool_in_flange`."""
-        return tool_in_flange(self.tip_in_flange, self.shaft_in_flange)
+        """Tip frame in the flange frame (4, 4): :func:`trocar.rcm.frames.tool_in_flange`.
+
+        The direction is scaled to a largest element of 1 first, so that no finite direction
+        overflows or underflows when it is normalised.
+        """
+        shaft = self.shaft_in_flange / np.max(np.abs(self.shaft_in_flange))
+        return tool_in_flange(self.tip_in_flange, shaft)
+
+
+#: Smallest sensible motion limits and why: below them a phase lasts many minutes of simulated
+#: time, which the physics run steps and samples at 1 kHz (a limit of 1e-300 plans 1e299 s).
+SLOWEST: dict[str, tuple[float, str]] = {
+    "tip_speed": (1e-3, "a slower tip takes over 100 s per 0.1 m of path"),
+    "tip_acceleration": (1e-3, "slower, the tip takes over 20 s to reach 20 mm/s"),
+    "insertion_speed": (1e-3, "slower, the deepest insertion takes over 700 s"),
+    "joint_speed_factor": (0.01, "slower, a free-space move across a joint's range takes minutes"),
+    "joint_acceleration": (0.01, "slower, a joint takes over 100 s to reach 1 rad/s"),
+}
+#: Stiffest sensible abdominal wall [N/m]: the wall force is held for the 1 ms control period on
+#: the 0.2 kg instrument, an explicit spring that is stable only below ``4 m / dt^2`` = 8e5 N/m;
+#: 1e5 keeps a factor 8 and is 200 times the paper's 500 N/m.
+MAX_WALL_STIFFNESS = 1e5
+#: Largest sensible pivot smoothness weight [1/rad]: at 1e3 one mrad of arm-angle travel already
+#: outweighs the whole range [0, 1] of the mean dexterity; far larger weights overflow the search.
+MAX_SMOOTHNESS = 1e3
+#: Smallest sensible insertable length [m]: the tip must reach the tip paths' 5 mm margin below
+#: the port plane (:func:`~trocar.rcm.paths.check_path`) and move there.
+MIN_INSERTION = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,13 +113,13 @@ class MotionSpec(f.ArrayEquality):
     """Speed limits, the approach and the still phases (SI units).
 
     Attributes:
-        tip_speed: Tip speed limit along the path [m/s], in (0, 0.2].
-        tip_acceleration: Tip acceleration limit [m/s^2], in (0, 2].
+        tip_speed: Tip speed limit along the path [m/s], in [0.001, 0.2] (:data:`SLOWEST`).
+        tip_acceleration: Tip acceleration limit [m/s^2], in [0.001, 2].
         insertion_speed: Speed of the insertion and retraction along the port axis [m/s], in
-            (0, 0.2].
-        joint_speed_factor: Fraction of the iiwa data-sheet joint speeds, in (0, 1].
+            [0.001, 0.2].
+        joint_speed_factor: Fraction of the iiwa data-sheet joint speeds, in [0.01, 1].
         joint_acceleration: Joint acceleration limit, the same for all joints [rad/s^2], in
-            (0, 10].
+            [0.01, 10].
         approach_height: Tip height above the port on its axis at the end of the approach [m],
             in (0, 0.3].
         dwell: Duration of each still phase [s], in [0, 60].
@@ -114,6 +138,9 @@ class MotionSpec(f.ArrayEquality):
     def __post_init__(self) -> None:
         """Validate the ranges in the class docstring.
 
+        A value <= 0 is refused with its type's range, a positive one below :data:`SLOWEST` with
+        the reason.
+
         Raises:
             ScenarioError: a value out of range or of the wrong type.
         """
@@ -129,6 +156,9 @@ class MotionSpec(f.ArrayEquality):
             value = f.real(
                 getattr(self, name), f"motion.{name}", unit=unit, low=0.0, high=high, low_open=True
             )
+            if name in SLOWEST:
+                low, why = SLOWEST[name]
+                value = f.within(value, f"motion.{name}", unit=unit, low=low, why=why)
             f.assign(self, name, value)
         f.assign(self, "dwell", f.real(self.dwell, "motion.dwell", unit="s", low=0.0, high=60.0))
         q = f.vector(self.start_q, "motion.start_q", length=iiwa14.N_JOINTS, unit="rad")
@@ -150,8 +180,8 @@ class WallSpec:
     """The abdominal wall model.
 
     Attributes:
-        stiffness: Wall elasticity lambda [N/m], finite, >= 0: the wall force is
-            ``lambda * e_s`` (the paper).
+        stiffness: Wall elasticity lambda [N/m], in [0, :data:`MAX_WALL_STIFFNESS`]: the wall
+            force is ``lambda * e_s`` (the paper).
     """
 
     stiffness: float = 500.0
@@ -160,9 +190,13 @@ class WallSpec:
         """Validate the stiffness.
 
         Raises:
-            ScenarioError: negative, non-finite or not a number.
+            ScenarioError: negative, non-finite, not a number or stiffer than
+                :data:`MAX_WALL_STIFFNESS`.
         """
-        f.assign(self, "stiffness", f.real(self.stiffness, "wall.stiffness", unit="N/m", low=0.0))
+        value = f.real(self.stiffness, "wall.stiffness", unit="N/m", low=0.0)
+        why = "a stiffer wall makes the 1 ms step of the 0.2 kg instrument unstable"
+        value = f.within(value, "wall.stiffness", unit="N/m", high=MAX_WALL_STIFFNESS, why=why)
+        f.assign(self, "stiffness", value)
 
 
 @dataclass(frozen=True)
@@ -171,7 +205,8 @@ class PlannerSpec:
 
     Attributes:
         psi_samples: Arm angles on the search grid, int in [12, 720].
-        smoothness: Weight of the arm-angle travel against the mean dexterity [1/rad], >= 0.
+        smoothness: Weight of the arm-angle travel against the mean dexterity [1/rad], in
+            [0, :data:`MAX_SMOOTHNESS`].
         psi_mode: ``"optimal"`` (psi along the path maximises the objective) or ``"constant"``.
         tolerance: RCM tolerance of the interpolated trajectory [m], in [1e-12, 1e-6].
         limit_margin_deg: Margin kept from every joint limit [deg], in [0, 10].
@@ -196,9 +231,12 @@ class PlannerSpec:
             "psi_samples",
             f.integer(self.psi_samples, "planner.psi_samples", low=12, high=720),
         )
-        f.assign(
-            self, "smoothness", f.real(self.smoothness, "planner.smoothness", unit="1/rad", low=0.0)
+        smoothness = f.real(self.smoothness, "planner.smoothness", unit="1/rad", low=0.0)
+        why = "a mrad of arm-angle travel then outweighs the whole dexterity range"
+        smoothness = f.within(
+            smoothness, "planner.smoothness", unit="1/rad", high=MAX_SMOOTHNESS, why=why
         )
+        f.assign(self, "smoothness", smoothness)
         f.choice(self.psi_mode, "planner.psi_mode", ("optimal", "constant"))
         f.assign(
             self,

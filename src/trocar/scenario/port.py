@@ -16,6 +16,9 @@ from trocar.scenario.errors import ScenarioError
 
 #: Allowed values of ``port.name``: the scene's ports and ``"custom"``.
 PORT_CHOICES = (*scene.PORT_NAMES, "custom")
+#: Largest sensible coordinate of a custom port [m]: the arm reaches about 1.3 m from its base
+#: and the OR scene is a few metres across; farther ports are only out of reach.
+MAX_PORT_COORDINATE = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +99,8 @@ class PortSpec(f.ArrayEquality):
         """A port at ``position`` (3,) [m] in the world, rotated about world x or by a quaternion.
 
         Args:
-            position: Trocar point in the world [m], 3 finite numbers.
+            position: Trocar point in the world [m], 3 numbers in
+                [-:data:`MAX_PORT_COORDINATE`, :data:`MAX_PORT_COORDINATE`].
             rotation_x: Rotation of {F} about world x [rad], |angle| <= pi (like F1..F4).
             quaternion_wxyz: Orientation of {F} as a nonzero quaternion (w, x, y, z).
 
@@ -106,6 +110,16 @@ class PortSpec(f.ArrayEquality):
             ScenarioError: a malformed value, or both rotations given.
         """
         p = f.vector(position, "port.position", length=3, unit="m")
+        why = "the arm reaches about 1.3 m from its base"
+        for i, value in enumerate(p.tolist()):
+            f.within(
+                value,
+                f"port.position[{i}]",
+                unit="m",
+                low=-MAX_PORT_COORDINATE,
+                high=MAX_PORT_COORDINATE,
+                why=why,
+            )
         if rotation_x is not None and quaternion_wxyz is not None:
             raise ScenarioError(
                 "port.rotation_x and port.quaternion_wxyz are exclusive: give one of them",
@@ -119,7 +133,9 @@ class PortSpec(f.ArrayEquality):
                     f"{q.tolist()}",
                     key="port.quaternion_wxyz",
                 )
-            return cls("custom", make_pose(matrix_from_quaternion(q), p), quaternion_wxyz=q)
+            # Scaled to a largest element of 1, no finite quaternion overflows or underflows.
+            R = matrix_from_quaternion(q / np.max(np.abs(q)))
+            return cls("custom", make_pose(R, p), quaternion_wxyz=q)
         angle = f.real(
             0.0 if rotation_x is None else rotation_x,
             "port.rotation_x",

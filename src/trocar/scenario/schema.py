@@ -53,6 +53,12 @@ _SEED_MAX = 2**63 - 1
 #: Longest tip path accepted [m]: far beyond any path inside a body, short enough for
 #: :func:`~trocar.rcm.paths.check_path` to sample it every 0.5 mm.
 MAX_PATH_LENGTH = 100.0
+#: Shortest tip path accepted [m]: a shorter one is no motion, and the pivot planner cannot time
+#: paths of 1e-300 m (their derivatives are not finite).
+MIN_PATH_LENGTH = 1e-4
+#: Longest pivot accepted [s] (path length over ``motion.tip_speed``): an hour of simulated time
+#: is 3.6e6 control ticks of the physics run.
+MAX_PIVOT_S = 3600.0
 
 
 def roll_to_dict(roll: RollProfile) -> dict[str, Any]:
@@ -78,7 +84,8 @@ class Scenario:
         seed: Seed of every random choice of the run, int in [0, 2^63 - 1].
         port: The trocar port.
         instrument: The instrument in the hand.
-        path: Tip path in {F} [m], at most :data:`MAX_PATH_LENGTH` long; checked by
+        path: Tip path in {F} [m], :data:`MIN_PATH_LENGTH` to :data:`MAX_PATH_LENGTH` long
+            and pivoted in at most :data:`MAX_PIVOT_S` at ``motion.tip_speed``; checked by
             :func:`trocar.rcm.paths.check_path` against ``instrument.max_insertion`` (inside
             the body, within the insertion).
         roll: Tool roll about the shaft along the path [rad].
@@ -106,8 +113,9 @@ class Scenario:
         Raises:
             ScenarioError: a bad name, description or seed; a part of the wrong type; or a path
                 that leaves the body or needs more insertion (with check_path's message, which
-                names the first offending s and point), or one longer than
-                :data:`MAX_PATH_LENGTH`.
+                names the first offending s and point), one longer than
+                :data:`MAX_PATH_LENGTH` or shorter than :data:`MIN_PATH_LENGTH`, or a pivot at
+                ``motion.tip_speed`` longer than :data:`MAX_PIVOT_S` (key ``motion.tip_speed``).
         """
         name = f.string(self.name, "name")
         if not _NAME.fullmatch(name):
@@ -138,6 +146,20 @@ class Scenario:
                 f"path: the {self.path.kind} path is {self.path.length:g} m long; allowed are "
                 f"tip paths up to {MAX_PATH_LENGTH:g} m inside the body",
                 key="path",
+            )
+        if not self.path.length >= MIN_PATH_LENGTH:
+            raise ScenarioError(
+                f"path: the {self.path.kind} path is {self.path.length:g} m long; allowed are "
+                f"tip paths of at least {MIN_PATH_LENGTH:g} m",
+                key="path",
+            )
+        pivot_s = self.path.length / self.motion.tip_speed
+        if pivot_s > MAX_PIVOT_S:
+            raise ScenarioError(
+                f"motion.tip_speed: the {self.path.length:g} m {self.path.kind} path at "
+                f"{self.motion.tip_speed:g} m/s takes {pivot_s:g} s; allowed are pivots of at "
+                f"most {MAX_PIVOT_S:g} s (raise motion.tip_speed or shorten the path)",
+                key="motion.tip_speed",
             )
         check = check_path(self.path, max_insertion=self.instrument.max_insertion)
         if not check.success:

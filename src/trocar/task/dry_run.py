@@ -24,10 +24,10 @@ the physics run's moves (seed ``scenario.seed`` plus
 of :mod:`trocar.task.freespace`) against a :class:`~trocar.sim.collision.CollisionChecker` with the
 instruments at their scene poses, the hand open and, while held, the instrument attached at
 ``X_EI``. The dense re-check of each timed path runs at :data:`DRY_RUN_RECHECK_STEP_M` instead of
-the physics run's 1 mm (measured on rp3b, 2 cores: the dry run takes 1.6 s with 1 mm, 0.57 s with
-5 mm, the kernels' 0.2 s warm-up included); with the
-planner's re-check floor of half the 10 mm clearance, a path that passes is still proven
-collision-free (clearance >= 5 mm - 5 mm = 0), though not with the 4 mm margin of the physics run.
+the physics run's 1 mm (measured on rp3b, 2 cores: the dry run takes 1.6 s with 1 mm and 0.57 s
+with 5 mm, the kernels' 0.2 s warm-up included). With the planner's re-check floor of half the
+10 mm clearance, a path that passes is still proven collision-free (clearance >= 5 mm - 5 mm = 0),
+though not with the 4 mm margin of the physics run's re-check.
 
 Planned durations are those of the trajectories the physics run follows (moves, settling and
 dwells); the force-controlled closing of the hand, which ends when the finger forces settle, is
