@@ -57,7 +57,7 @@ class InstrumentSpec(f.ArrayEquality):
                 the flange, or ``max_insertion`` out of range.
         """
         tip = f.vector(self.tip_in_flange, "instrument.tip_in_flange", length=3, unit="m")
-        if np.linalg.norm(tip) > 1.0:
+        if np.any(np.abs(tip) > 1.0) or np.linalg.norm(tip) > 1.0:  # no overflow of the norm
             raise ScenarioError(
                 f"instrument.tip_in_flange must lie within 1 m of the flange, got {tip.tolist()}",
                 key="instrument.tip_in_flange",
