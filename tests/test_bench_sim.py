@@ -29,7 +29,9 @@ def test_pooling_of_nothing_is_none() -> None:
 
 
 def test_one_physics_run_reports_every_key() -> None:
-    result = run_sim_benchmark(runs=1, processes=1, loop_off=False)
+    heard: list[dict[str, object]] = []
+    result = run_sim_benchmark(runs=1, processes=1, loop_off=False, on_run=heard.append)
+    assert heard == result["per_run"]  # each run's row is told as it finishes
     json.dumps(result)  # JSON-serialisable
     for key in (
         "runs",

@@ -25,8 +25,8 @@ import contextlib
 import json
 import tempfile
 import time
-from collections.abc import Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -183,7 +183,12 @@ def _goal_check(result: Mapping[str, Any]) -> dict[str, bool | None]:
 
 
 def run_sim_benchmark(
-    *, runs: int = 10, processes: int = 2, seed: int = 0, loop_off: bool = True
+    *,
+    runs: int = 10,
+    processes: int = 2,
+    seed: int = 0,
+    loop_off: bool = True,
+    on_run: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark (see the module docstring) and return a JSON-serialisable dict.
 
@@ -193,6 +198,7 @@ def run_sim_benchmark(
         seed: First seed; the runs use ``seed .. seed + runs - 1``.
         loop_off: Also run the same seeds with the RCM loop off (``*_loop_off`` keys; None
             without them).
+        on_run: Told each run's row as it finishes (in the order they finish).
 
     Returns:
         Pooled figures (``pivot_rcm_*``, ``still_rcm_*``), rates, worst values, medians of the
@@ -206,7 +212,13 @@ def run_sim_benchmark(
     jobs = [(k, True) for k in seeds] + ([(k, False) for k in seeds] if loop_off else [])
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=min(processes, len(jobs))) as pool:
-        rows = list(pool.map(_run_one, *zip(*jobs, strict=True)))
+        futures = {pool.submit(_run_one, k, loop): i for i, (k, loop) in enumerate(jobs)}
+        done: dict[int, dict[str, Any]] = {}
+        for future in as_completed(futures):
+            done[futures[future]] = future.result()
+            if on_run is not None:
+                on_run(done[futures[future]])
+        rows = [done[i] for i in range(len(jobs))]
     wall_s = time.perf_counter() - start
     on = [r for r in rows if r["rcm_loop"]]
     off = [r for r in rows if not r["rcm_loop"]]

@@ -189,10 +189,28 @@ def bench_sim(
         f"bench sim: {2 * runs} physics runs (RCM loop on and off) in {processes} processes,"
         " about 45-55 s per run"
     )
+    console = _progress_console(quiet)
+    finished: list[dict[str, Any]] = []
+
+    def one_done(row: dict[str, Any]) -> None:
+        finished.append(row)
+        if console is not None:
+            mean = row["pivoting"].get("mean_m")
+            rcm = "-" if mean is None else f"{mean:.2e}"
+            loop = "on" if row["rcm_loop"] else "off"
+            console.print(
+                escape(
+                    f"bench sim: run {len(finished)} of {2 * runs} done (seed {row['seed']}, "
+                    f"RCM loop {loop}): {row['status']}, pivoting RCM mean [m] {rcm}"
+                ),
+                soft_wrap=True,
+                highlight=False,
+            )
+
     result = _guarded(
         Console(stderr=True),
-        lambda: run_sim_benchmark(runs=runs, processes=processes, seed=seed),
-        stage(_progress_console(quiet), text),
+        lambda: run_sim_benchmark(runs=runs, processes=processes, seed=seed, on_run=one_done),
+        stage(console, text),
     )
     if as_json:
         typer.echo(json.dumps(result, indent=2))
