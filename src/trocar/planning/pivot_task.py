@@ -140,6 +140,26 @@ def _lead_in(pivot: ToolMotion) -> ToolMotion | None:
     return ToolMotion(Line(on_axis, p0), roll=roll, name="lead_in")
 
 
+def phase_segments(plan: TaskPlan) -> list[tuple[PhasePlan, int, int]]:
+    """Each planned phase with the range ``[first, end)`` of the segments it owns.
+
+    Phases are laid out in order and each owns consecutive segments of its name; a ``still``
+    owns one (two stills follow each other only across a pivot_reverse). A phase that was not
+    planned owns an empty range.
+    """
+    segments = plan.trajectory.segments
+    out: list[tuple[PhasePlan, int, int]] = []
+    k = 0
+    for phase in plan.phases:
+        first = k
+        while k < len(segments) and segments[k].phase == phase.name:
+            k += 1
+            if phase.name == "still":
+                break
+        out.append((phase, first, k))
+    return out
+
+
 def plan_pivot_task(
     setup: PortSetup,
     pivot: ToolMotion,

@@ -38,148 +38,33 @@ not in the pick's. The first phase that fails makes the rest ``skipped``; a fail
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
-from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import invert_pose
 from trocar.kinematics import fk, manipulability, warm_up
-from trocar.planning.freespace import FreeSpaceOptions, plan_free
+from trocar.planning.freespace import FreeSpaceOptions
 from trocar.planning.grasp import plan_place, plan_top_down_grasp
-from trocar.planning.pivot_task import TaskPlan
-from trocar.planning.trajectory import free_move, joint_move
+from trocar.planning.pivot_task import TaskPlan, phase_segments
+from trocar.planning.trajectory import joint_move
 from trocar.robots import bh282, iiwa14, scene
 from trocar.scenario import Scenario
 from trocar.sim.collision import CollisionChecker
 from trocar.sim.grasp import MOVE_SETTLE_S, GraspOptions
 from trocar.task.context import INSTRUMENT
-from trocar.task.freespace import (
-    CHECK_DISTANCE_M,
-    LEVER_EMPTY_M,
-    LEVER_HELD_M,
-    MOVE_SEEDS,
-    FreeMove,
-)
+from trocar.task.dry_result import ROWS, DryRunResult, Rows, RowStatus
+from trocar.task.freespace import CHECK_DISTANCE_M, plan_free_move
 from trocar.task.phases.home import HOME_SETTLE_S
 from trocar.task.phases.pick import PICK_SETTLE_S, PICK_SPEED_FRACTION
 from trocar.task.phases.place import RELEASE_HEIGHT, RELEASE_S
 from trocar.task.phases.transport import TRANSPORT_SETTLE_S
-from trocar.task.plans import ROLL_OFFSETS, plan_task, planner_facts, task_limits
+from trocar.task.plans import ROLL_OFFSETS, plan_task, planner_facts
+from trocar.task.rundir import plain
 
 #: Step of the dry run's re-check of every free-space path [m] (see the module docstring).
 DRY_RUN_RECHECK_STEP_M = 0.005
-#: The rows of a dry run, in order: the rows of a physics run's summary.
-ROWS = (
-    "home",
-    "pick",
-    "transport",
-    "approach",
-    "insertion",
-    "pivot",
-    "still",
-    "pivot_reverse",
-    "still",
-    "retraction",
-    "place",
-    "home",
-)
-
-RowStatus = Literal["success", "failed", "skipped"]
-
-
-@dataclass(frozen=True)
-class DryRunResult:
-    """The planned task: one row per phase of the physics run, and what the planners found.
-
-    Attributes:
-        success: Whether every phase planned.
-        reason: Why not: the failed phase's reason ("" on success).
-        failure_phase: The name of the row that failed (None on success).
-        rows: One per row of :data:`ROWS`, read-only mappings with ``name``, ``status``
-            (``success``, ``failed`` or ``skipped``), ``planning_time_s`` [s], ``duration_s``
-            (the planned duration [s]; 0 for a row not planned) and ``reason`` ("" on success).
-        planning_time_s: Total planning time of the rows [s] (the free-space re-checks not
-            included, as in a physics run's summary).
-        duration_s: Total planned duration [s] (the hand's closing not included).
-        wall_time_s: Wall time of :func:`dry_run` [s], the kernels' warm-up included.
-        facts: What the planners found, JSON-ready (read-only): ``grasp`` (arm angle, elbow
-            configuration, joint-limit margin), ``X_EI`` (the nominal tool-in-hand transform),
-            ``tip_roll_rad`` (the roll chosen), ``planner`` (the pivot's gc, arm angles and
-            objective), ``place``, ``free_space`` (one block per move), ``manipulability``
-            (at home, the lift, the approach start and above the place) and
-            ``kernel_warmup_s``.
-    """
-
-    success: bool
-    reason: str
-    failure_phase: str | None
-    rows: tuple[Mapping[str, Any], ...]
-    planning_time_s: float
-    duration_s: float
-    wall_time_s: float
-    facts: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        """Freeze the rows and the facts."""
-        object.__setattr__(self, "rows", tuple(MappingProxyType(dict(r)) for r in self.rows))
-        object.__setattr__(self, "facts", MappingProxyType(dict(self.facts)))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The result as plain JSON-ready values (``rows`` a list of dicts)."""
-        return {
-            "success": self.success,
-            "reason": self.reason,
-            "failure_phase": self.failure_phase,
-            "rows": [dict(r) for r in self.rows],
-            "planning_time_s": self.planning_time_s,
-            "duration_s": self.duration_s,
-            "wall_time_s": self.wall_time_s,
-            "facts": _plain(dict(self.facts)),
-        }
-
-
-class _Rows:
-    """The rows planned so far; the first failure ends the plan and skips the rest."""
-
-    def __init__(self) -> None:
-        self.rows: list[dict[str, Any]] = []
-        self.failed: dict[str, Any] | None = None
-
-    def add(
-        self,
-        name: str,
-        status: RowStatus = "success",
-        *,
-        reason: str = "",
-        planning_time_s: float = 0.0,
-        duration_s: float = 0.0,
-    ) -> bool:
-        """Add a row; False once a row failed."""
-        row = {
-            "name": name,
-            "status": status,
-            "planning_time_s": float(planning_time_s),
-            "duration_s": float(duration_s),
-            "reason": reason,
-        }
-        self.rows.append(row)
-        if status == "failed" and self.failed is None:
-            self.failed = row
-        return self.failed is None
-
-    def finish(self) -> list[dict[str, Any]]:
-        """All rows of :data:`ROWS`: the ones after the failure skipped, with its reason."""
-        if self.failed is not None:
-            why = f"not run: {self.failed['name']} failed: {self.failed['reason']}"
-            for row in self.rows[self.rows.index(self.failed) + 1 :]:
-                row.update(status="skipped", duration_s=0.0, reason=why)
-            for name in ROWS[len(self.rows) :]:
-                self.add(name, "skipped", reason=why)
-        return self.rows
 
 
 def _checker(scenario_clearance: float, X_EI: FloatArray | None) -> CollisionChecker:
@@ -190,77 +75,26 @@ def _checker(scenario_clearance: float, X_EI: FloatArray | None) -> CollisionChe
     return CollisionChecker(held=INSTRUMENT, X_EI=X_EI, distmax=distmax)
 
 
-def _move(
-    scenario: Scenario,
-    base: FreeSpaceOptions,
-    phase: str,
-    start: FloatArray,
-    goal: FloatArray,
-    checker: CollisionChecker,
-    *,
-    held: bool,
-    speed_fraction: float | None = None,
-) -> FreeMove:
-    """A free-space move planned with the options of the physics run's move of ``phase``."""
-    limits = task_limits(scenario)
-    speed, acceleration = limits.joint_speed, limits.joint_acceleration
-    if speed_fraction is not None:
-        speed = speed_fraction * np.asarray(iiwa14.QD_MAX)
-        acceleration = 2.0 * speed
-    options = replace(
-        base,
-        seed=scenario.seed + MOVE_SEEDS.get(phase, 0),
-        joint_speed=speed,
-        joint_acceleration=acceleration,
-        lever_m=LEVER_HELD_M if held else LEVER_EMPTY_M,
-    )
-    plan = plan_free(start, goal, checker, options=options)
-    if not plan.success or plan.trajectory is None:
-        return FreeMove(segment=None, plan=plan)
-    segment = free_move(phase, plan.trajectory, planning_time_s=plan.planning_time_s)
-    return FreeMove(segment=segment, plan=plan)
-
-
 def _slow_move(q0: FloatArray, q1: FloatArray, fraction: float) -> float:
     """Duration [s] of a straight joint move at ``fraction`` of the joint speed limits."""
     speed = fraction * np.asarray(iiwa14.QD_MAX)
     return joint_move("move", q0, q1, joint_speed=speed, joint_acceleration=2.0 * speed).duration
 
 
-def _task_rows(rows: _Rows, plan: TaskPlan) -> None:
+def _task_rows(rows: Rows, plan: TaskPlan) -> None:
     """One row per planned sub-phase of the port task, with the duration of its segments."""
     segments = plan.trajectory.segments
-    k = 0
-    for phase in plan.phases:
-        first = k
-        while k < len(segments) and segments[k].phase == phase.name:
-            k += 1
-            if phase.name == "still":
-                break
+    for phase, first, end in phase_segments(plan):
         status: RowStatus = "success" if phase.status == "success" else "failed"
         if phase.status == "skipped":
             status = "skipped"
-        duration = sum(s.duration for s in segments[first:k])
         rows.add(
             phase.name,
             status,
             reason=phase.reason,
             planning_time_s=phase.planning_time_s,
-            duration_s=duration,
+            duration_s=sum(seg.duration for seg in segments[first:end]),
         )
-
-
-def _plain(value: Any) -> Any:
-    """``value`` with numpy arrays and scalars and read-only mappings as plain Python values."""
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 def dry_run(scenario: Scenario, *, free_space: FreeSpaceOptions | None = None) -> DryRunResult:
@@ -280,7 +114,7 @@ def dry_run(scenario: Scenario, *, free_space: FreeSpaceOptions | None = None) -
     wall_start = time.perf_counter()
     base = free_space or FreeSpaceOptions(recheck_step_m=DRY_RUN_RECHECK_STEP_M)
     facts: dict[str, Any] = {"kernel_warmup_s": warm_up(), "free_space": {}}
-    rows = _Rows()
+    rows = Rows()
     _plan(scenario, base, rows, facts)
     finished = rows.finish()
     failed = rows.failed
@@ -292,11 +126,11 @@ def dry_run(scenario: Scenario, *, free_space: FreeSpaceOptions | None = None) -
         planning_time_s=float(sum(r["planning_time_s"] for r in finished)),
         duration_s=float(sum(r["duration_s"] for r in finished)),
         wall_time_s=time.perf_counter() - wall_start,
-        facts=_plain(facts),
+        facts=plain(facts),
     )
 
 
-def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: _Rows, facts: dict[str, Any]) -> None:
+def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[str, Any]) -> None:
     """Plan the phases in order into ``rows`` and ``facts``; stop at the first failure."""
     clock = time.perf_counter
     home = np.asarray(scenario.motion.start_q, dtype=np.float64)
@@ -323,7 +157,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: _Rows, facts: dict[s
         )
         return
     empty = _checker(base.clearance, None)
-    to_pregrasp = _move(
+    to_pregrasp = plan_free_move(
         scenario,
         base,
         "pick",
@@ -362,7 +196,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: _Rows, facts: dict[s
     held = _checker(base.clearance, X_EI)
     approach = plan.trajectory.segments[0].q_end
     manipulability_facts["approach_start"] = float(manipulability(approach))
-    transport = _move(scenario, base, "transport", lift, approach, held, held=True)
+    transport = plan_free_move(scenario, base, "transport", lift, approach, held, held=True)
     facts["free_space"]["transport"] = transport.facts()
     planning += transport.plan.planning_time_s
     if transport.segment is None:
@@ -390,7 +224,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: _Rows, facts: dict[s
         rows.add("place", "failed", reason=reason, planning_time_s=planning)
         return
     manipulability_facts["above_place"] = float(manipulability(place.q[0]))
-    to_place = _move(scenario, base, "place", retracted, place.q[0], held, held=True)
+    to_place = plan_free_move(scenario, base, "place", retracted, place.q[0], held, held=True)
     facts["free_space"]["place"] = to_place.facts()
     planning += to_place.plan.planning_time_s
     if to_place.segment is None:
@@ -404,7 +238,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: _Rows, facts: dict[s
     duration = to_place.segment.duration + down_up + RELEASE_S
     rows.add("place", planning_time_s=planning, duration_s=duration)
 
-    back = _move(scenario, base, "home", place.q[2], home, empty, held=False)
+    back = plan_free_move(scenario, base, "home", place.q[2], home, empty, held=False)
     facts["free_space"]["home"] = back.facts()
     if back.segment is None:
         reason = f"no path to home: {back.plan.reason}"

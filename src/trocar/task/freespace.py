@@ -20,9 +20,15 @@ from typing import Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.planning.freespace import FreeSpacePlan, plan_free
+from trocar.planning.freespace import (
+    ClearanceChecker,
+    FreeSpaceOptions,
+    FreeSpacePlan,
+    plan_free,
+)
 from trocar.planning.trajectory import Segment, Trajectory, free_move
 from trocar.robots import iiwa14, scene
+from trocar.scenario import Scenario
 from trocar.sim.collision import CollisionChecker
 from trocar.sim.loop import TickLog, empty_log
 from trocar.task.context import INSTRUMENT, PhysicsContext
@@ -118,20 +124,60 @@ def plan_move(
     Returns:
         The move; ``segment`` None when the planner found no path (its reason says why).
     """
-    limits = task_limits(ctx.scenario)
+    base = ctx.options.free_space
+    checker = checker_now(ctx, held=held, distmax=max(CHECK_DISTANCE_M, 2.0 * base.clearance))
+    return plan_free_move(
+        ctx.scenario,
+        base,
+        phase,
+        ctx.world.q,
+        goal,
+        checker,
+        held=held,
+        speed_fraction=speed_fraction,
+    )
+
+
+def plan_free_move(
+    scenario: Scenario,
+    base: FreeSpaceOptions,
+    phase: str,
+    start: FloatArray,
+    goal: FloatArray,
+    checker: ClearanceChecker,
+    *,
+    held: bool,
+    speed_fraction: float | None = None,
+) -> FreeMove:
+    """A free-space move of ``phase`` with the options every move of the task uses.
+
+    On top of ``base``: the seed ``scenario.seed`` plus :data:`MOVE_SEEDS` of the phase, the
+    scenario's joint speed and acceleration limits (or ``speed_fraction`` of the data sheet's
+    speeds, twice that as accelerations), and the lever of the open or the holding hand.
+
+    Args:
+        scenario: The scenario (seed, joint limits).
+        base: The free-space settings.
+        phase: The phase the move belongs to.
+        start: Start configuration (7,) [rad].
+        goal: Goal configuration (7,) [rad].
+        checker: The collision checker of the scene at that moment.
+        held: Whether the hand holds the instrument.
+        speed_fraction: See above; default the scenario's limits.
+    """
+    limits = task_limits(scenario)
     speed, acceleration = limits.joint_speed, limits.joint_acceleration
     if speed_fraction is not None:
         speed = speed_fraction * np.asarray(iiwa14.QD_MAX)
         acceleration = 2.0 * speed
     options = replace(
-        ctx.options.free_space,
-        seed=ctx.scenario.seed + MOVE_SEEDS.get(phase, 0),
+        base,
+        seed=scenario.seed + MOVE_SEEDS.get(phase, 0),
         joint_speed=speed,
         joint_acceleration=acceleration,
         lever_m=LEVER_HELD_M if held else LEVER_EMPTY_M,
     )
-    checker = checker_now(ctx, held=held, distmax=max(CHECK_DISTANCE_M, 2.0 * options.clearance))
-    plan = plan_free(ctx.world.q, goal, checker, options=options)
+    plan = plan_free(start, goal, checker, options=options)
     if not plan.success or plan.trajectory is None:
         return FreeMove(segment=None, plan=plan)
     segment = free_move(phase, plan.trajectory, planning_time_s=plan.planning_time_s)
@@ -192,4 +238,4 @@ def go_to(
     return Went(move, status, reason, result.log)
 
 
-__all__ = ["FreeMove", "Went", "checker_now", "go_to", "plan_move"]
+__all__ = ["FreeMove", "Went", "checker_now", "go_to", "plan_free_move", "plan_move"]

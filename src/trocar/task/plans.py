@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.planning.pivot_task import TaskLimits, TaskPlan, plan_pivot_task
+from trocar.planning.pivot_task import TaskLimits, TaskPlan, phase_segments, plan_pivot_task
 from trocar.planning.trajectory import SampledTrajectory
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import PortSetup
@@ -112,25 +112,18 @@ def part_outcomes(
 ) -> tuple[PhaseOutcome, ...]:
     """One outcome per planned sub-phase of the task, from its segments and the ticks that ran.
 
-    Phases are laid out in order and each owns consecutive segments of its name (a ``still``
-    owns one). Row ``k`` of ``log`` is sample ``k`` of ``sampled``. The sub-phase in which the
+    Each sub-phase owns the segments :func:`~trocar.planning.pivot_task.phase_segments` gives it.
+    Row ``k`` of ``log`` is sample ``k`` of ``sampled``. The sub-phase in which the
     loop stopped (sample ``stopped_at``) gets ``status`` and ``reason``, and the ones after it are
     skipped; a sub-phase the planner could not plan keeps the planner's status and reason.
     """
     ran = log.n
     t = log["t"]
-    segments = plan.trajectory.segments
     last = sampled.t.size - 1
     stop_segment = -1 if stopped_at is None else int(sampled.segment[min(stopped_at, last)])
     parts: list[PhaseOutcome] = []
-    k = 0
     stopped = False
-    for phase in plan.phases:
-        first = k
-        while k < len(segments) and segments[k].phase == phase.name:
-            k += 1
-            if phase.name == "still":
-                break
+    for phase, first, k in phase_segments(plan):
         ticks = np.flatnonzero(np.isin(sampled.segment[:ran], np.arange(first, k)))
         own: PhaseStatus = phase.status
         why = phase.reason

@@ -69,13 +69,14 @@ def write_atomic(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
+    """``value`` as plain JSON values: numpy arrays and scalars converted, NaN and inf as None."""
     if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
+        return plain(value.tolist())
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, float) and not np.isfinite(value):
@@ -85,7 +86,7 @@ def _plain(value: Any) -> Any:
 
 def write_json(path: Path, payload: Mapping[str, Any]) -> None:
     """Write JSON (numpy values converted, NaN and infinity as null) atomically."""
-    write_atomic(path, (json.dumps(_plain(payload), indent=2) + "\n").encode())
+    write_atomic(path, (json.dumps(plain(payload), indent=2) + "\n").encode())
 
 
 def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, npt.ArrayLike]) -> None:
