@@ -7,23 +7,11 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
 
+from trocar.planning.pivot_task import PHASES
 from trocar.task.rundir import plain
 
 #: The rows of a dry run, in order: the rows of a physics run's summary.
-ROWS = (
-    "home",
-    "pick",
-    "transport",
-    "approach",
-    "insertion",
-    "pivot",
-    "still",
-    "pivot_reverse",
-    "still",
-    "retraction",
-    "place",
-    "home",
-)
+ROWS = ("home", "pick", "transport", *PHASES, "place", "home")
 
 RowStatus = Literal["success", "failed", "skipped"]
 
