@@ -48,14 +48,14 @@ from trocar.kinematics import fk, manipulability, warm_up
 from trocar.planning.freespace import FreeSpaceOptions
 from trocar.planning.grasp import plan_place, plan_top_down_grasp
 from trocar.planning.pivot_task import TaskPlan, phase_segments
-from trocar.planning.trajectory import joint_move
+from trocar.planning.trajectory import Segment, joint_move
 from trocar.robots import bh282, iiwa14, scene
 from trocar.scenario import Scenario
 from trocar.sim.collision import CollisionChecker
 from trocar.sim.grasp import MOVE_SETTLE_S, GraspOptions
 from trocar.task.context import INSTRUMENT
 from trocar.task.dry_result import ROWS, DryRunResult, Rows, RowStatus
-from trocar.task.freespace import CHECK_DISTANCE_M, plan_free_move
+from trocar.task.freespace import CHECK_DISTANCE_M, FreeMove, plan_free_move
 from trocar.task.phases.home import HOME_SETTLE_S
 from trocar.task.phases.pick import PICK_SETTLE_S, PICK_SPEED_FRACTION
 from trocar.task.phases.place import RELEASE_HEIGHT, RELEASE_S
@@ -167,18 +167,16 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
         held=False,
         speed_fraction=PICK_SPEED_FRACTION,
     )
-    facts["free_space"]["pick"] = to_pregrasp.facts()
-    planning += to_pregrasp.plan.planning_time_s
-    if to_pregrasp.segment is None:
-        reason = f"no path to the pregrasp: {to_pregrasp.plan.reason}"
-        rows.add("pick", "failed", reason=reason, planning_time_s=planning)
+    done = _moved(rows, facts, "pick", to_pregrasp, "the pregrasp", planning)
+    if done is None:
         return
+    segment, planning = done
     g = GraspOptions()
     grasp_moves = sum(
         _slow_move(a, b, g.speed_fraction) + MOVE_SETTLE_S
         for a, b in ((grasp.q[0], grasp.q[1]), (grasp.q[1], grasp.q[2]))
     )
-    duration = to_pregrasp.segment.duration + PICK_SETTLE_S + grasp_moves + g.hold_s
+    duration = segment.duration + PICK_SETTLE_S + grasp_moves + g.hold_s
     rows.add("pick", planning_time_s=planning, duration_s=duration)
 
     X_EI = np.asarray(invert_pose(X_WB @ fk(grasp.q[1])) @ X_WI)
@@ -197,13 +195,11 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
     approach = plan.trajectory.segments[0].q_end
     manipulability_facts["approach_start"] = float(manipulability(approach))
     transport = plan_free_move(scenario, base, "transport", lift, approach, held, held=True)
-    facts["free_space"]["transport"] = transport.facts()
-    planning += transport.plan.planning_time_s
-    if transport.segment is None:
-        reason = f"no path to above the port: {transport.plan.reason}"
-        rows.add("transport", "failed", reason=reason, planning_time_s=planning)
+    done = _moved(rows, facts, "transport", transport, "above the port", planning)
+    if done is None:
         return
-    duration = transport.segment.duration + TRANSPORT_SETTLE_S
+    segment, planning = done
+    duration = segment.duration + TRANSPORT_SETTLE_S
     rows.add("transport", planning_time_s=planning, duration_s=duration)
 
     task, _, _ = plan_task(scenario, approach, X_WB, X_EI, (roll,))
@@ -225,27 +221,41 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
         return
     manipulability_facts["above_place"] = float(manipulability(place.q[0]))
     to_place = plan_free_move(scenario, base, "place", retracted, place.q[0], held, held=True)
-    facts["free_space"]["place"] = to_place.facts()
-    planning += to_place.plan.planning_time_s
-    if to_place.segment is None:
-        reason = f"no path to above the place: {to_place.plan.reason}"
-        rows.add("place", "failed", reason=reason, planning_time_s=planning)
+    done = _moved(rows, facts, "place", to_place, "above the place", planning)
+    if done is None:
         return
+    segment, planning = done
     down_up = sum(
         _slow_move(a, b, PICK_SPEED_FRACTION)
         for a, b in ((place.q[0], place.q[1]), (place.q[1], place.q[2]))
     )
-    duration = to_place.segment.duration + down_up + RELEASE_S
+    duration = segment.duration + down_up + RELEASE_S
     rows.add("place", planning_time_s=planning, duration_s=duration)
 
     back = plan_free_move(scenario, base, "home", place.q[2], home, empty, held=False)
-    facts["free_space"]["home"] = back.facts()
-    if back.segment is None:
-        reason = f"no path to home: {back.plan.reason}"
-        rows.add("home", "failed", reason=reason, planning_time_s=back.plan.planning_time_s)
+    done = _moved(rows, facts, "home", back, "home", 0.0)
+    if done is None:
         return
-    duration = back.segment.duration + HOME_SETTLE_S
-    rows.add("home", planning_time_s=back.plan.planning_time_s, duration_s=duration)
+    segment, planning = done
+    rows.add("home", planning_time_s=planning, duration_s=segment.duration + HOME_SETTLE_S)
+
+
+def _moved(
+    rows: Rows, facts: dict[str, Any], phase: str, move: FreeMove, where: str, planning: float
+) -> tuple[Segment, float] | None:
+    """Record a planned free-space move of ``phase`` in ``facts``.
+
+    Returns:
+        Its segment and the phase's planning time with it added (``planning`` before), or None
+        when it found no path (a failed row, with the planner's reason, is then added).
+    """
+    facts["free_space"][phase] = move.facts()
+    planning += move.plan.planning_time_s
+    if move.segment is None:
+        reason = f"no path to {where}: {move.plan.reason}"
+        rows.add(phase, "failed", reason=reason, planning_time_s=planning)
+        return None
+    return move.segment, planning
 
 
 __all__ = ["DRY_RUN_RECHECK_STEP_M", "ROWS", "DryRunResult", "dry_run"]

@@ -148,61 +148,46 @@ def search(
     level = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_WARN)
     try:
-        return _search(
-            start, goal, validity, direct, planner, budget_s, seed, step, resolution, max_checks
+        seed_ompl(seed)
+        t0 = time.perf_counter()
+        space = _space()
+        setup = og.SimpleSetup(space)
+        setup.setStateValidityChecker(
+            lambda s: validity(np.array([s[j] for j in range(iiwa14.N_JOINTS)]))
         )
+        info = setup.getSpaceInformation()
+        info.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
+        algorithm = og.RRTConnect(info) if planner == "rrtconnect" else og.RRTstar(info)
+        algorithm.setRange(step)
+        setup.setPlanner(algorithm)
+        s_start, s_goal = _state(space, start), _state(space, goal)
+        setup.setStartAndGoalStates(s_start, s_goal)
+        setup.setup()
+        if direct and info.checkMotion(s_start, s_goal):
+            line = np.array([start, goal])
+            elapsed = time.perf_counter() - t0
+            return SearchResult(True, True, line, line, elapsed, 0.0)
+        if max_checks is None:
+            setup.solve(budget_s)
+        else:
+            first = validity.calls
+            counted = ob.PlannerTerminationCondition(lambda: validity.calls - first >= max_checks)
+            setup.solve(
+                ob.plannerOrTerminationCondition(
+                    ob.timedPlannerTerminationCondition(budget_s), counted
+                )
+            )
+        search_s = time.perf_counter() - t0
+        empty = np.empty((0, iiwa14.N_JOINTS))
+        if not setup.haveExactSolutionPath():
+            return SearchResult(False, False, empty, empty, search_s, 0.0)
+        path = setup.getSolutionPath()
+        raw = _path_array(path)
+        t1 = time.perf_counter()
+        _shortcut(og.PathSimplifier(info), path)
+        waypoints = _path_array(path)
+        waypoints[0], waypoints[-1] = start, goal
+        raw[0], raw[-1] = start, goal
+        return SearchResult(True, False, raw, waypoints, search_s, time.perf_counter() - t1)
     finally:
         ou.setLogLevel(level)
-
-
-def _search(
-    start: FloatArray,
-    goal: FloatArray,
-    validity: StateValidity,
-    direct: bool,
-    planner: PlannerName,
-    budget_s: float,
-    seed: int,
-    step: float,
-    resolution: float,
-    max_checks: int | None,
-) -> SearchResult:
-    seed_ompl(seed)
-    t0 = time.perf_counter()
-    space = _space()
-    setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(
-        lambda s: validity(np.array([s[j] for j in range(iiwa14.N_JOINTS)]))
-    )
-    info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
-    algorithm = og.RRTConnect(info) if planner == "rrtconnect" else og.RRTstar(info)
-    algorithm.setRange(step)
-    setup.setPlanner(algorithm)
-    s_start, s_goal = _state(space, start), _state(space, goal)
-    setup.setStartAndGoalStates(s_start, s_goal)
-    setup.setup()
-    if direct and info.checkMotion(s_start, s_goal):
-        line = np.array([start, goal])
-        elapsed = time.perf_counter() - t0
-        return SearchResult(True, True, line, line, elapsed, 0.0)
-    if max_checks is None:
-        setup.solve(budget_s)
-    else:
-        first = validity.calls
-        counted = ob.PlannerTerminationCondition(lambda: validity.calls - first >= max_checks)
-        setup.solve(
-            ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(budget_s), counted)
-        )
-    search_s = time.perf_counter() - t0
-    empty = np.empty((0, iiwa14.N_JOINTS))
-    if not setup.haveExactSolutionPath():
-        return SearchResult(False, False, empty, empty, search_s, 0.0)
-    path = setup.getSolutionPath()
-    raw = _path_array(path)
-    t1 = time.perf_counter()
-    _shortcut(og.PathSimplifier(info), path)
-    waypoints = _path_array(path)
-    waypoints[0], waypoints[-1] = start, goal
-    raw[0], raw[-1] = start, goal
-    return SearchResult(True, False, raw, waypoints, search_s, time.perf_counter() - t1)
