@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.sim.sample import WorldSample, empty_arrays, logged_fields
+from trocar.sim.sample import WorldSample, empty_arrays, logged_fields, row_strides
 from trocar.sim.world import World
 
 
@@ -105,6 +105,8 @@ SAMPLE_FIELDS = tuple(f.name for f in fields(WorldSample))
 COMMAND_FIELDS = ("tau", "hand", "phase", "q_ref", "tip_ref", "q_error_max", "rcm_correction")
 #: Log arrays that become time-series columns, in order.
 LOGGED = (*logged_fields(WorldSample), *logged_fields(Command))
+#: Row stride of the logged arrays written at a lower rate (the others: every row).
+LOG_EVERY = {**row_strides(WorldSample), **row_strides(Command)}
 
 
 @dataclass(frozen=True)
@@ -236,6 +238,7 @@ def _stack(values: list[object]) -> npt.NDArray[np.generic]:
 __all__ = [
     "COMMAND_FIELDS",
     "LOGGED",
+    "LOG_EVERY",
     "SAMPLE_FIELDS",
     "Command",
     "Controller",

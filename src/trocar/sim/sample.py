@@ -5,7 +5,9 @@ bodies, its contacts, its touch sensors, the instrument tracker and the attached
 tick loop (:mod:`trocar.sim.loop`) logs the samples, and the log columns of a run are derived from
 the fields (:func:`column_names`): a new sensor is one new field here and one line in
 :meth:`~trocar.sim.world.World.sense`. A field whose metadata says ``column=False`` is kept in
-memory but not written to the time series (poses, the 96 tactile cells).
+memory but not written to the time series (poses, the 96 tactile cells); one whose metadata
+says ``every=n`` is written on every ``n``-th row only (the other rows read NaN), which keeps the
+file small for what a replay needs at a lower rate (the finger joints, the instruments' poses).
 
 Column names: a scalar field gives one column of its name; a field of 3 values ``name_x``,
 ``name_y``, ``name_z``; a field of ``k`` values ``name1`` .. ``namek``.
@@ -21,7 +23,10 @@ from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import rotation_distance
 
 #: Field metadata: ``shape`` of an array field (the log needs it to shape an empty run),
-#: ``column`` False for a field kept out of the time series.
+#: ``column`` False for a field kept out of the time series, ``every`` the row stride of a column
+#: logged at a lower rate.
+#: Row stride of the pose columns a replay needs (every 10th 1 kHz tick: 100 Hz).
+REPLAY_EVERY = 10
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,7 +37,8 @@ class WorldSample:
         t: Simulated time [s].
         q: Arm joint positions (7,) [rad].
         qd: Arm joint velocities (7,) [rad/s].
-        hand_qpos: Hand joint positions (8,) [rad] (``bh282.JOINT_NAMES`` order).
+        hand_qpos: Hand joint positions (8,) [rad] (``bh282.JOINT_NAMES`` order); columns
+            ``hand_qpos1..8`` at 100 Hz.
         tip: Tip of the task's instrument (3,) [m] in W (its ``_tip`` site).
         axis: Unit shaft direction toward the tip (3,) in W (z of its ``_axis`` site).
         flange: Flange origin (3,) [m] in W.
@@ -45,12 +51,17 @@ class WorldSample:
             no grasp is held, see :meth:`~trocar.sim.world.World.hold`).
         slip_rad: The same for the rotation [rad].
         tactile: The 96 touch cells [N] (``bh282.TACTILE_SENSORS`` order).
+        instrument_qpos: True free-joint state of every instrument (4, 7)
+            (``scene.INSTRUMENT_NAMES`` order; position [m] then quaternion wxyz), no tracker
+            noise; columns
+            ``instrument_qpos1..28`` (instrument k's seven values at ``7 (k - 1) + 1..7``) at
+            100 Hz.
     """
 
     t: float
     q: FloatArray = field(metadata={"shape": (7,)})
     qd: FloatArray = field(metadata={"shape": (7,)})
-    hand_qpos: FloatArray = field(metadata={"shape": (8,), "column": False})
+    hand_qpos: FloatArray = field(metadata={"shape": (8,), "every": REPLAY_EVERY})
     tip: FloatArray = field(metadata={"shape": (3,)})
     axis: FloatArray = field(metadata={"shape": (3,)})
     flange: FloatArray = field(metadata={"shape": (3,)})
@@ -62,6 +73,10 @@ class WorldSample:
     slip_m: float
     slip_rad: float
     tactile: FloatArray = field(metadata={"shape": (96,), "column": False})
+    instrument_qpos: FloatArray = field(
+        default_factory=lambda: np.full((4, 7), np.nan),
+        metadata={"shape": (4, 7), "every": REPLAY_EVERY},
+    )
 
 
 def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
@@ -73,6 +88,11 @@ def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
 def logged_fields(cls: type) -> tuple[str, ...]:
     """Names of the fields of a sample dataclass that become time-series columns."""
     return tuple(f.name for f in fields(cls) if f.metadata.get("column", True))
+
+
+def row_strides(cls: type) -> dict[str, int]:
+    """The row stride of each field of a sample dataclass logged at a lower rate (``every``)."""
+    return {f.name: int(f.metadata["every"]) for f in fields(cls) if "every" in f.metadata}
 
 
 def empty_arrays(cls: type) -> dict[str, np.ndarray]:
@@ -95,4 +115,12 @@ def column_names(name: str, values: np.ndarray) -> list[str]:
     return [f"{name}{j + 1}" for j in range(width)]
 
 
-__all__ = ["WorldSample", "column_names", "empty_arrays", "logged_fields", "slip"]
+__all__ = [
+    "REPLAY_EVERY",
+    "WorldSample",
+    "column_names",
+    "empty_arrays",
+    "logged_fields",
+    "row_strides",
+    "slip",
+]

@@ -109,6 +109,9 @@ class World:
         self._instrument_q = {
             name: int(m.jnt_qposadr[m.body(name).jntadr[0]]) for name in scene.INSTRUMENT_NAMES
         }
+        self._instruments_q = np.concatenate(
+            [np.arange(a, a + 7) for a in self._instrument_q.values()]
+        )
         self._instrument = int(m.body(self.scene.instrument_name).id)
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
@@ -316,6 +319,7 @@ class World:
             slip_m=slip_m,
             slip_rad=slip_rad,
             tactile=np.array(d.sensordata[self._tactile]),
+            instrument_qpos=np.array(d.qpos[self._instruments_q]).reshape(-1, 7),
         )
 
     @property

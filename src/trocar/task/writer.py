@@ -24,7 +24,7 @@ from trocar.results.metrics import (
 )
 from trocar.results.report import write_report
 from trocar.robots import iiwa14
-from trocar.sim.loop import LOGGED
+from trocar.sim.loop import LOG_EVERY, LOGGED
 from trocar.sim.sample import column_names
 from trocar.task.plans import task_limits
 from trocar.task.record import RunRecord
@@ -65,6 +65,8 @@ def timeseries_columns(record: RunRecord, metrics: SampleMetrics) -> dict[str, n
         if values.dtype == np.bool_:
             values = values.astype(np.float64)
         flat = values.reshape(values.shape[0], int(np.prod(values.shape[1:])))
+        if name in LOG_EVERY:  # a column at a lower rate: NaN between its rows
+            flat = np.where(np.arange(log.n)[:, None] % LOG_EVERY[name] == 0, flat, np.nan)
         for j, column in enumerate(column_names(name, values)):
             data[column] = flat[:, j]
     fulcrum = np.broadcast_to(record.fulcrum, (log.n, 3))
