@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from trocar.control import ComputedTorqueController
 from trocar.scenario import load_scenario, resolve_scenario
@@ -89,3 +90,10 @@ def short_run(run_dir: Path) -> GeomTruth:
     summary = {"scenario": scenario.name, "mode": "physics", "seed": scenario.seed}
     write_run(run_dir, record, summary)
     return truth
+
+
+@pytest.fixture(scope="session")
+def replay_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GeomTruth]:
+    """The short run's directory and the true geom poses of its ticks (one per test session)."""
+    run_dir = tmp_path_factory.mktemp("replay") / "run"
+    return run_dir, short_run(run_dir)

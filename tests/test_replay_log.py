@@ -7,17 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from replay_run import TICKS, GeomTruth, short_run
+from replay_run import TICKS, GeomTruth, replay_run  # noqa: F401 (a fixture)
 from trocar.errors import ShapeError, TrocarError
 from trocar.sim.posing import ScenePoser, body_meshes
 from trocar.sim.sample import REPLAY_EVERY
 from trocar.viewer.replay import held, load_replay
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GeomTruth]:
-    run_dir = tmp_path_factory.mktemp("replay") / "run"
-    return run_dir, short_run(run_dir)
+@pytest.fixture
+def run(replay_run: tuple[Path, GeomTruth]) -> tuple[Path, GeomTruth]:  # noqa: F811
+    return replay_run
 
 
 def test_every_geom_rebuilt_from_the_log_is_where_the_simulation_had_it(

@@ -21,6 +21,7 @@ from rich.table import Table
 from rich.text import Text
 
 from trocar import __version__
+from trocar.cli import view as view_cli
 from trocar.cli.progress import RunProgress, stage
 
 if TYPE_CHECKING:
@@ -360,6 +361,10 @@ def run(
             "write nothing. Exit code 0 when every phase plans, 1 otherwise.",
         ),
     ] = False,
+    video: Annotated[
+        bool,
+        typer.Option("--video", help="Also render RUN_DIR/video.mp4 (as trocar video does)."),
+    ] = False,
 ) -> None:
     """Run one complete surgical task headless and write its run directory.
 
@@ -392,6 +397,11 @@ def run(
     console = Console()
     _print_run(console, result.summary)
     console.print(f"run directory: {escape(str(result.run_dir))}", soft_wrap=True)
+    if video:
+        path = view_cli.write_video(
+            result.run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet
+        )
+        console.print(f"video: {escape(str(path))}", soft_wrap=True)
     console.print(f"report: {escape(str(result.run_dir / REPORT))}", soft_wrap=True)
     raise typer.Exit(RUN_STATUS_EXIT.get(result.status, EXIT_ERROR))
 
@@ -581,6 +591,9 @@ def _columns(table: Table, *headers: str) -> None:
     """Add columns whose headers are plain text (units such as ``[ms]`` are not rich markup)."""
     for header in headers:
         table.add_column(escape(header))
+
+
+app.command("video")(view_cli.video)
 
 
 def main() -> None:

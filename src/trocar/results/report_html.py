@@ -91,8 +91,14 @@ def render_html(
     ts: TimeSeries | None,
     figures: Sequence[FigureFile],
     notes: Sequence[str],
+    *,
+    video: str = "",
 ) -> str:
-    """The report page: header, failure, notes, phase and metric tables, figures, footer."""
+    """The report page: header, failure, notes, phase and metric tables, figures, footer.
+
+    ``video`` is the HTML of the section on seeing the run (:mod:`trocar.results.report_video`),
+    placed before the figures.
+    """
     scenario, mode = text(summary.get("scenario", "unknown")), text(summary.get("mode", "unknown"))
     title = f"trocar run: {scenario} ({mode})"
     state = text(summary.get("status", "unknown"))
@@ -115,6 +121,7 @@ def render_html(
         physics_table(summary),
         planner_table(summary),
         limits_table(summary),
+        video,
         _figures(figures),
         f"<footer>Run written by trocar {text(summary.get('trocar_version', 'unknown'))}; "
         f"report written by trocar {text(__version__)}.</footer>\n",

@@ -134,6 +134,7 @@ class ScenePoser:
             ]
         )
         mujoco.mj_kinematics(m, self.data)
+        mujoco.mj_camlight(m, self.data)
 
     def set(
         self,
@@ -165,6 +166,7 @@ class ScenePoser:
                 raise ShapeError(f"{name} must have {index.size} values, got {v.size}")
             d.qpos[index] = v
         mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_camlight(self.model, d)  # the cameras and lights move with their bodies
 
     def body_poses(self) -> tuple[FloatArray, FloatArray]:
         """World positions (nbody, 3) [m] and quaternions wxyz (nbody, 4) of every body."""

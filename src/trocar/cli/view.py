@@ -1,0 +1,99 @@
+"""The commands that show a run: ``trocar video``, ``trocar view`` and ``trocar teleop``.
+
+Each is a plain function registered on the app by :mod:`trocar.cli.app` (one line each). They
+import the viewer package (the ``viewer`` extra: viser, imageio-ffmpeg) only when they run, and
+turn what it raises into one line and an exit code: 2 for bad input (a directory that is not a
+run, a bad option, the extra not installed), 130 for Ctrl-C.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, NoReturn, TypeVar
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.text import Text
+
+T = TypeVar("T")
+EXIT_BAD_INPUT, EXIT_INTERRUPTED = 2, 130
+#: What to install when the viewer's packages are missing.
+EXTRA_HINT = "install the viewer extra: pip install 'trocar[viewer]'"
+
+CameraOption = Annotated[
+    str,
+    typer.Option(
+        help="View: overview (the room), port (close-up of the trocar point), hand (the palm "
+        "camera) or all (the three tiled)."
+    ),
+]
+
+
+def _fail(code: int, line: str) -> NoReturn:
+    Console(stderr=True).print(Text(line, style="red"), soft_wrap=True, highlight=False)
+    raise typer.Exit(code)
+
+
+def guarded(call: Callable[[], T]) -> T:
+    """Run ``call``; bad input and a missing extra exit 2 with one line, Ctrl-C exits 130."""
+    from trocar.errors import TrocarError
+
+    try:
+        return call()
+    except KeyboardInterrupt:
+        _fail(EXIT_INTERRUPTED, "interrupted")
+    except ModuleNotFoundError as error:
+        _fail(EXIT_BAD_INPUT, f"error: {error.name} is not installed; {EXTRA_HINT}")
+    except (TrocarError, OSError) as error:
+        _fail(EXIT_BAD_INPUT, f"error: {error}")
+
+
+def write_video(
+    run_dir: Path, *, camera: str, fps: float, size: str, out: Path | None, quiet: bool = False
+) -> Path:
+    """Render the video of ``run_dir`` and rewrite its report to embed it; returns the file."""
+    from trocar.results.report import write_report
+    from trocar.viewer.video import CAMERAS, parse_size, render_video
+
+    if camera not in CAMERAS:
+        raise typer.BadParameter(f"one of {', '.join(CAMERAS)}", param_hint="--camera")
+    wh = guarded(lambda: parse_size(size))
+    err = Console(stderr=True)
+    if not quiet:
+        err.print(f"rendering the video of {escape(str(run_dir))} ({camera}, {fps:g} fps, {size})")
+    result = guarded(
+        lambda: render_video(run_dir, camera=camera, fps=fps, size=wh, out=out)  # type: ignore[arg-type]
+    )
+    if out is None or Path(out).resolve().parent == Path(run_dir).resolve():
+        write_report(Path(run_dir))
+    if not quiet:
+        err.print(
+            f"{result.frames} frames in {result.wall_s:.1f} s ({result.frames_per_s:.1f} frames/s)"
+        )
+    return result.path
+
+
+def video(
+    run_dir: Annotated[Path, typer.Argument(help="A run directory written by trocar run.")],
+    camera: CameraOption = "overview",
+    fps: Annotated[
+        float, typer.Option(min=1.0, max=240.0, help="Frames per second of simulated time.")
+    ] = 30.0,
+    size: Annotated[str, typer.Option(help="Frame size WxH in pixels (even).")] = "640x360",
+    out: Annotated[
+        Path | None, typer.Option(help="The MP4 file. Default: RUN_DIR/video.mp4.")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
+) -> None:
+    """Render an H.264 MP4 of a run from its log (MuJoCo's offscreen renderer).
+
+    One frame per 1/fps of simulated time, with the time, the phase and the RCM error written on
+    it. The report of the run directory embeds RUN_DIR/video.mp4 once it exists.
+    """
+    path = write_video(run_dir, camera=camera, fps=fps, size=size, out=out, quiet=quiet)
+    typer.echo(str(path))
+
+
+__all__ = ["guarded", "video", "write_video"]

@@ -1,0 +1,232 @@
+"""An H.264 MP4 of a run, rendered offscreen from its log: :func:`render_video`.
+
+One frame per ``1 / fps`` of simulated time, from the first logged row to the last: frame ``k``
+shows the scene posed from the last logged row at or before ``t0 + k / fps`` (arm, fingers,
+instruments; :class:`~trocar.sim.posing.ScenePoser`), drawn by MuJoCo's offscreen renderer
+(:class:`~trocar.sim.render.Renderer`, shadows off) from one of the :data:`CAMERAS`, with an
+overlay of the time, the phase and the RCM error. ``"all"`` tiles the three views and the overlay
+in a 2 x 2 grid of the same size. The encoder is the ffmpeg that ``imageio-ffmpeg`` ships
+(libx264, yuv420p).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from PIL import Image, ImageDraw, ImageFont
+
+from trocar.errors import TrocarError
+from trocar.results.metrics import RCM_PHASES
+from trocar.results.report_video import VIDEO
+from trocar.sim.posing import ScenePoser
+from trocar.sim.render import LookAt, Renderer
+from trocar.viewer.replay import ReplayLog, load_replay
+
+Camera = Literal["overview", "port", "hand", "all"]
+#: The views of ``--camera`` (``all`` tiles them).
+CAMERAS: tuple[Camera, ...] = ("overview", "port", "hand", "all")
+#: The hand camera (the palm's left stereo camera).
+HAND_CAMERA = "stereo_left"
+
+Image8 = npt.NDArray[np.uint8]
+
+
+@dataclass(frozen=True)
+class VideoResult:
+    """A written video.
+
+    Attributes:
+        path: The MP4 file.
+        frames: Frames written.
+        fps: Frames per second of simulated time.
+        size: Frame (width, height) [px].
+        wall_s: Wall time of rendering and encoding [s].
+    """
+
+    path: Path
+    frames: int
+    fps: float
+    size: tuple[int, int]
+    wall_s: float
+
+    @property
+    def frames_per_s(self) -> float:
+        """Frames rendered and encoded per second of wall time."""
+        return self.frames / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WxH"`` as (width, height) [px], each even and 16..3840.
+
+    Raises:
+        TrocarError: Any other text (names ``--size`` and what is allowed).
+    """
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise TrocarError(f"--size must be WxH in pixels, e.g. 640x360; got {text!r}") from None
+    if not (16 <= w <= 3840 and 16 <= h <= 3840 and w % 2 == 0 and h % 2 == 0):
+        raise TrocarError(f"--size must be even widths and heights of 16-3840 px; got {text!r}")
+    return w, h
+
+
+def port_view(fulcrum: npt.ArrayLike) -> LookAt:
+    """A close-up of the trocar point: 1 m away, from the side and above."""
+    target = np.nan_to_num(np.asarray(fulcrum, dtype=np.float64), nan=0.0)
+    return LookAt(target=(target[0], target[1], target[2]), distance=1.0,
+                  azimuth_deg=135.0, elevation_deg=-30.0)  # fmt: skip
+
+
+def frame_times(log: ReplayLog, fps: float) -> npt.NDArray[np.float64]:
+    """Simulated times of the frames: ``t0 + k / fps`` up to the last logged row [s]."""
+    t0, t1 = float(log.t[0]), float(log.t[-1])
+    n = int(np.floor((t1 - t0) * fps + 1e-9)) + 1
+    return t0 + np.arange(n) / fps
+
+
+def overlay(image: Image8, lines: list[str]) -> Image8:
+    """``image`` with ``lines`` of white text on a dark band at its top left."""
+    pil = Image.fromarray(image)
+    draw = ImageDraw.Draw(pil)
+    font = _font(max(10, image.shape[0] // 28))
+    box = draw.multiline_textbbox((6, 4), "\n".join(lines), font=font)
+    draw.rectangle((0, 0, box[2] + 6, box[3] + 4), fill=(0, 0, 0))
+    draw.multiline_text((6, 4), "\n".join(lines), fill=(255, 255, 255), font=font)
+    return np.array(pil, dtype=np.uint8)
+
+
+@functools.cache
+def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    return ImageFont.load_default(size=size)
+
+
+def caption(log: ReplayLog, k: int) -> list[str]:
+    """The overlay of row ``k``: time, phase and the RCM error.
+
+    The RCM error is shown in the phases with the tip in the port only: elsewhere the distance
+    from the shaft to the trocar point is no RCM error.
+    """
+    e = float(log.e_rcm[k])
+    inside = str(log.phase[k]) in RCM_PHASES and np.isfinite(e)
+    rcm = f"{1e6 * e:.3f} um" if inside else "- (tip not in the port)"
+    return [f"t {log.t[k]:7.3f} s", f"phase {log.phase[k]}", f"e_rcm {rcm}"]
+
+
+class FrameSource:
+    """Renders the frames of a run's log from one view (or all, tiled).
+
+    Args:
+        log: The run's replay log.
+        camera: One of :data:`CAMERAS`.
+        size: Frame (width, height) [px].
+    """
+
+    def __init__(self, log: ReplayLog, camera: Camera, size: tuple[int, int]) -> None:
+        """Create the poser and the renderer."""
+        if camera not in CAMERAS:
+            raise TrocarError(f"--camera must be one of {', '.join(CAMERAS)}; got {camera!r}")
+        self.log, self.camera, self.size = log, camera, size
+        self.poser = ScenePoser()
+        tile = (size[0] // 2, size[1] // 2) if camera == "all" else size
+        self.renderer = Renderer(self.poser.model, *tile)
+        self.views: dict[str, str | LookAt] = {
+            "overview": "overview",
+            "port": port_view(log.fulcrum),
+            "hand": HAND_CAMERA,
+        }
+
+    def frame(self, t: float) -> Image8:
+        """The frame at simulated time ``t`` [s]."""
+        k = self.log.row_at(t)
+        self.poser.set(*self.log.state(k))
+        data = self.poser.data
+        if self.camera != "all":
+            return overlay(self.renderer.rgb(data, self.views[self.camera]), caption(self.log, k))
+        w, h = self.renderer.size
+        grid = np.zeros((2 * h, 2 * w, 3), dtype=np.uint8)
+        for i, name in enumerate(("overview", "port", "hand")):
+            r, c = divmod(i, 2)
+            tile = overlay(self.renderer.rgb(data, self.views[name]), [name])
+            grid[r * h : (r + 1) * h, c * w : (c + 1) * w] = tile
+        panel = overlay(np.zeros((h, w, 3), dtype=np.uint8), caption(self.log, k))
+        grid[h:, w:] = panel
+        out = np.zeros((self.size[1], self.size[0], 3), dtype=np.uint8)
+        out[: 2 * h, : 2 * w] = grid
+        return out
+
+    def close(self) -> None:
+        """Release the renderer."""
+        self.renderer.close()
+
+
+def render_video(
+    run_dir: Path | str,
+    *,
+    camera: Camera = "overview",
+    fps: float = 30.0,
+    size: tuple[int, int] = (640, 360),
+    out: Path | str | None = None,
+) -> VideoResult:
+    """Render a run directory's log as an MP4 (see the module docstring).
+
+    Args:
+        run_dir: The run directory.
+        camera: ``overview``, ``port`` (close-up of the trocar point), ``hand`` (the palm
+            camera) or ``all``.
+        fps: Frames per second of simulated time (1-240).
+        size: Frame (width, height) [px], even.
+        out: The MP4 file; default ``run_dir/video.mp4``.
+
+    Returns:
+        What was written.
+
+    Raises:
+        TrocarError: Bad arguments, a directory with no time series, or no renderer.
+    """
+    import imageio_ffmpeg
+
+    if not (1.0 <= fps <= 240.0):
+        raise TrocarError(f"--fps must be 1-240 frames per second; got {fps}")
+    if size[0] % 2 or size[1] % 2:
+        raise TrocarError(f"--size must be even (H.264 in yuv420p); got {size[0]}x{size[1]}")
+    run_dir = Path(run_dir)
+    path = run_dir / VIDEO if out is None else Path(out)
+    log = load_replay(run_dir)
+    source = FrameSource(log, camera, size)
+    start = time.perf_counter()
+    times = frame_times(log, fps)
+    tmp = path.with_name(path.name + ".part.mp4")
+    writer = imageio_ffmpeg.write_frames(
+        str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=6,
+        macro_block_size=2, ffmpeg_log_level="error", output_params=["-threads", "1"],
+    )  # fmt: skip
+    try:
+        writer.send(None)
+        for t in times:
+            writer.send(np.ascontiguousarray(source.frame(float(t))))
+    finally:
+        writer.close()
+        source.close()
+    tmp.replace(path)
+    return VideoResult(path, len(times), fps, size, time.perf_counter() - start)
+
+
+__all__ = [
+    "CAMERAS",
+    "VIDEO",
+    "Camera",
+    "FrameSource",
+    "VideoResult",
+    "caption",
+    "frame_times",
+    "overlay",
+    "parse_size",
+    "port_view",
+    "render_video",
+]
