@@ -594,6 +594,7 @@ def _columns(table: Table, *headers: str) -> None:
 
 
 app.command("video")(view_cli.video)
+app.command("view")(view_cli.view)
 
 
 def main() -> None:

@@ -63,9 +63,7 @@ def write_video(
     err = Console(stderr=True)
     if not quiet:
         err.print(f"rendering the video of {escape(str(run_dir))} ({camera}, {fps:g} fps, {size})")
-    result = guarded(
-        lambda: render_video(run_dir, camera=camera, fps=fps, size=wh, out=out)  # type: ignore[arg-type]
-    )
+    result = guarded(lambda: render_video(run_dir, camera=camera, fps=fps, size=wh, out=out))
     if out is None or Path(out).resolve().parent == Path(run_dir).resolve():
         write_report(Path(run_dir))
     if not quiet:
@@ -96,4 +94,28 @@ def video(
     typer.echo(str(path))
 
 
-__all__ = ["guarded", "video", "write_video"]
+def view(
+    run_dir: Annotated[Path, typer.Argument(help="A run directory written by trocar run.")],
+    port: Annotated[
+        int, typer.Option(min=0, max=65535, help="TCP port on 127.0.0.1 (0: any free port).")
+    ] = 8080,
+) -> None:
+    """Replay a run in the browser: a 3-D viewer on this computer only (127.0.0.1).
+
+    Prints the address to open. The scene is the model's (arm, hand, instruments, table, phantom)
+    posed from the run's log, with the trocar point, the shaft, the planned (blue) and actual (red)
+    tip paths and the wall-force arrow; the panel has a timeline, play and pause, the speed
+    (0.1x-10x), a jump to each phase, readouts and camera presets. Ctrl-C stops it.
+    """
+
+    def start() -> None:
+        from trocar.viewer.replay_viewer import ReplayViewer
+
+        viewer = ReplayViewer(run_dir, port=port)
+        typer.echo(f"trocar view: open {viewer.url} (Ctrl-C stops)")
+        viewer.serve_forever()
+
+    guarded(start)
+
+
+__all__ = ["guarded", "video", "view", "write_video"]

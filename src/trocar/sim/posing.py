@@ -176,6 +176,12 @@ class ScenePoser:
         """World positions (ngeom, 3) [m] and rotations (ngeom, 3, 3) of every geom."""
         return np.array(self.data.geom_xpos), np.array(self.data.geom_xmat).reshape(-1, 3, 3)
 
+    def camera_view(self, name: str) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """A named camera's world position [m], view direction and up direction (unit vectors)."""
+        cam = self.data.camera(name)
+        R = np.asarray(cam.xmat).reshape(3, 3)
+        return np.array(cam.xpos), -R[:, 2].copy(), R[:, 1].copy()
+
     @property
     def site_names(self) -> tuple[str, ...]:
         """Names of the model's sites."""

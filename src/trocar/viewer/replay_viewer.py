@@ -1,0 +1,176 @@
+"""``trocar view RUN_DIR``: a run replayed in the browser (viser, bound to 127.0.0.1).
+
+:class:`ReplayViewer` serves the scene of :mod:`trocar.viewer.scene` posed from the run's log and
+a GUI: a timeline slider (simulated time), play and pause, the playback speed (0.1x-10x), a jump
+to the start of each phase, readouts of the time, the phase, the RCM error, the wall force and
+the grasp slip, and camera presets (overview, the port, the hand camera). Playback advances the
+timeline at :data:`FRAME_RATE` frames per wall-clock second, each ``speed / FRAME_RATE`` of
+simulated time.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import viser
+
+from trocar.errors import TrocarError
+from trocar.geometry.arrays import FloatArray
+from trocar.results.metrics import RCM_PHASES
+from trocar.sim.posing import ScenePoser
+from trocar.viewer.cameras import CameraPresets
+from trocar.viewer.replay import ReplayLog, load_replay
+from trocar.viewer.scene import SceneView, ViewState
+
+#: Playback frames per wall-clock second.
+FRAME_RATE = 30.0
+#: The host the viewer listens on: this computer only.
+HOST = "127.0.0.1"
+#: Speeds of the playback (simulated seconds per wall-clock second).
+SPEED_MIN, SPEED_MAX = 0.1, 10.0
+
+
+def start_server(port: int) -> viser.ViserServer:
+    """A viser server on ``127.0.0.1:port`` (0: any free port).
+
+    Raises:
+        TrocarError: The port is out of range or cannot be bound.
+    """
+    if not 0 <= port <= 65535:
+        raise TrocarError(f"--port must be 0-65535, got {port}")
+    try:
+        return viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
+    except OSError as error:
+        raise TrocarError(f"cannot listen on {HOST}:{port}: {error.strerror or error}") from error
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind((HOST, 0))
+        return int(s.getsockname()[1])
+
+
+def set_value(handle: object, value: object) -> None:
+    """Set a GUI handle's value (sent to the browsers; its update callbacks run here)."""
+    # viser's value setter takes wider types than its getter returns, which mypy reads as a
+    # read-only property.
+    setattr(handle, "value", value)  # noqa: B010
+
+
+def readout(log: ReplayLog, k: int) -> str:
+    """The readout text of row ``k`` (Markdown)."""
+    phase = str(log.phase[k])
+    e = float(log.e_rcm[k])
+    rcm = f"{1e6 * e:.3f} um" if phase in RCM_PHASES and np.isfinite(e) else "- (tip not in port)"
+    force, slip = float(log.wall_force[k]), float(log.slip_m[k])
+    return (
+        f"**t** {log.t[k]:.3f} s &nbsp; **phase** {phase}  \n**e_rcm** {rcm}  \n"
+        f"**wall force** {force:.4f} N &nbsp; **slip** "
+        + ("-" if not np.isfinite(slip) else f"{1e3 * slip:.3f} mm")
+    )
+
+
+class ReplayViewer:
+    """A run directory replayed in a viser server (see the module docstring).
+
+    Args:
+        run_dir: The run directory.
+        port: TCP port on 127.0.0.1 (0: a free one).
+
+    Raises:
+        TrocarError: Not a run directory with a time series, or the port cannot be bound.
+    """
+
+    def __init__(self, run_dir: Path | str, *, port: int = 8080) -> None:
+        """Read the log, start the server and build the scene and the GUI."""
+        self.log = load_replay(run_dir)
+        self.server = start_server(port)
+        self.poser = ScenePoser()
+        self.view = SceneView(self.server, self.poser, self.log.fulcrum)
+        rcm = np.isin(self.log.phase, RCM_PHASES)
+        self.view.set_paths(self.log.tip_ref, np.where(rcm[:, None], self.log.tip, np.nan))
+        self.cameras = CameraPresets(self.server, self.poser, self.log.fulcrum)
+        self._lock = threading.Lock()
+        self._shown = -1
+        self._build_gui()
+        self.show(0.0)
+
+    @property
+    def url(self) -> str:
+        """The address to open in a browser."""
+        return f"http://{HOST}:{self.server.get_port()}"
+
+    def _build_gui(self) -> None:
+        gui, log = self.server.gui, self.log
+        t0, t1 = float(log.t[0]), max(float(log.t[-1]), float(log.t[0]) + 1e-3)
+        self.readout = gui.add_markdown(readout(log, 0))
+        self.timeline = gui.add_slider("time [s]", min=t0, max=t1, step=1e-3, initial_value=t0)
+        self.timeline.on_update(lambda _: self._on_timeline())
+        self.playing = gui.add_checkbox("play", False)
+        self.speed = gui.add_slider(
+            "speed [x]", min=SPEED_MIN, max=SPEED_MAX, step=0.1, initial_value=1.0
+        )
+        starts = {f"{s.name} @ {s.start_s:.2f} s": s.start_s for s in log.spans}
+        self.phase_jump = gui.add_dropdown("jump to phase", list(starts))
+        self.phase_jump.on_update(lambda _: self.seek(starts[str(self.phase_jump.value)]))
+        self.cameras.add_buttons(gui)
+
+    def _on_timeline(self) -> None:
+        self.show(float(self.timeline.value))
+
+    def seek(self, t: float) -> None:
+        """Move the timeline to simulated time ``t`` [s] (clamped to the run)."""
+        set_value(self.timeline, float(np.clip(t, self.timeline.min, self.timeline.max)))
+
+    def show(self, t: float) -> int:
+        """Pose the scene at simulated time ``t`` [s]; returns the row shown."""
+        with self._lock:
+            k = self.log.row_at(t)
+            if k != self._shown:
+                q, hand, inst = self.log.state(k)
+                self.view.show(
+                    ViewState(q, hand, inst, self.log.tip[k], self.log.axis[k],
+                              float(self.log.wall_force[k]))
+                )  # fmt: skip
+                self.cameras.follow()
+                self.readout.content = readout(self.log, k)
+                self._shown = k
+            return k
+
+    def step(self) -> None:
+        """One playback frame: advance the timeline by ``speed / FRAME_RATE`` when playing."""
+        if not self.playing.value:
+            return
+        t = float(self.timeline.value) + float(self.speed.value) / FRAME_RATE
+        if t >= self.timeline.max:
+            t = float(self.timeline.max)
+            set_value(self.playing, False)
+        self.seek(t)
+
+    def serve_forever(self) -> None:
+        """Play at :data:`FRAME_RATE` until interrupted (Ctrl-C), then stop the server."""
+        try:
+            period = 1.0 / FRAME_RATE
+            while True:
+                start = time.perf_counter()
+                self.step()
+                time.sleep(max(0.0, period - (time.perf_counter() - start)))
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the server."""
+        self.server.stop()
+
+
+def tip_range(log: ReplayLog) -> FloatArray:
+    """The tip's logged extent (2, 3) [m] (min and max rows)."""
+    return np.array([np.nanmin(log.tip, axis=0), np.nanmax(log.tip, axis=0)])
+
+
+__all__ = ["FRAME_RATE", "HOST", "ReplayViewer", "readout", "start_server"]
