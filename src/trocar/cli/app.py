@@ -365,6 +365,13 @@ def run(
         bool,
         typer.Option("--video", help="Also render RUN_DIR/video.mp4 (as trocar video does)."),
     ] = False,
+    view: Annotated[
+        bool,
+        typer.Option("--view", help="Show the run live in the browser (prints the address)."),
+    ] = False,
+    port: Annotated[
+        int, typer.Option(min=0, max=65535, help="--view: TCP port on 127.0.0.1.")
+    ] = 8080,
 ) -> None:
     """Run one complete surgical task headless and write its run directory.
 
@@ -384,7 +391,9 @@ def run(
         if mode != "physics":
             raise typer.BadParameter("--dry-run plans the physics task", param_hint="--mode")
         _dry_run(err, scenario, seed=seed, quiet=quiet)
-    progress = None if quiet else RunProgress(err, title=Path(scenario).stem)
+    progress: Any = None if quiet else RunProgress(err, title=Path(scenario).stem)
+    if view:
+        progress = view_cli.live_view(progress, port)
     result = _guarded(
         err,
         lambda: _run_task(
@@ -459,7 +468,7 @@ def _run_task(
     out: Path | None,
     seed: int | None,
     rcm_loop: bool,
-    progress: RunProgress | None,
+    progress: Any,
 ) -> RunResult:
     """Load the scenario named by ``argument`` and run it (see :func:`run`)."""
     from trocar.sim import SceneModel
@@ -595,6 +604,7 @@ def _columns(table: Table, *headers: str) -> None:
 
 app.command("video")(view_cli.video)
 app.command("view")(view_cli.view)
+app.command("teleop")(view_cli.teleop)
 
 
 def main() -> None:

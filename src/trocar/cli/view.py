@@ -73,6 +73,19 @@ def write_video(
     return result.path
 
 
+def live_view(inner: object, port: int) -> object:
+    """A live view of a run on ``127.0.0.1:port`` that passes progress on to ``inner``."""
+
+    def start() -> object:
+        from trocar.viewer.live import LiveView
+
+        live = LiveView(port=port, inner=inner)
+        Console(stderr=True).print(f"live view: open {live.url}", soft_wrap=True)
+        return live
+
+    return guarded(start)
+
+
 def video(
     run_dir: Annotated[Path, typer.Argument(help="A run directory written by trocar run.")],
     camera: CameraOption = "overview",
@@ -118,4 +131,51 @@ def view(
     guarded(start)
 
 
-__all__ = ["guarded", "video", "view", "write_video"]
+def teleop(
+    scenario: Annotated[
+        str, typer.Argument(help="Scenario TOML file, or the name of a shipped scenario.")
+    ] = "rp3b",
+    port: Annotated[
+        int, typer.Option(min=0, max=65535, help="TCP port on 127.0.0.1 (0: any free port).")
+    ] = 8080,
+    out: Annotated[
+        Path | None, typer.Option(help="Run directory of the session (new or empty).")
+    ] = None,
+    scale: Annotated[
+        float, typer.Option(min=1e-3, max=10.0, help="Tip motion per master motion (1:3).")
+    ] = 1.0 / 3.0,
+    tremor_hz: Annotated[
+        float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
+    ] = 2.0,
+) -> None:
+    """Steer the instrument tip yourself, in physics, from the browser (127.0.0.1).
+
+    The arm first picks the instrument and inserts it through the port (automatic, about a
+    minute here); then the address to open is printed. Drag the handle (or press the buttons)
+    to move the tip: scaled, within the body's limits, tremor-filtered, the shaft pivoting about
+    the trocar point under the RCM loop. The clutch lets the handle move alone. "retract and
+    finish" (or Ctrl-C) pulls the instrument out and writes the session's run directory, which
+    trocar view replays.
+    """
+
+    def start() -> Path:
+        from trocar.scenario import load_scenario, resolve_scenario
+        from trocar.teleop import TeleopOptions, TeleopSession
+        from trocar.viewer.teleop_page import TeleopPage
+
+        err = Console(stderr=True)
+        spec = load_scenario(resolve_scenario(scenario))
+        session = TeleopSession(spec, options=TeleopOptions(scale=scale, tremor_hz=tremor_hz))
+        err.print(f"{spec.name}: automatic pick, transport and insertion in physics")
+        if not session.start():
+            failed = next(o for o in session.outcomes if o.status != "success")
+            _fail(1, f"{failed.name} {failed.status}: {failed.reason}")
+        page = TeleopPage(session, port=port)
+        typer.echo(f"trocar teleop: open {page.url} (retract and finish, or Ctrl-C, to end)")
+        return page.serve(out)
+
+    run_dir = guarded(start)
+    typer.echo(f"run directory: {run_dir} (replay: trocar view {run_dir})")
+
+
+__all__ = ["guarded", "live_view", "teleop", "video", "view", "write_video"]

@@ -107,6 +107,7 @@ class SceneView:
             "/markers/wall_force", np.zeros((1, 2, 3)), FORCE_RGB, shaft_radius=0.002,
             head_radius=0.005, head_length=0.01, visible=False,
         )  # fmt: skip
+        self._sent = np.full((poser.model.nbody, 7), np.nan)
         self.planned: viser.LineSegmentsHandle | None = None
         self.actual: viser.LineSegmentsHandle | None = None
 
@@ -128,10 +129,16 @@ class SceneView:
         """Pose every body and marker from ``state``."""
         self.poser.set(state.q, state.hand_qpos, state.instrument_qpos)
         xpos, xquat = self.poser.body_poses()
+        pose = np.hstack([xpos, xquat])
+        # Only the bodies that moved are sent (the room, the tables and the resting instruments
+        # keep still): one vectorised comparison instead of viser's per-handle checks.
+        moved = ~np.all(np.abs(pose - self._sent) <= 1e-9, axis=1)  # NaN: never sent
         with self.server.atomic():
             for body, frame in self.frames.items():
-                frame.position = xpos[body]
-                frame.wxyz = xquat[body]
+                if moved[body]:
+                    frame.position = xpos[body]
+                    frame.wxyz = xquat[body]
+            self._sent = pose
             tip, axis = np.asarray(state.tip), np.asarray(state.axis)
             if np.isfinite(tip).all() and np.isfinite(axis).all():
                 self.shaft.points = np.array([[tip - SHAFT_LENGTH * axis, tip]])
