@@ -407,10 +407,10 @@ def run(
     _print_run(console, result.summary)
     console.print(f"run directory: {escape(str(result.run_dir))}", soft_wrap=True)
     if video:
-        path = view_cli.write_video(
+        written = view_cli.write_video(
             result.run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet
         )
-        console.print(f"video: {escape(str(path))}", soft_wrap=True)
+        console.print(f"video: {escape(str(written.path))}", soft_wrap=True)
     console.print(f"report: {escape(str(result.run_dir / REPORT))}", soft_wrap=True)
     raise typer.Exit(RUN_STATUS_EXIT.get(result.status, EXIT_ERROR))
 

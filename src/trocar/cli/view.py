@@ -8,14 +8,18 @@ run, a bad option, the extra not installed), 130 for Ctrl-C.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, NoReturn, TypeVar
+from typing import TYPE_CHECKING, Annotated, NoReturn, TypeVar
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
+
+if TYPE_CHECKING:
+    from trocar.viewer.video import VideoResult
 
 T = TypeVar("T")
 EXIT_BAD_INPUT, EXIT_INTERRUPTED = 2, 130
@@ -52,8 +56,8 @@ def guarded(call: Callable[[], T]) -> T:
 
 def write_video(
     run_dir: Path, *, camera: str, fps: float, size: str, out: Path | None, quiet: bool = False
-) -> Path:
-    """Render the video of ``run_dir`` and rewrite its report to embed it; returns the file."""
+) -> VideoResult:
+    """Render the video of ``run_dir`` and rewrite its report to embed it."""
     from trocar.results.report import write_report
     from trocar.viewer.video import CAMERAS, parse_size, render_video
 
@@ -68,9 +72,10 @@ def write_video(
         write_report(Path(run_dir))
     if not quiet:
         err.print(
-            f"{result.frames} frames in {result.wall_s:.1f} s ({result.frames_per_s:.1f} frames/s)"
+            f"{result.frames} frames in {result.wall_s:.1f} s ({result.frames_per_s:.1f} frames/s;"
+            f" {result.frames_per_cpu_s:.1f} per CPU second)"
         )
-    return result.path
+    return result
 
 
 def live_view(inner: object, port: int) -> object:
@@ -97,14 +102,18 @@ def video(
         Path | None, typer.Option(help="The MP4 file. Default: RUN_DIR/video.mp4.")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option("--json", help="Print the file, frames, wall and CPU time as JSON."),
+    ] = False,
 ) -> None:
     """Render an H.264 MP4 of a run from its log (MuJoCo's offscreen renderer).
 
     One frame per 1/fps of simulated time, with the time, the phase and the RCM error written on
     it. The report of the run directory embeds RUN_DIR/video.mp4 once it exists.
     """
-    path = write_video(run_dir, camera=camera, fps=fps, size=size, out=out, quiet=quiet)
-    typer.echo(str(path))
+    result = write_video(run_dir, camera=camera, fps=fps, size=size, out=out, quiet=quiet)
+    typer.echo(json.dumps(result.as_dict(), indent=2) if as_json else str(result.path))
 
 
 def view(

@@ -108,6 +108,7 @@ def follow(
     rcm: bool = False,
     hand: npt.ArrayLike | None = None,
     sampled: SampledTrajectory | None = None,
+    loop: RcmLoop | None = None,
 ) -> LoopResult:
     """Track ``trajectory`` on the context's world, from where the arm is.
 
@@ -122,6 +123,8 @@ def follow(
             reference unless ``ctx.options.rcm_loop`` is off, and logs in any case).
         hand: Hand targets (4,) or per sample (n, 4) [rad]; default the last commanded ones.
         sampled: ``trajectory`` sampled at the control period, if the caller has it already.
+        loop: The RCM loop to run (with ``rcm``), e.g. one a later phase goes on with; default a
+            new one for ``setup``.
 
     Returns:
         The loop's log and stop.
@@ -137,8 +140,7 @@ def follow(
         gc=configurations(trajectory, sampled) if rcm else None,
         constrained=constrained,
     )
-    loop = None
-    if rcm and setup is not None:
+    if rcm and setup is not None and loop is None:
         loop = RcmLoop(
             X_WB=setup.X_WB,
             X_ET=setup.X_ET,
@@ -148,7 +150,7 @@ def follow(
     tracker = JointTracker(
         reference,
         arm_controller(ctx.X_EI if payload else None),
-        rcm=loop,
+        rcm=loop if rcm and setup is not None else None,
         tip=tip_frame(ctx.roll),
     )
     monitors = (LostInstrument(), *ctx.options.monitors)

@@ -70,7 +70,8 @@ class TeleopController:
         X_EI: The measured instrument body in the flange frame (the controller's payload).
         roll: The roll of the tip frame the RCM loop measures the tool with [rad].
         hand: The hand servo targets to hold (4,) [rad].
-        rcm_loop: Whether the RCM loop corrects the reference (False: it only measures).
+        rcm_loop: Whether a new RCM loop corrects the reference (False: it only measures).
+        loop: An RCM loop to go on with (the insertion's: its estimates converged) instead.
     """
 
     def __init__(
@@ -83,12 +84,13 @@ class TeleopController:
         roll: float,
         hand: npt.ArrayLike,
         rcm_loop: bool = True,
+        loop: RcmLoop | None = None,
     ) -> None:
         """Start from the arm's pose, at rest."""
         self.setup, self.commander = setup, commander
         q = np.asarray(q0, dtype=np.float64).reshape(7)
         self.controller = arm_controller(X_EI)
-        self.rcm = RcmLoop(
+        self.rcm = loop or RcmLoop(
             X_WB=setup.X_WB, X_ET=setup.X_ET, fulcrum=setup.X_WF[:3, 3],
             options=RcmLoopOptions(enabled=rcm_loop),
         )  # fmt: skip

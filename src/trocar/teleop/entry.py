@@ -3,16 +3,18 @@
 :class:`Entry` is the task's port phase cut after its insertion: the tool is measured above the
 port, the port task planned from there (as :class:`~trocar.task.phases.RcmTask` does), and only its
 approach and insertion segments are tracked, with the abdominal wall and the RCM loop. It leaves
-``ctx.X_EI``, ``ctx.setup`` and ``ctx.plan`` set for the teleoperation that follows.
+``ctx.X_EI``, ``ctx.setup`` and ``ctx.plan`` set for the teleoperation that follows, and keeps
+its RCM loop (:attr:`Entry.loop`).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from trocar.control.rcm_loop import RcmLoop, RcmLoopOptions
 from trocar.geometry.arrays import BoolArray
 from trocar.planning.trajectory import Trajectory
 from trocar.sim.loop import TickLog
@@ -33,6 +35,9 @@ class Entry:
 
     name: str = "entry"
     rows: tuple[str, ...] = ENTRY_ROWS
+    #: The RCM loop the insertion ran (filled by :meth:`run`): the teleoperation goes on with
+    #: it, its tool-in-hand estimate and its correction converged.
+    loop: list[RcmLoop] = field(default_factory=list)
 
     def run(self, ctx: PhysicsContext) -> PhaseOutcome:
         """Run the phase (see the module docstring)."""
@@ -56,7 +61,14 @@ class Entry:
             )
         trajectory = Trajectory(segments)
         sampled = trajectory.sample(CONTROL_PERIOD)
-        result = follow(ctx, trajectory, setup=setup, rcm=True, sampled=sampled)
+        self.loop.clear()
+        self.loop.append(
+            RcmLoop(
+                X_WB=setup.X_WB, X_ET=setup.X_ET, fulcrum=setup.X_WF[:3, 3],
+                options=RcmLoopOptions(enabled=ctx.options.rcm_loop),
+            )
+        )  # fmt: skip
+        result = follow(ctx, trajectory, setup=setup, rcm=True, sampled=sampled, loop=self.loop[0])
         status, reason = loop_status(result)
         labels = np.asarray(result.log["phase"])
         parts = tuple(

@@ -101,7 +101,8 @@ class TeleopSession:
             scenario=s, options=self.physics, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
         )
         self.world, self.ctx = world, ctx
-        result = run_phases((StartAtHome(), Pick(), Transport(), Entry()), ctx)
+        entry = Entry()
+        result = run_phases((StartAtHome(), Pick(), Transport(), entry), ctx)
         self.outcomes = list(result.outcomes)
         self.logs = [result.log]
         setup, X_EI, plan = ctx.setup, ctx.X_EI, ctx.plan
@@ -119,6 +120,7 @@ class TeleopSession:
         self.controller = TeleopController(
             setup, self.commander, q0=q0, X_EI=X_EI, roll=ctx.roll,
             hand=world.hand_targets, rcm_loop=self.physics.rcm_loop,
+            loop=entry.loop[0] if entry.loop else None,
         )  # fmt: skip
         return True
 
@@ -152,10 +154,10 @@ class TeleopSession:
 
     @property
     def fulcrum(self) -> FloatArray:
-        """The trocar point of the port (3,) [m] in W, as the task planned with it."""
-        if self.ctx is None or self.ctx.setup is None:
+        """The true trocar point (3,) [m] in W, as the simulation places it."""
+        if self.world is None:
             raise TeleopError("the session has not started")
-        return np.asarray(self.ctx.setup.X_WF[:3, 3]).copy()
+        return true_fulcrum(self.world.scene, self.scenario)
 
     def run(self, seconds: float) -> WorldSample:
         """Advance the physics by ``seconds`` [s] of simulated time; the last sample.

@@ -12,6 +12,7 @@ in a 2 x 2 grid of the same size. The encoder is the ffmpeg that ``imageio-ffmpe
 from __future__ import annotations
 
 import functools
+import resource
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +48,7 @@ class VideoResult:
         fps: Frames per second of simulated time.
         size: Frame (width, height) [px].
         wall_s: Wall time of rendering and encoding [s].
+        cpu_s: CPU time of rendering and encoding [s]: this process's and the encoder's.
     """
 
     path: Path
@@ -54,6 +56,25 @@ class VideoResult:
     fps: float
     size: tuple[int, int]
     wall_s: float
+    cpu_s: float = float("nan")
+
+    @property
+    def frames_per_cpu_s(self) -> float:
+        """Frames per second of CPU time (one core busy: the frame rate on one core)."""
+        return self.frames / self.cpu_s if self.cpu_s > 0 else float("inf")
+
+    def as_dict(self) -> dict[str, object]:
+        """The result as JSON-ready values."""
+        return {
+            "path": str(self.path),
+            "frames": self.frames,
+            "fps": self.fps,
+            "size": list(self.size),
+            "wall_s": self.wall_s,
+            "cpu_s": self.cpu_s,
+            "frames_per_wall_s": self.frames_per_s,
+            "frames_per_cpu_s": self.frames_per_cpu_s,
+        }
 
     @property
     def frames_per_s(self) -> float:
@@ -199,7 +220,7 @@ def render_video(
     path = run_dir / VIDEO if out is None else Path(out)
     log = load_replay(run_dir)
     source = FrameSource(log, camera, size)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), _cpu()
     times = frame_times(log, fps)
     tmp = path.with_name(path.name + ".part.mp4")
     writer = imageio_ffmpeg.write_frames(
@@ -214,7 +235,15 @@ def render_video(
         writer.close()
         source.close()
     tmp.replace(path)
-    return VideoResult(path, len(times), fps, size, time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    return VideoResult(path, len(times), fps, size, wall, _cpu() - cpu)
+
+
+def _cpu() -> float:
+    """CPU time of this process and of its finished children (the encoder) [s]."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 __all__ = [

@@ -1,0 +1,143 @@
+"""Teleoperation: the master-to-tip mapping, and scripted commands moving the tip in physics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trocar.errors import TrocarError
+from trocar.kinematics import fk
+from trocar.rcm.metrics import rcm_error
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.teleop import TeleopOptions, TeleopSession, TipCommander, pivot_ik
+from trocar.viewer.replay import load_replay
+
+#: A port frame: the trocar point at (0.5, 0, 1) m, z out of the body (world z).
+X_WF = np.eye(4)
+X_WF[:3, 3] = (0.5, 0.0, 1.0)
+TIP = np.array([0.5, 0.0, 0.9])
+
+
+def commander(**options: float) -> TipCommander:
+    return TipCommander(X_WF, TIP, max_insertion=0.3, options=TeleopOptions(**options))
+
+
+def settle(c: TipCommander, seconds: float = 5.0) -> np.ndarray:
+    for _ in range(round(seconds / c.period)):
+        c.step()
+    return c.position
+
+
+def test_the_tip_target_moves_a_third_of_the_master_and_settles_there() -> None:
+    c = commander()
+    c.move_master([0.009, -0.006, 0.003])
+    np.testing.assert_allclose(c.raw - TIP, [0.003, -0.002, 0.001], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(settle(c), c.raw, rtol=0, atol=1e-9)
+
+
+def test_with_the_clutch_out_the_master_moves_alone_and_engaging_does_not_jump() -> None:
+    c = commander()
+    c.set_clutch(False)
+    c.move_master([0.05, 0.05, 0.0])
+    np.testing.assert_array_equal(c.raw, TIP)
+    c.set_clutch(True)
+    np.testing.assert_array_equal(c.raw, TIP)
+    c.nudge([0.003, 0.0, 0.0])
+    np.testing.assert_allclose(c.raw - TIP, [0.001, 0.0, 0.0], rtol=0, atol=1e-15)
+
+
+def test_the_target_stays_inside_the_body_limits() -> None:
+    c = commander(min_depth=0.005)
+    c.move_master([0.0, 0.0, 3 * 0.2])  # 0.2 m up: far above the port plane
+    assert c.raw[2] == pytest.approx(1.0 - 0.005, abs=1e-12)
+    assert c.limited
+    c.move_master([0.0, 0.0, -3 * 0.5])  # 0.5 m down: deeper than the insertable 0.3 m
+    assert np.linalg.norm(c.raw - X_WF[:3, 3]) == pytest.approx(0.3, abs=1e-12)
+
+
+def test_the_tremor_filter_is_a_critically_damped_third_order_low_pass() -> None:
+    # Steady-state gain of a 10 Hz master sine: |H| = (1 + (f / fc)^2)^(-3/2) for a triple pole.
+    fc, f, amplitude = 2.0, 10.0, 0.003
+    c = commander(tremor_hz=fc, max_speed=1.0, scale=1.0)
+    out = []
+    for k in range(6000):
+        c.move_master([amplitude * np.sin(2 * np.pi * f * k * c.period), 0.0, 0.0])
+        out.append(c.step()[0] - TIP[0])
+    gain = (np.max(out[3000:]) - np.min(out[3000:])) / (2 * amplitude)
+    assert gain == pytest.approx((1 + (f / fc) ** 2) ** -1.5, rel=0.05)  # about 1/133
+
+
+def test_the_target_speed_is_held_to_the_limit() -> None:
+    c = commander(max_speed=0.01, scale=1.0)
+    c.move_master([0.0, 0.05, 0.0])
+    speeds = []
+    for _ in range(3000):
+        c.step()
+        speeds.append(np.linalg.norm(c.velocity))
+    assert max(speeds) <= 0.01 + 1e-12
+
+
+def test_bad_options_name_the_field() -> None:
+    with pytest.raises(TrocarError, match="scale"):
+        TeleopOptions(scale=0.0)
+    with pytest.raises(TrocarError, match="tremor_hz"):
+        TeleopOptions(tremor_hz=float("nan"))
+
+
+@pytest.fixture(scope="module")
+def session() -> TeleopSession:
+    s = TeleopSession(load_scenario(resolve_scenario("rp3b")))
+    assert s.start(), [(o.name, o.status, o.reason) for o in s.outcomes]
+    return s
+
+
+def e_rcm(session: TeleopSession, first: int) -> np.ndarray:
+    """The true RCM error [m] of every tick logged since log ``first`` (the simulated shaft)."""
+    tips = np.concatenate([np.asarray(log["tip"]) for log in session.logs[first:]])
+    axes = np.concatenate([np.asarray(log["axis"]) for log in session.logs[first:]])
+    return np.asarray(rcm_error(session.fulcrum, tips, axes))
+
+
+def test_scripted_commands_move_the_tip_as_commanded_scaled_under_the_rcm(
+    session: TeleopSession,
+) -> None:
+    first = len(session.logs)
+    start = session.run(0.3).tip.copy()
+    session.nudge([0.009, 0.0, 0.0])  # the master 9 mm along x: the tip 3 mm
+    after_x = session.run(1.5).tip.copy()
+    np.testing.assert_allclose(after_x - start, [0.003, 0.0, 0.0], rtol=0, atol=3e-5)
+    session.command_tip([0.0, 0.002, -0.002])
+    after_yz = session.run(1.5).tip.copy()
+    np.testing.assert_allclose(after_yz - after_x, [0.0, 0.002, -0.002], rtol=0, atol=3e-5)
+    errors = e_rcm(session, first)
+    assert errors.size >= 3300
+    assert errors.max() <= 1e-6  # the shaft stays within 1 um of the trocar point
+
+
+def test_the_pivot_ik_puts_the_tip_on_target_with_the_shaft_through_the_port(
+    session: TeleopSession,
+) -> None:
+    controller = session.controller
+    assert controller is not None
+    setup = controller.setup
+    target = controller.target + np.array([0.004, -0.003, -0.005])
+    solved = pivot_ik(setup, controller.R_WT, target, controller.psi, controller.gc)
+    assert solved is not None
+    X_WT = setup.X_WB @ fk(solved[0]) @ setup.X_ET
+    np.testing.assert_allclose(X_WT[:3, 3], target, rtol=0, atol=1e-9)
+    assert float(rcm_error(setup.X_WF[:3, 3], X_WT[:3, 3], X_WT[:3, 2])) < 1e-9
+
+
+def test_finishing_retracts_and_writes_a_run_the_viewer_replays(
+    session: TeleopSession, tmp_path: Path
+) -> None:
+    run_dir, summary = session.finish(tmp_path / "teleop")
+    names = [row["name"] for row in summary["phases"]]
+    assert names[-2:] == ["pivot", "retraction"]
+    assert all(row["status"] == "success" for row in summary["phases"])
+    log = load_replay(run_dir)
+    assert log.instrument_qpos is not None
+    out = (log.tip[-1] - session.fulcrum) @ np.asarray(session.scenario.port.X_WF)[:3, 2]
+    assert out > 0.0  # the tip is back above the port plane
