@@ -60,23 +60,28 @@ def test_the_target_stays_inside_the_body_limits() -> None:
 def test_the_tremor_filter_is_a_critically_damped_third_order_low_pass() -> None:
     # Steady-state gain of a 10 Hz master sine: |H| = (1 + (f / fc)^2)^(-3/2) for a triple pole.
     fc, f, amplitude = 2.0, 10.0, 0.003
-    c = commander(tremor_hz=fc, max_speed=1.0, scale=1.0)
+    c = commander(tremor_hz=fc, max_speed=1.0, max_acceleration=10.0, max_jerk=1e3, scale=1.0)
     out = []
     for k in range(6000):
         c.move_master([amplitude * np.sin(2 * np.pi * f * k * c.period), 0.0, 0.0])
-        out.append(c.step()[0] - TIP[0])
+        c.step()
+        out.append(c.smoothed[0] - TIP[0])
     gain = (np.max(out[3000:]) - np.min(out[3000:])) / (2 * amplitude)
     assert gain == pytest.approx((1 + (f / fc) ** 2) ** -1.5, rel=0.05)  # about 1/133
 
 
-def test_the_target_speed_is_held_to_the_limit() -> None:
-    c = commander(max_speed=0.01, scale=1.0)
-    c.move_master([0.0, 0.05, 0.0])
-    speeds = []
-    for _ in range(3000):
+def test_the_target_keeps_its_speed_acceleration_and_jerk_limits() -> None:
+    c = commander(max_speed=0.01, max_acceleration=0.004, max_jerk=0.5, scale=1.0)
+    c.move_master([0.0, 0.05, -0.02])
+    v, a = [], []
+    for _ in range(12000):
         c.step()
-        speeds.append(np.linalg.norm(c.velocity))
-    assert max(speeds) <= 0.01 + 1e-12
+        v.append(c.velocity.copy())
+        a.append(c.acceleration.copy())
+    assert np.abs(v).max() <= 0.01 + 1e-9
+    assert np.abs(a).max() <= 0.004 + 1e-9
+    assert np.abs(np.diff(a, axis=0)).max() / c.period <= 0.5 + 1e-6
+    np.testing.assert_allclose(c.position, c.raw, rtol=0, atol=1e-7)  # and gets there
 
 
 def test_bad_options_name_the_field() -> None:

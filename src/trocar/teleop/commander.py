@@ -11,10 +11,16 @@ a critically damped third-order low-pass of cutoff ``tremor_hz`` (a triple pole 
 first-order stage into a second-order one, so that the target's acceleration stays continuous
 and a step of the master gives a jerk-bounded motion)::
 
-    u' = w (r - u),    a = w^2 (u - p) - 2 w v,    w = 2 pi tremor_hz
+    u' = w (r - u),    s'' = w^2 (u - s) - 2 w s',    w = 2 pi tremor_hz
 
-integrated every control period with the speed ``|v|`` held to ``max_speed``. Physiological
-tremor (8-12 Hz) is attenuated by about ``(f / tremor_hz)^3``: 64-216x at the default 2 Hz.
+integrated every control period. Physiological tremor (8-12 Hz) is attenuated by
+``(1 + (f / tremor_hz)^2)^(-3/2)``: 1/130-1/450 at the default 2 Hz. The filtered target ``s``
+is then followed by a jerk-limited online trajectory (Ruckig, re-planned every period, each axis
+within ``max_speed``, ``max_acceleration`` and ``max_jerk``): the tip target the arm tracks.
+Its acceleration bounds what the arm's tracking error, and so the shaft's distance from the
+trocar point, grows to while the tip moves: on rp3b in physics a 3 mm step through the filter
+alone (peak about 0.1 m/s^2 at 2 Hz) swung the shaft 20 um off the port, at 0.5 Hz (about
+6 mm/s^2) 0.6 um.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from ruckig import InputParameter, OutputParameter, Result, Ruckig
 
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
@@ -35,14 +42,18 @@ class TeleopOptions:
     Attributes:
         scale: Tip displacement per master displacement (1/3: motion scaling 1:3).
         tremor_hz: Cutoff of the tremor filter [Hz].
-        max_speed: Largest tip-target speed [m/s].
+        max_speed: Largest tip-target speed along each axis [m/s].
+        max_acceleration: Largest tip-target acceleration along each axis [m/s^2].
+        max_jerk: Largest tip-target jerk along each axis [m/s^3].
         min_depth: Margin of the tip below the port plane [m].
         retract_speed: Speed of the final retraction along the shaft [m/s].
     """
 
     scale: float = 1.0 / 3.0
     tremor_hz: float = 2.0
-    max_speed: float = 0.05
+    max_speed: float = 0.01
+    max_acceleration: float = 0.004
+    max_jerk: float = 0.5
     min_depth: float = 0.005
     retract_speed: float = 0.03
 
@@ -52,6 +63,8 @@ class TeleopOptions:
             ("scale", 1e-3, 10.0),
             ("tremor_hz", 0.1, 100.0),
             ("max_speed", 1e-4, 1.0),
+            ("max_acceleration", 1e-4, 10.0),
+            ("max_jerk", 1e-3, 1e3),
             ("min_depth", 0.0, 0.1),
             ("retract_speed", 1e-3, 0.5),
         ):
@@ -89,6 +102,14 @@ class TipCommander:
         self.acceleration = np.zeros(3)
         self.raw = self.position.copy()
         self._stage = self.position.copy()
+        self.smoothed = self.position.copy()
+        self._smoothed_v = np.zeros(3)
+        self._otg = Ruckig(3, self.period)
+        self._input = InputParameter(3)
+        self._output = OutputParameter(3)
+        self._input.current_position = self.position.tolist()
+        self._input.current_velocity = [0.0] * 3
+        self._input.current_acceleration = [0.0] * 3
         self.master = np.zeros(3)
         self._anchor_master = self.master.copy()
         self._anchor_tip = self.raw.copy()
@@ -128,18 +149,27 @@ class TipCommander:
         self.engaged = bool(engaged)
 
     def step(self) -> FloatArray:
-        """Advance the tremor filter one period toward the raw target; the filtered target."""
-        w = 2.0 * np.pi * self.options.tremor_hz
+        """Advance one period: the tremor filter, then the jerk-limited target; the target."""
+        o = self.options
+        w = 2.0 * np.pi * o.tremor_hz
         dt = self.period
         self._stage = self._stage + dt * w * (self.raw - self._stage)
-        a = w * w * (self._stage - self.position) - 2.0 * w * self.velocity
-        v = self.velocity + dt * a
-        speed = float(np.linalg.norm(v))
-        if speed > self.options.max_speed:
-            v *= self.options.max_speed / speed
-        self.acceleration = (v - self.velocity) / dt
-        self.velocity = v
-        self.position = self.position + dt * v
+        a = w * w * (self._stage - self.smoothed) - 2.0 * w * self._smoothed_v
+        self._smoothed_v = self._smoothed_v + dt * a
+        self.smoothed = self.smoothed + dt * self._smoothed_v
+        inp = self._input
+        inp.target_position = self.smoothed.tolist()
+        inp.max_velocity = [o.max_speed] * 3
+        inp.max_acceleration = [o.max_acceleration] * 3
+        inp.max_jerk = [o.max_jerk] * 3
+        result = self._otg.update(inp, self._output)
+        if result not in (Result.Working, Result.Finished):
+            raise TrocarError(f"the tip target's online trajectory failed ({result})")
+        out = self._output
+        self.position = np.array(out.new_position, dtype=np.float64)
+        self.velocity = np.array(out.new_velocity, dtype=np.float64)
+        self.acceleration = np.array(out.new_acceleration, dtype=np.float64)
+        out.pass_to_input(inp)
         return self.position
 
 

@@ -118,7 +118,8 @@ class LiveView:
         now = self.clock()
         if now < self._due or self.view is None:
             return
-        self._due = now + 1.0 / UPDATE_HZ
+        period = 1.0 / UPDATE_HZ  # on a fixed grid of wall time (late by a tick, not drifting)
+        self._due = self._due + period if now - self._due < period else now + period
         phase = "" if previous is None else previous.phase
         self.view.show(
             ViewState(sample.q, sample.hand_qpos, sample.instrument_qpos, sample.tip,
