@@ -111,13 +111,13 @@ def test_scripted_commands_move_the_tip_as_commanded_scaled_under_the_rcm(
     first = len(session.logs)
     start = session.run(0.3).tip.copy()
     session.nudge([0.009, 0.0, 0.0])  # the master 9 mm along x: the tip 3 mm
-    after_x = session.run(1.5).tip.copy()
+    after_x = session.run(3.5).tip.copy()
     np.testing.assert_allclose(after_x - start, [0.003, 0.0, 0.0], rtol=0, atol=3e-5)
     session.command_tip([0.0, 0.002, -0.002])
-    after_yz = session.run(1.5).tip.copy()
+    after_yz = session.run(3.5).tip.copy()
     np.testing.assert_allclose(after_yz - after_x, [0.0, 0.002, -0.002], rtol=0, atol=3e-5)
     errors = e_rcm(session, first)
-    assert errors.size >= 3300
+    assert errors.size >= 7300
     assert errors.max() <= 1e-6  # the shaft stays within 1 um of the trocar point
 
 
@@ -133,6 +133,31 @@ def test_the_pivot_ik_puts_the_tip_on_target_with_the_shaft_through_the_port(
     X_WT = setup.X_WB @ fk(solved[0]) @ setup.X_ET
     np.testing.assert_allclose(X_WT[:3, 3], target, rtol=0, atol=1e-9)
     assert float(rcm_error(setup.X_WF[:3, 3], X_WT[:3, 3], X_WT[:3, 2])) < 1e-9
+
+
+def test_the_teleop_page_buttons_and_handle_move_the_tip_target(session: TeleopSession) -> None:
+    from trocar.viewer.teleop_page import NUDGE_M, TeleopPage
+
+    page = TeleopPage(session, port=0)
+    try:
+        assert page.server.get_host() == "127.0.0.1"
+        commander = session.commander
+        assert commander is not None
+        before = commander.raw.copy()
+        page.press("+x")
+        np.testing.assert_allclose(commander.raw - before, [NUDGE_M / 3, 0, 0], atol=1e-12)
+        page.master.position = np.asarray(page.master.position) + np.array([0.0, 0.0, -0.003])
+        page._dragged()
+        np.testing.assert_allclose(commander.raw - before, [NUDGE_M / 3, 0, -0.001], atol=1e-12)
+        start = session.sample.tip.copy() if session.sample is not None else None
+        session.run(3.5)
+        page.redraw()
+        assert start is not None
+        assert session.sample is not None
+        np.testing.assert_allclose(session.sample.tip - start, [0.001, 0, -0.001], atol=3e-5)
+        assert "e_rcm" in page.readout.content
+    finally:
+        page.server.stop()
 
 
 def test_finishing_retracts_and_writes_a_run_the_viewer_replays(

@@ -20,7 +20,8 @@ within ``max_speed``, ``max_acceleration`` and ``max_jerk``): the tip target the
 Its acceleration bounds what the arm's tracking error, and so the shaft's distance from the
 trocar point, grows to while the tip moves: on rp3b in physics a 3 mm step through the filter
 alone (peak about 0.1 m/s^2 at 2 Hz) swung the shaft 20 um off the port, at 0.5 Hz (about
-6 mm/s^2) 0.6 um.
+6 mm/s^2) 0.6 um; through the trajectory at 4 mm/s^2 and 0.5 m/s^3, 1.55 um; the defaults
+(2 mm/s^2, 0.2 m/s^3) are chosen to keep it below 1 um.
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ class TeleopOptions:
     scale: float = 1.0 / 3.0
     tremor_hz: float = 2.0
     max_speed: float = 0.01
-    max_acceleration: float = 0.004
-    max_jerk: float = 0.5
+    max_acceleration: float = 0.002
+    max_jerk: float = 0.2
     min_depth: float = 0.005
     retract_speed: float = 0.03
 

@@ -76,6 +76,7 @@ class TeleopSession:
         self.logs: list[TickLog] = []
         self.sample: WorldSample | None = None
         self.stop_reason = ""
+        self._fulcrum: FloatArray | None = None
         self._started = time.perf_counter()
 
     def start(self, monitors: tuple[Monitor, ...] = ()) -> bool:
@@ -101,6 +102,7 @@ class TeleopSession:
             scenario=s, options=self.physics, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
         )
         self.world, self.ctx = world, ctx
+        self._fulcrum = true_fulcrum(world.scene, s)
         entry = Entry()
         result = run_phases((StartAtHome(), Pick(), Transport(), entry), ctx)
         self.outcomes = list(result.outcomes)
@@ -155,9 +157,9 @@ class TeleopSession:
     @property
     def fulcrum(self) -> FloatArray:
         """The true trocar point (3,) [m] in W, as the simulation places it."""
-        if self.world is None:
+        if self._fulcrum is None:
             raise TeleopError("the session has not started")
-        return true_fulcrum(self.world.scene, self.scenario)
+        return self._fulcrum.copy()
 
     def run(self, seconds: float) -> WorldSample:
         """Advance the physics by ``seconds`` [s] of simulated time; the last sample.
@@ -213,7 +215,7 @@ class TeleopSession:
             scenario=self.scenario, mode="physics",
             status="success" if failed is None else "failed", failure=None,
             phases=tuple(self.outcomes), log=log,
-            fulcrum=true_fulcrum(self.world.scene, self.scenario),
+            fulcrum=self.fulcrum,
             wall_time_s=time.perf_counter() - self._started, facts=facts,
         )  # fmt: skip
         summary: dict[str, Any] = {
