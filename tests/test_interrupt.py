@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gzip
 import json
 import os
 import signal
@@ -11,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
@@ -38,9 +38,10 @@ class Breaks:
         return None
 
 
-def rows_of(run_dir: Path) -> list[list[str]]:
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
-        return [line.strip().split(",") for line in f]
+def rows_of(run_dir: Path) -> tuple[list[str], int]:
+    """The header and the row count of the run's time series."""
+    table = pq.read_table(run_dir / "timeseries.parquet")
+    return table.column_names, table.num_rows
 
 
 def test_an_error_in_a_phase_leaves_the_ticks_that_ran_and_a_traceback(tmp_path: Path) -> None:
@@ -57,9 +58,9 @@ def test_an_error_in_a_phase_leaves_the_ticks_that_ran_and_a_traceback(tmp_path:
     assert rows_[:2] == [("home", "success"), ("pick", "error")]
     assert {status for _, status in rows_[2:]} == {"skipped"}
     assert len(rows_) == 12
-    rows = rows_of(out)
-    assert rows[0] == summary["columns"]
-    assert len(rows) - 1 == 200  # ticks 0 .. 199 ran; the one at 0.2 s raised
+    header, n = rows_of(out)
+    assert header == summary["columns"]
+    assert n == 200  # ticks 0 .. 199 ran; the one at 0.2 s raised
     log = (out / ERROR_LOG).read_text()
     assert "Traceback" in log
     assert "RuntimeError: broken at t = 0.200 s" in log
@@ -97,10 +98,10 @@ def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
     k = phases.index(stopped[0])
     assert all(row["status"] == "success" for row in phases[:k])
     assert all(row["status"] == "skipped" for row in phases[k + 1 :])
-    rows = rows_of(out)
-    assert rows[0] == summary["columns"]
+    header, n = rows_of(out)
+    assert header == summary["columns"]
     logged = sum(row["samples"] for row in phases)
-    assert len(rows) - 1 == logged > 0
+    assert n == logged > 0
     assert (out / "report.html").is_file()
 
 

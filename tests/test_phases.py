@@ -263,7 +263,7 @@ def test_a_monitor_of_the_options_aborts_the_run_with_a_complete_directory(tmp_p
     assert on_disk["status"] == summary["status"] == "aborted"
     assert on_disk["failure"]["phase"] == "transport"
     assert (out / "report.html").is_file()
-    assert (out / "timeseries.csv.gz").is_file()
+    assert (out / "timeseries.parquet").is_file()
 
 
 def test_a_fake_phase_can_replace_the_task_and_its_failure_ends_the_run() -> None:

@@ -11,12 +11,12 @@ arm returns home, with the hand clear of it.
 
 from __future__ import annotations
 
-import gzip
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from trocar.results.metrics import RCM_PHASES
@@ -30,12 +30,10 @@ pytestmark = pytest.mark.filterwarnings("error")
 
 def read(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     summary = json.loads((run_dir / "summary.json").read_text())
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
-        header = f.readline().strip().split(",")
-        rows = [line.strip().split(",") for line in f]
+    table = pq.read_table(run_dir / "timeseries.parquet")  # plain pyarrow, no trocar reader
     columns: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        values = [r[j] for r in rows]
+    for name in table.column_names:
+        values = table.column(name).to_pylist()
         columns[name] = np.array(values) if name == "phase" else np.array(values, dtype=np.float64)
     return summary, columns
 
@@ -50,7 +48,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any],
 
 def test_the_run_directory_is_complete(run) -> None:  # type: ignore[no-untyped-def]
     out, summary, ts = run
-    assert {p.name for p in out.iterdir()} >= {"scenario.toml", "summary.json", "timeseries.csv.gz"}
+    assert {p.name for p in out.iterdir()} >= {
+        "scenario.toml",
+        "summary.json",
+        "timeseries.parquet",
+    }
     assert summary["mode"] == "physics"
     assert summary["status"] in ("success", "failed")
     assert summary["columns"] == list(ts)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import csv
-import gzip
-import io
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 from matplotlib.image import imread
 
@@ -19,9 +19,11 @@ from trocar.results.metrics import RCM_PHASES
 from trocar.results.physics_figures import PHYSICS_FIGURES
 from trocar.results.plotting import format_length
 from trocar.results.report import ReportError, write_report
-from trocar.results.series import read_timeseries
+from trocar.results.series import LEGACY_TIMESERIES, TIMESERIES, read_timeseries
+from trocar.results.series_csv import write_csv
 from trocar.robots import bh282
 from trocar.robots.iiwa14 import TAU_MAX
+from trocar.task.rundir import write_timeseries as write_parquet
 
 PHASES = (
     ("approach", 500),
@@ -101,17 +103,14 @@ def write_timeseries(
     columns |= {"e_s": e, "wall_force": 500 * e, "manipulability": 0.1 + 0.02 * np.cos(t)}
     if physics:
         columns |= physics_columns(n)
-    text = io.StringIO()
-    writer = csv.writer(text)
-    header = ["t", "phase", *[k for k in columns if k != "t"]]
-    writer.writerow(header)
-    for i in range(n):
-        writer.writerow(
-            [repr(float(columns["t"][i])), names[i]]
-            + [repr(float(columns[k][i])) for k in header[2:]]
-        )
-    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
-        stream.write(text.getvalue())
+    data = {"t": t, "phase": np.array(names), **{k: v for k, v in columns.items() if k != "t"}}
+    write_parquet(run_dir / TIMESERIES, data, exact=list(columns))
+
+
+def rewrite(run_dir: Path, change: Callable[[pa.Table], pa.Table]) -> None:
+    """Rewrite the run's time series through ``change`` (a pyarrow table to a table)."""
+    path = run_dir / TIMESERIES
+    pq.write_table(change(pq.read_table(path)), path)
 
 
 def summary(*, failed: bool = False) -> dict[str, object]:
@@ -246,7 +245,7 @@ def test_every_figure_is_a_valid_png_linked_from_the_report(complete_run: tuple[
 
 def test_the_time_series_reads_back_with_its_phases(tmp_path: Path) -> None:
     run_dir = make_run(tmp_path)
-    ts, notes = read_timeseries(run_dir / "timeseries.csv.gz")
+    ts, notes = read_timeseries(run_dir)
     assert ts is not None
     assert notes == []
     assert len(ts) == sum(n for _, n in PHASES)
@@ -266,22 +265,36 @@ def test_a_failed_run_shows_its_phase_and_escaped_reason(tmp_path: Path) -> None
 
 def test_a_missing_time_series_is_reported_not_raised(tmp_path: Path) -> None:
     run_dir = make_run(tmp_path)
-    (run_dir / "timeseries.csv.gz").unlink()
+    (run_dir / TIMESERIES).unlink()
     html = write_report(run_dir).read_text(encoding="utf-8")
-    assert "time series timeseries.csv.gz is missing" in html
+    assert "time series timeseries.parquet is missing" in html
     assert "<img" not in html
 
 
-def test_a_cut_short_time_series_keeps_the_rows_before_the_damage(tmp_path: Path) -> None:
+def test_a_damaged_time_series_is_reported_not_raised(tmp_path: Path) -> None:
     run_dir = make_run(tmp_path)
-    data = (run_dir / "timeseries.csv.gz").read_bytes()
-    (run_dir / "timeseries.csv.gz").write_bytes(data[: len(data) // 2])
+    data = (run_dir / TIMESERIES).read_bytes()
+    (run_dir / TIMESERIES).write_bytes(data[: len(data) // 2])
+    html = write_report(run_dir).read_text(encoding="utf-8")
+    assert "timeseries.parquet is cut short or damaged" in html
+    assert "<img" not in html
+    assert "<td>approach</td>" in html  # phases from the summary
+
+
+def test_a_cut_short_legacy_csv_keeps_the_rows_before_the_damage(tmp_path: Path) -> None:
+    run_dir = make_run(tmp_path)
+    ts, _ = read_timeseries(run_dir)
+    assert ts is not None
+    legacy = write_csv(ts, run_dir / LEGACY_TIMESERIES)
+    (run_dir / TIMESERIES).unlink()
+    data = legacy.read_bytes()
+    legacy.write_bytes(data[: len(data) // 2])
     (run_dir / "summary.json").unlink()
     html = write_report(run_dir).read_text(encoding="utf-8")
     assert "cut short or damaged" in html
     assert "summary.json is missing" in html
     assert "<td>approach</td>" in html  # phases from the time series
-    assert "computed from timeseries.csv.gz" in html
+    assert "computed from" in html  # RCM statistics from the rows read
 
 
 def test_a_missing_run_directory_raises_a_trocar_error_naming_it(tmp_path: Path) -> None:
@@ -296,11 +309,7 @@ def test_an_unfinished_run_and_unlogged_columns_are_said_in_the_report(tmp_path:
     run_dir = make_run(tmp_path)
     data = {**summary(), "status": "running"}
     (run_dir / "summary.json").write_text(json.dumps(data))
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt", newline="") as stream:
-        rows = list(csv.reader(stream))
-    keep = [j for j, name in enumerate(rows[0]) if name != "manipulability"]
-    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
-        csv.writer(stream).writerows([row[j] for j in keep] for row in rows)
+    rewrite(run_dir, lambda table: table.drop_columns(["manipulability"]))
     html = write_report(run_dir).read_text(encoding="utf-8")
     assert "Run status running:" in html
     assert "not drawn (columns manipulability not logged)" in html
@@ -505,10 +514,7 @@ def test_tactile_cells_of_the_wrong_length_leave_out_the_heat_map(tmp_path: Path
 
 def test_a_failed_grasp_with_no_rows_still_gets_the_heat_map(tmp_path: Path) -> None:
     run_dir = make_physics_run(tmp_path, success=False, reason="no force closure: epsilon 0")
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt", newline="") as stream:
-        header = next(csv.reader(stream))
-    with gzip.open(run_dir / "timeseries.csv.gz", "wt", newline="") as stream:
-        csv.writer(stream).writerow(header)
+    rewrite(run_dir, lambda table: table.slice(0, 0))
     html = write_report(run_dir).read_text(encoding="utf-8")
     assert imread(run_dir / "figures" / "tactile.png").ndim == 3
     assert "<td>reason</td><td>no force closure: epsilon 0</td>" in html
@@ -553,7 +559,7 @@ def test_rcm_rows_from_the_time_series_are_only_for_the_port_phases(tmp_path: Pa
     run_dir = make_run(tmp_path)
     (run_dir / "summary.json").write_text(json.dumps({**summary(), "rcm": None}))
     rcm = _section(write_report(run_dir).read_text(encoding="utf-8"), "RCM error")
-    assert "computed from timeseries.csv.gz" in rcm
+    assert "computed from timeseries.parquet" in rcm
     assert "<td>phase pivot</td>" in rcm
     assert "<td>phase approach</td>" not in rcm
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gzip
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -28,14 +27,14 @@ def rp3b_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def load_series(run_dir: Path) -> TimeSeries:
-    series, notes = read_timeseries(run_dir / "timeseries.csv.gz")
+    series, notes = read_timeseries(run_dir)
     assert series is not None, notes
     return series
 
 
 def test_run_directory_is_complete(rp3b_run: Path) -> None:
     names = {p.name for p in rp3b_run.iterdir()}
-    assert {"scenario.toml", "summary.json", "timeseries.csv.gz"} <= names
+    assert {"scenario.toml", "summary.json", "timeseries.parquet"} <= names
     assert not [n for n in names if n.endswith(".tmp")]
     again = load_scenario(rp3b_run / "scenario.toml")
     assert again.to_toml() == load_scenario(resolve_scenario("rp3b")).to_toml()
@@ -87,9 +86,7 @@ def test_a_failing_pivot_leaves_a_complete_directory_with_the_reason(tmp_path: P
     assert summary["status"] == "failed"
     assert summary["failure"]["phase"] == "pivot"
     assert "s = " in summary["failure"]["reason"]
-    with gzip.open(tmp_path / "wide" / "timeseries.csv.gz", "rt") as handle:
-        phases = {line.split(",")[1] for line in list(handle)[1:]}
-    assert phases == {"approach", "insertion"}
+    assert set(load_series(tmp_path / "wide").phase) == {"approach", "insertion"}
 
 
 def test_an_existing_run_directory_is_never_overwritten(tmp_path: Path) -> None:

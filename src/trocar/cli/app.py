@@ -366,7 +366,7 @@ def run(
     Phases in physics (the default): home, pick, transport, approach, insertion, pivot, still,
     pivot_reverse, still, retraction, place, home; in kinematic mode the task from approach to
     retraction with the instrument fixed in the hand. The run directory holds scenario.toml
-    (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures.
+    (resolved), summary.json, timeseries.parquet (1 kHz) and report.html with its figures.
     Progress goes to stderr (a live display on a terminal, one line per phase otherwise).
 
     Exit codes: 0 success, 1 a phase failed (the run directory says which and why), 2 bad input

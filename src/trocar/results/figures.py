@@ -1,6 +1,6 @@
 """The figures of a run report (paper Figs. 10-13 and the signals behind them).
 
-Every number plotted is a column of ``timeseries.csv.gz`` as the main job logged it: the RCM error
+Every number plotted is a column of ``timeseries.parquet`` as the main job logged it: the RCM error
 ``e_rcm = |(O_F - p) x x_hat|`` and its signed components are measured from the instrument body
 (tip ``p`` and shaft direction ``x_hat``) and the true trocar point ``O_F`` in the simulation, not
 from commanded values. :data:`FIGURES` lists them in report order.

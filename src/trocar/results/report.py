@@ -1,6 +1,7 @@
 """The HTML report of a run directory: ``write_report(run_dir)`` -> ``run_dir/report.html``.
 
-It reads ``summary.json`` and ``timeseries.csv.gz`` as the main job wrote them (the README, "The
+It reads ``summary.json`` and ``timeseries.parquet`` (through
+:func:`~trocar.results.series.read_timeseries`) as the main job wrote them (the README, "The
 run directory"), draws the figures of :mod:`trocar.results.figures` into
 ``run_dir/figures/`` and writes one self-contained HTML page (inline CSS, figures as relative
 links). A failed or interrupted run gets a report too: it shows what exists, says what is missing
@@ -22,7 +23,7 @@ from trocar.results.html_format import as_dict, as_joint_vector, as_number
 from trocar.results.metrics import PAPER_TABLE_I
 from trocar.results.plotting import FigureOptions, write_figures
 from trocar.results.report_html import FIGURE_DIR, SUMMARY, TIMESERIES, render_html
-from trocar.results.series import TimeSeries, read_timeseries
+from trocar.results.series import read_timeseries
 from trocar.robots import bh282, iiwa14
 
 REPORT = "report.html"
@@ -51,12 +52,8 @@ def write_report(run_dir: Path) -> Path:
             f"write_report needs the folder written by `trocar run` ({SUMMARY}, {TIMESERIES})"
         )
     summary, notes = read_summary(run_dir / SUMMARY)
-    ts: TimeSeries | None = None
-    if (run_dir / TIMESERIES).is_file():
-        ts, more = read_timeseries(run_dir / TIMESERIES)
-        notes += more
-    else:
-        notes.append(f"The time series {TIMESERIES} is missing: no figures could be drawn.")
+    ts, more = read_timeseries(run_dir)
+    notes += more
     figures = (
         write_figures(ts, run_dir / FIGURE_DIR, FIGURES, figure_options(summary))
         if ts is not None

@@ -23,14 +23,13 @@ from trocar.results.report_physics import (
 )
 from trocar.results.report_tables import (
     SUMMARY,
-    TIMESERIES,
     limits_table,
     metrics_table,
     phases_table,
     planner_table,
     rcm_table,
 )
-from trocar.results.series import TimeSeries
+from trocar.results.series import TIMESERIES, TimeSeries
 
 FIGURE_DIR = "figures"
 __all__ = ["FIGURE_DIR", "SUMMARY", "TIMESERIES", "render_html"]

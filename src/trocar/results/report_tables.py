@@ -25,10 +25,9 @@ from trocar.results.html_format import (
     text,
 )
 from trocar.results.metrics import PAPER, PAPER_TABLE_I, PIVOTING, RCM_PHASES
-from trocar.results.series import TimeSeries
+from trocar.results.series import TIMESERIES, TimeSeries
 
 SUMMARY = "summary.json"
-TIMESERIES = "timeseries.csv.gz"
 IN_PORT = ", ".join(RCM_PHASES)
 """The phases with the tip in the port, as the report names them."""
 _LIMIT_KEYS = (

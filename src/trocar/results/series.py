@@ -1,17 +1,17 @@
-"""The logged time series of a run (``timeseries.csv.gz``), read back with the standard library.
+"""The logged time series of a run (``timeseries.parquet``) and its one reader.
 
 The main job writes one row per logged 1 kHz tick: ``t`` [s], ``phase`` (a string) and float
 columns (the RCM metrics, joint states, tip, shaft axis, fulcrum and flange points; the README,
-"The run directory", lists them with their units).
-The reader needs nothing but ``csv``, ``gzip`` and numpy, keeps what an interrupted run left and
-says what it could not read.
+"The run directory", lists them with their units) as Parquet (zstd; float64 for the time, the
+joint positions and the RCM geometry, float32 for the rest). pandas (``pd.read_parquet``) and
+polars (``pl.read_parquet``) read the file directly. Every reader of a run's series in trocar
+goes through :func:`read_timeseries`, which also reads the ``timeseries.csv.gz`` of run
+directories written before Parquet (:mod:`trocar.results.series_csv`), and says what it could
+not read instead of raising.
 """
 
 from __future__ import annotations
 
-import csv
-import gzip
-import zlib
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +20,11 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import BoolArray, FloatArray
+
+#: The time-series file of a run directory.
+TIMESERIES = "timeseries.parquet"
+#: The time-series file of run directories written before Parquet (still read).
+LEGACY_TIMESERIES = "timeseries.csv.gz"
 
 
 @dataclass(frozen=True)
@@ -91,55 +96,76 @@ class TimeSeries:
         )
 
 
-def read_timeseries(path: Path) -> tuple[TimeSeries | None, list[str]]:
-    """Read ``timeseries.csv.gz`` (header row, ``phase`` a string, every other column a float).
+def timeseries_path(run_dir: Path) -> Path:
+    """The time-series file of ``run_dir``: Parquet, else a legacy CSV.gz that exists."""
+    run_dir = Path(run_dir)
+    legacy = run_dir / LEGACY_TIMESERIES
+    parquet = run_dir / TIMESERIES
+    return legacy if legacy.is_file() and not parquet.is_file() else parquet
 
-    A run that was interrupted may leave the file cut short: the rows read before the damage are
-    kept and a note says so. Empty cells read as NaN.
+
+def read_timeseries(path: Path) -> tuple[TimeSeries | None, list[str]]:
+    """Read the time series of a run: ``timeseries.parquet`` (or a legacy ``timeseries.csv.gz``).
 
     Args:
-        path: The gzip CSV file.
+        path: A run directory, or the time-series file itself.
 
     Returns:
-        The time series (None when it lacks a ``t`` or ``phase`` column) and notes for the reader.
+        The time series (None when the file is missing, unreadable, or lacks a ``t`` or ``phase``
+        column) and notes for the reader. Float32 columns come back as float64 (exactly the
+        stored values); a column that is not numeric is left out with a note.
     """
+    path = Path(path)
+    if path.is_dir():
+        path = timeseries_path(path)
+    if path.name.endswith((".csv.gz", ".csv")):
+        from trocar.results.series_csv import read_csv_timeseries
+
+        return read_csv_timeseries(path)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if not path.is_file():
+        return None, [f"The time series {path.name} is missing: no figures could be drawn."]
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        return None, [f"{path.name} is cut short or damaged ({exc}); no figures drawn."]
     notes: list[str] = []
-    header: list[str] = []
-    rows: list[list[str]] = []
-    try:
-        with gzip.open(path, "rt", newline="", encoding="utf-8") as stream:
-            reader = csv.reader(stream)
-            header = next(reader, [])
-            for row in reader:
-                rows.append(row)
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError, csv.Error) as exc:
-        notes.append(
-            f"{path.name} is cut short or damaged ({exc}); the report shows the {len(rows)} "
-            "rows read before that."
-        )
-    complete = [row for row in rows if len(row) == len(header)]
-    if len(complete) < len(rows):
-        notes.append(f"{len(rows) - len(complete)} rows of {path.name} with a wrong cell count.")
     columns: dict[str, FloatArray] = {}
-    for j, name in enumerate(header):
-        if name != "phase":
-            try:
-                columns[name] = _floats([row[j] for row in complete])
-            except ValueError:
-                notes.append(f"column {name} of {path.name} is not numeric; ignored.")
-    absent = [name for name in ("t", "phase") if name not in header]
-    if absent or "t" not in columns:
-        what = " or ".join(absent) or "numeric t"
-        notes.append(f"{path.name} has no column {what}; no figures drawn.")
+    for name in table.column_names:
+        column = table.column(name)
+        if name == "phase":
+            continue
+        if pa.types.is_floating(column.type) or pa.types.is_integer(column.type):
+            columns[name] = np.asarray(column.to_numpy(), dtype=np.float64).reshape(len(table))
+        elif pa.types.is_boolean(column.type):
+            columns[name] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.float64)
+        else:
+            notes.append(f"column {name} of {path.name} is not numeric; ignored.")
+    return series_from(columns, table_phase(table), notes, path.name)
+
+
+def table_phase(table: object) -> npt.NDArray[np.str_] | None:
+    """The ``phase`` column of a pyarrow table as strings (None when it has none)."""
+    import pyarrow as pa
+
+    assert isinstance(table, pa.Table)
+    if "phase" not in table.column_names:
+        return None
+    phase = table.column("phase").cast(pa.string()).to_pylist()
+    return np.array(["" if p is None else p for p in phase], dtype=np.str_).reshape(len(phase))
+
+
+def series_from(
+    columns: dict[str, FloatArray],
+    phase: npt.NDArray[np.str_] | None,
+    notes: list[str],
+    name: str,
+) -> tuple[TimeSeries | None, list[str]]:
+    """The :class:`TimeSeries` of read columns (None, with a note, without ``t`` or ``phase``)."""
+    absent = [c for c, there in (("t", "t" in columns), ("phase", phase is not None)) if not there]
+    if absent or phase is None:
+        notes.append(f"{name} has no column {' or '.join(absent)}; no figures drawn.")
         return None, notes
-    j = header.index("phase")
-    phase = np.array([row[j] for row in complete], dtype=np.str_).reshape(len(complete))
     return TimeSeries(columns=columns, phase=phase), notes
-
-
-def _floats(cells: list[str]) -> FloatArray:
-    """The cells as floats, empty cells as NaN; raises ValueError on any other non-number."""
-    try:
-        return np.array(cells, dtype=np.float64).reshape(len(cells))
-    except ValueError:
-        return np.array([float(c) if c else np.nan for c in cells], dtype=np.float64)

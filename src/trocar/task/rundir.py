@@ -1,19 +1,16 @@
 """Run directories: created once, written atomically, never left without a summary.
 
 A run directory ``runs/<UTC yyyymmdd-HHMMSS>-<scenario>/`` (or a directory given by the user)
-holds ``scenario.toml``, ``summary.json``, ``timeseries.csv.gz`` and the report. Every file is
+holds ``scenario.toml``, ``summary.json``, ``timeseries.parquet`` and the report. Every file is
 written to a temporary name and renamed, so a reader never sees a half-written file.
 """
 
 from __future__ import annotations
 
-import csv
-import gzip
-import io
 import json
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -89,23 +86,40 @@ def write_json(path: Path, payload: Mapping[str, Any]) -> None:
     write_atomic(path, (json.dumps(plain(payload), indent=2) + "\n").encode())
 
 
-def write_timeseries(path: Path, columns: Sequence[str], data: Mapping[str, npt.ArrayLike]) -> None:
-    """Write a gzip CSV with a header row; floats with 17 significant digits (exact round trip).
+def write_timeseries(
+    path: Path, data: Mapping[str, npt.ArrayLike], *, exact: Collection[str] = ()
+) -> None:
+    """Write the time series as Parquet (zstd), one column per entry of ``data``, in order.
+
+    String columns are dictionary-encoded; the float columns named in ``exact`` are kept as
+    float64 (bit for bit), every other float column is stored as float32 (relative precision
+    6e-8, enough for torques, speeds and forces; the RCM geometry stays exact). Floats are
+    byte-stream split before compression, which halves the size of smooth signals.
 
     Args:
-        path: Output file (``.csv.gz``).
-        columns: Column names in order.
-        data: Column arrays of equal length (numbers or strings).
+        path: Output file (``.parquet``).
+        data: Column arrays of equal length (numbers or strings), in column order.
+        exact: Names of the float columns kept as float64.
     """
-    n = len(np.asarray(data[columns[0]]))
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    arrays = [np.asarray(data[c]) for c in columns]
-    formatted = [
-        a.astype(str) if a.dtype.kind in "US" else np.char.mod("%.17g", a.astype(np.float64))
-        for a in arrays
-    ]
-    for k in range(n):
-        writer.writerow([f[k] for f in formatted])
-    write_atomic(path, gzip.compress(buffer.getvalue().encode(), compresslevel=6, mtime=0))
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays: dict[str, pa.Array] = {}
+    for name, values in data.items():
+        a = np.asarray(values)
+        if a.dtype.kind in "US":
+            arrays[name] = pa.array(a.astype(str)).dictionary_encode()
+        else:
+            arrays[name] = pa.array(a.astype(np.float64 if name in exact else np.float32))
+    table = pa.table(arrays)
+    floats = [name for name, a in arrays.items() if pa.types.is_floating(a.type)]
+    buffer = pa.BufferOutputStream()
+    pq.write_table(
+        table,
+        buffer,
+        compression="zstd",
+        compression_level=9,
+        use_dictionary=[name for name in arrays if name not in floats],
+        use_byte_stream_split=floats,
+    )
+    write_atomic(path, buffer.getvalue().to_pybytes())

@@ -2,13 +2,15 @@
 
 :func:`write_run` computes the per-sample metrics from the record's log (the simulated instrument
 and the true trocar point, :func:`~trocar.results.metrics.sample_metrics`), writes
-``timeseries.csv.gz`` (the log's columns, see :func:`timeseries_columns`, then the fulcrum and the
-metrics), ``summary.json`` (the summary so far, the phase table, the statistics, and the facts of
-the phases and of the mode) and ``report.html`` with its figures.
+``timeseries.parquet`` (the log's columns, see :func:`timeseries_columns`, then the fulcrum and the
+metrics; the fields of :data:`EXACT_FIELDS` as float64, the rest as float32), ``summary.json``
+(the summary so far, the phase table, the statistics, and the facts of the phases and of the
+mode) and ``report.html`` with its figures.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -23,6 +25,7 @@ from trocar.results.metrics import (
     sample_metrics,
 )
 from trocar.results.report import write_report
+from trocar.results.series import TIMESERIES
 from trocar.robots import iiwa14
 from trocar.sim.loop import LOGGED
 from trocar.sim.sample import column_names
@@ -34,6 +37,15 @@ from trocar.task.rundir import write_json, write_timeseries
 METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "manipulability")
 #: Phases whose tip follows a Cartesian plan (the tip error is reported over these).
 CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
+#: Fields whose columns keep float64 (bit-identical to the log): the time, the joint state and the
+#: RCM geometry (tip, axis, fulcrum, error), where float32 would round at the RCM error's scale
+#: (0.1 um at 1 m). Every other column is float32 in the file.
+EXACT_FIELDS = frozenset({"t", "q", "tip", "axis", "fulcrum", "e_rcm"})
+
+
+def field_of(column: str) -> str:
+    """The logged field of a time-series column (``q3`` -> ``q``, ``tip_x`` -> ``tip``)."""
+    return re.sub(r"(_[xyz]|\d+)$", "", column)
 
 
 def metrics_of(record: RunRecord) -> SampleMetrics:
@@ -128,11 +140,20 @@ def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict
     """
     metrics = metrics_of(record)
     data = timeseries_columns(record, metrics)
-    write_timeseries(run_dir / "timeseries.csv.gz", list(data), data)
+    exact = [name for name in data if field_of(name) in EXACT_FIELDS]
+    write_timeseries(run_dir / TIMESERIES, data, exact=exact)
     written = {**summary, **summary_of(record, metrics), "columns": list(data)}
     write_json(run_dir / "summary.json", written)
     write_report(run_dir)
     return written
 
 
-__all__ = ["METRIC_COLUMNS", "metrics_of", "summary_of", "timeseries_columns", "write_run"]
+__all__ = [
+    "EXACT_FIELDS",
+    "METRIC_COLUMNS",
+    "field_of",
+    "metrics_of",
+    "summary_of",
+    "timeseries_columns",
+    "write_run",
+]
