@@ -22,6 +22,7 @@ from rich.text import Text
 
 from trocar import __version__
 from trocar.cli.progress import RunProgress, stage
+from trocar.cli.study import register_study_commands
 
 if TYPE_CHECKING:
     from trocar.scenario import Scenario
@@ -71,6 +72,7 @@ bench_app = typer.Typer(
     rich_markup_mode="markdown",
 )
 app.add_typer(bench_app, name="bench")
+register_study_commands(app, bench_app)
 
 
 def _version(value: bool) -> None:
