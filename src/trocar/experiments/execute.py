@@ -85,6 +85,10 @@ def open_client(
             processes=True,
             host="127.0.0.1",
             dashboard_address=dashboard,
+            # Without a dashboard the scheduler still serves /health: on a free loopback port.
+            scheduler_kwargs=None
+            if dashboard is not None
+            else {"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         ) as cluster,
         Client(cluster) as client,  # type: ignore[no-untyped-call]
     ):

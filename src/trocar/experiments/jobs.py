@@ -114,8 +114,13 @@ def _run(spec: RunSpec, out: Path) -> dict[str, Any]:
     scenario = build_scenario(spec)
     mode = spec.options.get("mode", "physics")
     result = run_scenario(scenario, mode=mode, out=_fresh(out))
-    row = summary_row(result.summary)
-    ts, _ = read_timeseries(result.run_dir)
+    return run_row(result.summary, result.run_dir)
+
+
+def run_row(summary: Mapping[str, Any], run_dir: Path) -> dict[str, Any]:
+    """The row of a run directory: its summary flattened and the paper's metric of its series."""
+    row = summary_row(summary)
+    ts, _ = read_timeseries(run_dir)
     if ts is not None and ts.has("tip_x", "axis_x", "fulcrum_x"):
         row.update(flatten({"paper_metric": paper_metric_of(ts)}))
     return row
@@ -156,4 +161,4 @@ def _port(spec: RunSpec) -> dict[str, Any]:
     }
 
 
-__all__ = ["build_scenario", "execute", "set_key", "worker_name"]
+__all__ = ["build_scenario", "execute", "run_row", "set_key", "worker_name"]

@@ -1,0 +1,99 @@
+"""The run's time series as Parquet: exact round trip, plain pyarrow reading, CSV export, rows."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from trocar.cli.app import app
+from trocar.experiments.jobs import run_row
+from trocar.results.series import TIMESERIES, read_timeseries
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.task import run_scenario
+from trocar.task.run import RunResult
+from trocar.task.writer import EXACT_FIELDS, field_of, metrics_of, timeseries_columns
+
+
+@pytest.fixture(scope="module")
+def kinematic_run(tmp_path_factory: pytest.TempPathFactory) -> RunResult:
+    out = tmp_path_factory.mktemp("ts") / "rp3b"
+    result = run_scenario(load_scenario(resolve_scenario("rp3b")), mode="kinematic", out=out)
+    assert result.status == "success"
+    return result
+
+
+def test_the_parquet_round_trip_equals_the_in_memory_log(kinematic_run: RunResult) -> None:
+    record = kinematic_run.record
+    expected = timeseries_columns(record, metrics_of(record))
+    ts, notes = read_timeseries(kinematic_run.run_dir)
+    assert ts is not None
+    assert notes == []
+    assert ["t", "phase", *(c for c in ts.columns if c != "t")] == list(expected)
+    assert np.array_equal(ts.phase, expected["phase"])
+    exact = 0
+    for name, values in expected.items():
+        if name == "phase":
+            continue
+        stored = np.asarray(values, dtype=np.float64)
+        if field_of(name) in EXACT_FIELDS:
+            exact += 1
+            assert np.array_equal(ts[name], stored, equal_nan=True), name  # bit for bit
+        else:
+            rounded = stored.astype(np.float32).astype(np.float64)
+            assert np.array_equal(ts[name], rounded, equal_nan=True), name
+    assert exact >= 1 + 7 + 3 + 3 + 3 + 1  # t, q, tip, axis, fulcrum, e_rcm
+
+
+def test_plain_pyarrow_reads_the_file_with_its_types(kinematic_run: RunResult) -> None:
+    table = pq.read_table(kinematic_run.run_dir / TIMESERIES)
+    schema = table.schema
+    assert pa.types.is_dictionary(schema.field("phase").type)
+    assert schema.field("e_rcm").type == pa.float64()
+    assert schema.field("tip_x").type == pa.float64()
+    assert schema.field("qd1").type == pa.float32()
+    meta = pq.read_metadata(kinematic_run.run_dir / TIMESERIES)
+    assert meta.row_group(0).column(0).compression == "ZSTD"
+    summary = json.loads((kinematic_run.run_dir / "summary.json").read_text())
+    assert table.column_names == summary["columns"]
+
+
+def test_export_csv_writes_the_same_numbers(kinematic_run: RunResult, tmp_path: Path) -> None:
+    out = tmp_path / "series.csv"
+    result = CliRunner().invoke(
+        app, ["export", str(kinematic_run.run_dir), "--csv", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    parquet, _ = read_timeseries(kinematic_run.run_dir)
+    csv, notes = read_timeseries(out)
+    assert parquet is not None
+    assert csv is not None
+    assert notes == []
+    assert list(csv.columns) == list(parquet.columns)
+    for name in parquet.columns:
+        assert np.array_equal(csv[name], parquet[name], equal_nan=True), name
+    assert np.array_equal(csv.phase, parquet.phase)
+    missing = CliRunner().invoke(app, ["export", str(tmp_path / "none"), "--csv"])
+    assert missing.exit_code == 2
+    no_format = CliRunner().invoke(app, ["export", str(kinematic_run.run_dir)])
+    assert no_format.exit_code == 2
+    assert "--csv" in no_format.output
+
+
+def test_a_run_row_is_its_summary_and_the_papers_metric_of_its_series(
+    kinematic_run: RunResult,
+) -> None:
+    row = run_row(kinematic_run.summary, kinematic_run.run_dir)
+    rcm = kinematic_run.summary["rcm"]["pivoting"]
+    assert row["rcm.pivoting.mean_m"] == rcm["mean_m"]
+    assert row["rcm.pivoting.n"] == row["paper_metric.pivoting.n"] == rcm["n"]
+    # One component of the error vector: never more than its length, sample by sample.
+    assert row["paper_metric.pivoting.max_m"] <= rcm["max_m"] * (1 + 1e-9)
+    assert row["paper_metric.pivoting.mean_m"] <= rcm["mean_m"] * (1 + 1e-9)
+    assert row["plan.pivot.status"] == "success"
+    assert row["plan.still_2.status"] == "success"
