@@ -269,3 +269,24 @@ def test_study_directory_round_trips_its_definition(tmp_path: Path) -> None:
     directory.prepare(spec)
     assert directory.load().to_dict() == spec.to_dict()
     directory.prepare(spec)  # the same study again: fine
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["study", "table3"], "table1, table2, ports, sweep"),
+        (["study", "sweep"], "KEY=V1,V2"),
+        (["study", "table1", "wall.stiffness=1,2"], "`trocar study sweep` only"),
+        (["study", "sweep", "wall.stiffness"], "KEY=V1,V2"),
+        (["study", "ports", "--box", "1,2,3"], "x0,y0,z0,x1,y1,z1"),
+        (["study", "table1", "--mode", "fast"], "physics or kinematic"),
+    ],
+)
+def test_bad_study_arguments_exit_2_with_one_line(args: list[str], message: str) -> None:
+    from typer.testing import CliRunner
+
+    from trocar.cli.app import app
+
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
