@@ -1,6 +1,8 @@
 """What a worker does for one run of a study: :func:`execute` a :class:`RunSpec`, return its row.
 
-- ``run``: :func:`trocar.task.run_scenario` (option ``mode``, ``physics`` by default) into
+- ``run``: :func:`trocar.task.run_scenario` (option ``mode``, ``physics`` by default; option
+  ``grasp_jitter_m``, the seeded grasp offset of
+  :class:`~trocar.task.context.PhysicsOptions`, 0 by default) into
   ``runs/<run_id>/``; the row is the summary flattened
   (:func:`~trocar.experiments.rows.summary_row`) plus the paper's one-component metric
   recomputed from the run's time series (``paper_metric.pivoting.mean_m``, ...).
@@ -111,9 +113,12 @@ def _run(spec: RunSpec, out: Path) -> dict[str, Any]:
     """The ``run`` job."""
     from trocar.task import run_scenario
 
+    from trocar.task.context import PhysicsOptions
+
     scenario = build_scenario(spec)
     mode = spec.options.get("mode", "physics")
-    result = run_scenario(scenario, mode=mode, out=_fresh(out))
+    options = PhysicsOptions(grasp_jitter_m=float(spec.options.get("grasp_jitter_m", 0.0)))
+    result = run_scenario(scenario, mode=mode, out=_fresh(out), physics_options=options)
     return run_row(result.summary, result.run_dir)
 
 

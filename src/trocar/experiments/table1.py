@@ -1,6 +1,9 @@
 """``table1``: the paper's Table I (RCM error while pivoting and inserted-still) over N runs.
 
-N seeded runs of a scenario (rp3b, physics by default). The table shows, for pivoting and still,
+N seeded runs of a scenario (rp3b, physics by default), each grasping the instrument
+:data:`GRASP_JITTER_M` (standard deviation per horizontal axis, drawn from the seed) from where
+it lies, as ``trocar bench sim`` does, so that the runs differ (a physics run without it does not
+depend on the seed). The table shows, for pivoting and still,
 mean, standard deviation and sample count of all samples together
 (:func:`~trocar.experiments.stats.pooled`):
 
@@ -21,6 +24,8 @@ from trocar.experiments.stats import Row, pooled, spread, succeeded
 from trocar.results.metrics import PAPER_TABLE_I
 
 Table = tuple[str, list[str], list[list[Any]]]
+#: Standard deviation of the seeded grasp offset per horizontal axis [m].
+GRASP_JITTER_M = 0.002
 
 
 def define(
@@ -29,11 +34,21 @@ def define(
     """Runs ``seed`` .. ``seed + runs - 1`` of ``scenario`` in ``mode``."""
     specs = tuple(
         RunSpec(
-            run_id=f"seed-{s:04d}", job="run", scenario=scenario, seed=s, options={"mode": mode}
+            run_id=f"seed-{s:04d}",
+            job="run",
+            scenario=scenario,
+            seed=s,
+            options={"mode": mode, "grasp_jitter_m": GRASP_JITTER_M},
         )
         for s in range(seed, seed + runs)
     )
-    options = {"runs": runs, "seed": seed, "scenario": scenario, "mode": mode}
+    options = {
+        "runs": runs,
+        "seed": seed,
+        "scenario": scenario,
+        "mode": mode,
+        "grasp_jitter_m": GRASP_JITTER_M,
+    }
     return StudySpec(name="table1", runs=specs, options=options)
 
 
@@ -121,4 +136,4 @@ def figures(rows: Sequence[Row], summary: dict[str, Any], out: Path) -> list[tup
     ]
 
 
-__all__ = ["define", "figures", "summarise", "tables"]
+__all__ = ["GRASP_JITTER_M", "define", "figures", "summarise", "tables"]
