@@ -112,7 +112,6 @@ def _fresh(out: Path) -> Path:
 def _run(spec: RunSpec, out: Path) -> dict[str, Any]:
     """The ``run`` job."""
     from trocar.task import run_scenario
-
     from trocar.task.context import PhysicsOptions
 
     scenario = build_scenario(spec)
