@@ -290,3 +290,43 @@ def test_bad_study_arguments_exit_2_with_one_line(args: list[str], message: str)
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
     assert message in result.output
+
+
+def test_table2_times_count_planned_runs_and_success_counts_all_runs() -> None:
+    from trocar.experiments import table2
+
+    rows = [
+        {"option.planner": "rrtconnect", "plan.pivot.status": s, "plan.pivot.planning_time_s": t}
+        for s, t in (("success", 0.1), ("success", 0.3), ("failed", 0.5), ("skipped", 0.0))
+    ]
+    pivot = table2.summarise(rows)["rrtconnect"]["pivot"]
+    assert pivot["time_s"]["n"] == 3
+    assert pivot["time_s"]["mean"] == pytest.approx(0.3, abs=1e-15)
+    assert pivot["time_s"]["std"] == pytest.approx(0.2, abs=1e-15)  # ddof 1
+    assert pivot["success"] == 0.5
+    assert pivot["planner"] == "pivot"
+    assert table2.summarise(rows)["rrtconnect"]["pick"]["planner"] == "rrtconnect"
+
+
+def test_a_sweep_groups_rows_by_value_and_table1_pools_its_runs() -> None:
+    from trocar.experiments import sweep, table1
+
+    spec = sweep.define(key="wall.stiffness", values=[100, 500], runs=2, mode="kinematic")
+    assert [r.overrides["wall.stiffness"] for r in spec.runs] == [100, 100, 500, 500]
+    assert len({r.run_id for r in spec.runs}) == 4
+    rows = [
+        {"param.wall.stiffness": v, "status": st, "wall_force_max_n": f}
+        for v, st, f in ((100, "success", 1.0), (100, "success", 3.0), (500, "failed", 9.0))
+    ]
+    per_value = sweep.summarise(rows, key="wall.stiffness", values=[100, 500])["per_value"]
+    assert per_value[0]["metrics"]["wall_force_max_n"]["mean"] == 2.0
+    assert per_value[0]["success"] == 1.0
+    assert per_value[1]["success"] == 0.0
+    assert per_value[1]["metrics"]["wall_force_max_n"]["n"] == 0
+    one = {"status": "success", "rcm.pivoting.mean_m": 1e-7, "rcm.pivoting.std_m": 0.0}
+    one |= {"rcm.pivoting.n": 10, "rcm.pivoting.max_m": 1e-7}
+    two = {**one, "rcm.pivoting.mean_m": 3e-7, "rcm.pivoting.max_m": 3e-7}
+    ours = table1.summarise([one, two])["pivoting"]["ours"]
+    assert ours["mean_m"] == pytest.approx(2e-7, rel=1e-12)
+    assert ours["std_m"] == pytest.approx(1e-7, rel=1e-9)
+    assert ours["n"] == 20
