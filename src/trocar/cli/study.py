@@ -123,6 +123,9 @@ def study(
     box: Annotated[
         str | None, typer.Option(help="ports: target box x0,y0,z0,x1,y1,z1 [m] in W.")
     ] = None,
+    dashboard: Annotated[
+        str | None, typer.Option(help="Dashboard of the local cluster (e.g. 127.0.0.1:8787).")
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Run a study on Dask (a local cluster, or `--scheduler`) into a resumable study directory.
@@ -162,7 +165,14 @@ def study(
     start = time.perf_counter()
     with progress:
         run = _guard(
-            lambda: run_study(spec, directory, scheduler=scheduler, workers=workers, on_row=one)
+            lambda: run_study(
+                spec,
+                directory,
+                scheduler=scheduler,
+                workers=workers,
+                on_row=one,
+                dashboard=dashboard,
+            )
         )
         progress.update(bar, completed=len(run.rows))
     summary = finish_study(spec, run, wall_s=time.perf_counter() - start)

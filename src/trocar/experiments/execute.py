@@ -103,6 +103,7 @@ def run_study(
     workers: int | None = None,
     on_row: OnRow | None = None,
     limit: int | None = None,
+    dashboard: str | None = None,
 ) -> StudyRun:
     """Run the unfinished runs of ``spec`` in the study directory ``out`` and gather every row.
 
@@ -113,6 +114,7 @@ def run_study(
         workers: See :func:`open_client`.
         on_row: Told each row as it is gathered.
         limit: Run at most this many of the unfinished runs (None: all), for staged studies.
+        dashboard: See :func:`open_client`.
 
     Returns:
         The :class:`StudyRun`; ``results.parquet`` holds the rows gathered so far.
@@ -132,7 +134,7 @@ def run_study(
     n_workers = 0
     try:
         if pending:
-            with open_client(scheduler, workers) as client:
+            with open_client(scheduler, workers, dashboard) as client:
                 n_workers = len(client.scheduler_info().get("workers", {}))
                 futures = {
                     client.submit(execute, r, str(directory.runs), pure=False): r for r in pending
