@@ -192,6 +192,12 @@ def test_a_port_row_is_its_reach_computed_directly() -> None:
     assert row["worker"] == "local"
     assert row["n_targets"] == 21
     assert row["reachable_fraction"] == pytest.approx(row["n_reached"] / 21, abs=0)
+    # The pivot planner solves rp3b at F2 with the elbow up (test_run): every point is reached.
+    assert row["reachable_fraction"] == 1.0
+    assert 0.0 < row["dexterity_min"] <= row["dexterity_mean"]
+    # From F4 the path is more than the opening's 47 deg off the port axis: nothing is reached.
+    far = execute(port_study().runs[3], "/nonexistent")
+    assert far["n_reached"] == 0
 
 
 def test_the_best_port_is_the_best_row_of_the_results(tmp_path: Path) -> None:
