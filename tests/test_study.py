@@ -336,3 +336,37 @@ def test_a_sweep_groups_rows_by_value_and_table1_pools_its_runs() -> None:
     assert ours["mean_m"] == pytest.approx(2e-7, rel=1e-12)
     assert ours["std_m"] == pytest.approx(1e-7, rel=1e-9)
     assert ours["n"] == 20
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "sweep"])
+def test_every_study_writes_its_summary_report_and_figures(name: str, tmp_path: Path) -> None:
+    from trocar.experiments import sweep, table1, table2
+    from trocar.experiments.execute import StudyRun
+
+    row: dict[str, Any] = {"run_id": "seed-0000", "seed": 0, "status": "success", "worker": "w"}
+    for part, mean in (("pivoting", 5e-8), ("still", 4e-8)):
+        row |= {f"rcm.{part}.mean_m": mean, f"rcm.{part}.std_m": 1e-8, f"rcm.{part}.n": 100}
+        row |= {f"paper_metric.{part}.mean_m": mean / 3, f"paper_metric.{part}.std_m": 1e-9}
+        row |= {f"paper_metric.{part}.n": 100}
+    row |= {"option.planner": "rrtconnect", "param.wall.stiffness": 500, "wall_force_max_n": 0.1}
+    for phase in table2.PHASES:
+        row |= {f"plan.{phase}.status": "success", f"plan.{phase}.planning_time_s": 0.01}
+    spec = {
+        "table1": table1.define(runs=1),
+        "table2": table2.define(runs=1),
+        "sweep": sweep.define(key="wall.stiffness", values=[500]),
+    }[name]
+    directory = StudyDirectory(tmp_path / name)
+    directory.prepare(spec)
+    summary = finish_study(spec, StudyRun(directory=directory, rows=(row,), resumed=0, workers=1))
+    assert summary["runs_failed"] == 0
+    assert summary["workers"] == ["w"]
+    html = (directory.root / "report.html").read_text()
+    assert "<table>" in html
+    assert "<img" in html
+    assert len(list((directory.root / "figures").glob("*.png"))) == 1
+    on_disk = json.loads((directory.root / "summary.json").read_text())
+    assert on_disk["study"] == name
+    if name == "table1":
+        assert "<td>0.05</td>" in html  # ours, pivoting mean in um
+        assert "<td>2.11</td>" in html  # the paper's
