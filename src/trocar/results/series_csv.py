@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.results.series import TimeSeries, series_from
+from trocar.results.series_types import TimeSeries, series_from
 
 
 def read_csv_timeseries(path: Path) -> tuple[TimeSeries | None, list[str]]:
