@@ -27,8 +27,6 @@ from trocar.rcm.metrics import rcm_error
 from trocar.robots import scene
 from trocar.scenario import ScenarioError
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
-
 #: Columns that differ between runs of the same seeds by nature (who ran it, how long).
 VOLATILE = {"worker", "run_wall_s"}
 
