@@ -23,6 +23,7 @@ from rich.text import Text
 from trocar import __version__
 from trocar.cli import view as view_cli
 from trocar.cli.progress import RunProgress, stage
+from trocar.cli.study import register_study_commands
 
 if TYPE_CHECKING:
     from trocar.scenario import Scenario
@@ -72,6 +73,7 @@ bench_app = typer.Typer(
     rich_markup_mode="markdown",
 )
 app.add_typer(bench_app, name="bench")
+register_study_commands(app, bench_app)
 
 
 def _version(value: bool) -> None:
@@ -378,7 +380,7 @@ def run(
     Phases in physics (the default): home, pick, transport, approach, insertion, pivot, still,
     pivot_reverse, still, retraction, place, home; in kinematic mode the task from approach to
     retraction with the instrument fixed in the hand. The run directory holds scenario.toml
-    (resolved), summary.json, timeseries.csv.gz (1 kHz) and report.html with its figures.
+    (resolved), summary.json, timeseries.parquet (1 kHz) and report.html with its figures.
     Progress goes to stderr (a live display on a terminal, one line per phase otherwise).
 
     Exit codes: 0 success, 1 a phase failed (the run directory says which and why), 2 bad input

@@ -17,23 +17,19 @@ import numpy.typing as npt
 
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
-from trocar.results.series import PhaseSpan, TimeSeries, read_timeseries
-
-#: Time-series files of a run directory, by preference.
-TIMESERIES_FILES = ("timeseries.parquet", "timeseries.csv.gz")
+from trocar.results.series import PhaseSpan, TimeSeries, read_timeseries, timeseries_path
 
 
-def timeseries_path(run_dir: Path) -> Path:
-    """The time-series file of ``run_dir``.
+def timeseries_file(run_dir: Path) -> Path:
+    """The time-series file of ``run_dir`` (:func:`trocar.results.series.timeseries_path`).
 
     Raises:
-        TrocarError: The directory holds none (naming the files looked for).
+        TrocarError: The directory holds none.
     """
-    for name in TIMESERIES_FILES:
-        if (run_dir / name).is_file():
-            return run_dir / name
-    files = ", ".join(TIMESERIES_FILES)
-    raise TrocarError(f"{run_dir} is not a run directory with a time series (looked for {files})")
+    path = timeseries_path(run_dir)
+    if not path.is_file():
+        raise TrocarError(f"{run_dir} is not a run directory with a time series ({path.name})")
+    return path
 
 
 def held(values: FloatArray) -> FloatArray:
@@ -122,7 +118,7 @@ def load_replay(run_dir: Path | str) -> ReplayLog:
     Raises:
         TrocarError: No time series, or one without the arm joints, the tip or any row.
     """
-    path = timeseries_path(Path(run_dir))
+    path = timeseries_file(Path(run_dir))
     series, notes = read_timeseries(path)
     if series is None or len(series) == 0:
         raise TrocarError(f"{path} holds no rows to replay: {' '.join(notes) or 'empty'}")
@@ -153,4 +149,4 @@ def load_replay(run_dir: Path | str) -> ReplayLog:
     )
 
 
-__all__ = ["TIMESERIES_FILES", "ReplayLog", "held", "load_replay", "timeseries_path"]
+__all__ = ["ReplayLog", "held", "load_replay", "timeseries_file"]
