@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import replace
@@ -21,6 +22,7 @@ from rich.table import Table
 from rich.text import Text
 
 from trocar import __version__
+from trocar.cli.perceive import register as register_perceive
 from trocar.cli.progress import RunProgress, stage
 
 if TYPE_CHECKING:
@@ -31,6 +33,8 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 #: The simulation modes of ``trocar run``.
 RunMode = Literal["physics", "kinematic"]
+#: How the physics pick finds the instrument (``trocar run --perception``).
+Perception = Literal["vision", "ground-truth"]
 
 #: Exit codes (DESIGN.md): success, a phase failed, bad input, a safety abort, an internal error,
 #: interrupted.
@@ -351,6 +355,13 @@ def run(
             help="Physics: whether the adaptive RCM loop corrects the arm (off: it only logs).",
         ),
     ] = True,
+    perception: Annotated[
+        Perception,
+        typer.Option(
+            help="Physics: how the pick finds the instrument: vision (the hand's stereo cameras, "
+            "IBVS, stereo pose) or ground-truth (the simulator's pose).",
+        ),
+    ] = "vision",
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
     dry_run: Annotated[
         bool,
@@ -383,7 +394,13 @@ def run(
     result = _guarded(
         err,
         lambda: _run_task(
-            scenario, mode=mode, out=out, seed=seed, rcm_loop=rcm_loop, progress=progress
+            scenario,
+            mode=mode,
+            out=out,
+            seed=seed,
+            rcm_loop=rcm_loop,
+            progress=progress,
+            perception=perception,
         ),
         progress,
     )
@@ -450,6 +467,7 @@ def _run_task(
     seed: int | None,
     rcm_loop: bool,
     progress: RunProgress | None,
+    perception: Perception = "vision",
 ) -> RunResult:
     """Load the scenario named by ``argument`` and run it (see :func:`run`)."""
     from trocar.sim import SceneModel
@@ -462,7 +480,7 @@ def _run_task(
         fulcrum = true_fulcrum(SceneModel(), spec)
         progress.prepare(name=spec.name, mode=mode, rows=_phase_rows(mode), fulcrum=fulcrum)
     if mode == "physics":
-        options = PhysicsOptions(rcm_loop=rcm_loop)
+        options = PhysicsOptions(rcm_loop=rcm_loop, perception=perception)
         return run_scenario(
             spec, mode="physics", out=out, physics_options=options, progress=progress
         )
@@ -581,6 +599,9 @@ def _columns(table: Table, *headers: str) -> None:
     """Add columns whose headers are plain text (units such as ``[ms]`` are not rich markup)."""
     for header in headers:
         table.add_column(escape(header))
+
+
+register_perceive(app, bench_app, sys.modules[__name__])
 
 
 def main() -> None:

@@ -6,6 +6,14 @@ origin is where the shaft leaves the handle. The handle (motor) block spans
 tip at z = :data:`SHAFT_LENGTH`. Total length 0.565 m (as the original), mass 0.2 kg, blue.
 The body has a free joint. Sites: ``instrument_tip`` at the centre of the shaft's distal end,
 ``instrument_axis`` at the origin with the frame of I (its z along the shaft toward the tip).
+
+Handle code: in the scene each instrument carries a coloured band across the handle's +y_I face
+(the face that points up when it rests on the table), :data:`CODE_SIZE` centred on the face at
+:data:`P_I_CODE`, in the colour :data:`CODE_RGBA` of its name. The band is visual only (group
+:data:`VISUAL_GROUP`, ``contype = conaffinity = 0``, density 0): it adds no mass, no inertia and
+no contact, so the physics is that of the plain instrument. The four hues lie at least 45 deg apart
+from each other and from the blue body and the green phantom, so that a camera tells the instruments
+apart under any light scale.
 """
 
 from __future__ import annotations
@@ -34,6 +42,23 @@ P_I_HANDLE = frozen([0.0, 0.0, -float(HANDLE_SIZE[2]) / 2])
 P_I_COM = frozen((HANDLE_MASS * P_I_HANDLE + SHAFT_MASS * P_IT / 2) / MASS)
 #: Colour (RGBA).
 RGBA = (0.10, 0.25, 0.90, 1.0)
+
+#: Handle code band: half sizes along x, y, z of I [m], its outer face 0.4 mm proud of the +y_I
+#: face, centred on the handle centre (visual only, see the module docstring).
+CODE_HALF_SIZE = frozen([0.04, 0.0002, 0.035])
+#: Centre of the band's outer (visible) face in I [m].
+P_I_CODE = frozen(
+    [0.0, float(HANDLE_SIZE[1]) / 2 + 2 * float(CODE_HALF_SIZE[1]), float(P_I_HANDLE[2])]
+)
+#: Colour (RGBA) of each instrument's code band, by instrument name: red, yellow, cyan, magenta.
+CODE_RGBA: dict[str, tuple[float, float, float, float]] = {
+    "instrument_1": (0.95, 0.08, 0.08, 1.0),
+    "instrument_2": (0.95, 0.85, 0.08, 1.0),
+    "instrument_3": (0.08, 0.90, 0.90, 1.0),
+    "instrument_4": (0.90, 0.08, 0.90, 1.0),
+}
+#: MuJoCo geom group of visual-only geoms.
+VISUAL_GROUP = 2
 
 BODY = "instrument"
 TIP_SITE = "instrument_tip"
@@ -85,4 +110,15 @@ def mjcf() -> str:
 if __name__ == "__main__":
     (Path(__file__).parent / "assets" / "instrument.xml").write_text(mjcf())
 
-__all__ = ["MASS", "P_IT", "SHAFT_DIAMETER", "SHAFT_LENGTH", "TOTAL_LENGTH", "mjcf"]
+__all__ = [
+    "CODE_HALF_SIZE",
+    "CODE_RGBA",
+    "MASS",
+    "P_IT",
+    "P_I_CODE",
+    "SHAFT_DIAMETER",
+    "SHAFT_LENGTH",
+    "TOTAL_LENGTH",
+    "VISUAL_GROUP",
+    "mjcf",
+]

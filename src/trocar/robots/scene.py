@@ -450,6 +450,32 @@ def _renamed(element: ET.Element, old: str, new: str) -> ET.Element:
     return clone
 
 
+def _add_code(body: ET.Element, asset: ET.Element, name: str) -> None:
+    """Add an instrument's visual code band (:data:`trocar.robots.instrument.CODE_RGBA`).
+
+    The band is the last geom of the body, visual only: group
+    :data:`~trocar.robots.instrument.VISUAL_GROUP`, no contact (``contype = conaffinity = 0``)
+    and density 0, so the body's mass and inertia are those of the plain instrument.
+    """
+    material = f"{name}_code"
+    _el(asset, "material", name=material, rgba=_n(*instrument.CODE_RGBA[name]))
+    half = instrument.CODE_HALF_SIZE
+    centre = instrument.P_I_CODE - np.array([0.0, float(half[1]), 0.0])
+    _el(
+        body,
+        "geom",
+        name=f"{name}_code",
+        type="box",
+        pos=_n(*centre),
+        size=_n(*half),
+        material=material,
+        group=str(instrument.VISUAL_GROUP),
+        contype="0",
+        conaffinity="0",
+        density="0",
+    )
+
+
 def mjcf() -> str:
     """Return the MJCF text of the operating-room scene (``assets/scene.xml``).
 
@@ -523,6 +549,7 @@ def mjcf() -> str:
         clone = _renamed(tool_body, "instrument", name)
         clone.set("pos", _n(*X[:3, 3]))
         clone.set("quat", _n(*_quat_x(np.pi / 2)))
+        _add_code(clone, asset, name)
         world.append(clone)
     for section in ("contact", "equality", "tendon", "actuator", "sensor"):
         children = [child for model in models for child in _children(model, section)]

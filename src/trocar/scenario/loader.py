@@ -1,7 +1,8 @@
 """Read scenario files: TOML (stdlib ``tomllib``) into a validated :class:`Scenario`.
 
 The file's tables are ``port``, ``instrument``, ``path`` (with an optional ``path.roll``),
-``motion``, ``wall`` and ``planner``, plus the top-level ``name``, ``description`` and ``seed``
+``motion``, ``wall``, ``planner``, ``pick``, ``table`` (with ``[[table.instruments]]``) and
+``camera`` (:mod:`trocar.scenario.table`), plus the top-level ``name``, ``description`` and ``seed``
 (see :class:`~trocar.scenario.schema.Scenario` and its parts for the keys, units and ranges).
 Every key may be left out for its default; a ``[path]`` without keys (but perhaps a
 ``[path.roll]``) is the paper's RP3b line. An
@@ -22,7 +23,7 @@ import math
 import os
 import tomllib
 from collections.abc import Mapping
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from trocar.errors import TrocarError
 from trocar.rcm.paths import PATH_TYPES, RollProfile, TipPath, path_from_description, rp3b_line
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
+from trocar.scenario.port import PORT_SOURCES
 from trocar.scenario.schema import (
     PORT_CHOICES,
     InstrumentSpec,
@@ -39,6 +41,7 @@ from trocar.scenario.schema import (
     Scenario,
     WallSpec,
 )
+from trocar.scenario.table import CameraSpec, PickSpec, table_from_dict
 
 #: Keys of the top level of a scenario file.
 TOP_LEVEL_KEYS = (
@@ -51,9 +54,13 @@ TOP_LEVEL_KEYS = (
     "motion",
     "wall",
     "planner",
+    "pick",
+    "table",
+    "camera",
 )
-#: Keys of ``[port]``; all but ``name`` only for ``name = "custom"``.
-PORT_KEYS = ("name", "position", "rotation_x", "quaternion_wxyz")
+#: Keys of ``[port]``; ``position``, ``rotation_x`` and ``quaternion_wxyz`` only for
+#: ``name = "custom"``; ``source`` (``"known"`` or ``"vision"``) for any port.
+PORT_KEYS = ("name", "position", "rotation_x", "quaternion_wxyz", "source")
 #: Largest sensible tool roll [rad]: the wrist (joint 7) turns +-175 deg, so no arm follows a
 #: roll of more than a turn.
 MAX_ROLL = 2.0 * math.pi
@@ -66,11 +73,16 @@ ROLL_KEYS: dict[str, dict[str, float | None]] = {
 
 
 def _port(value: object) -> PortSpec:
-    table = f.table(value, "port")
+    table = dict(f.table(value, "port"))
     f.check_keys(table, PORT_KEYS, "port")
+    source = f.choice(table.pop("source", "known"), "port.source", PORT_SOURCES)
+    return replace(_port_pose(table), source=source)
+
+
+def _port_pose(table: dict[str, object]) -> PortSpec:
     name = f.choice(table.get("name", "F2"), "port.name", PORT_CHOICES)
     if name != "custom":
-        for key in PORT_KEYS[1:]:
+        for key in PORT_KEYS[1:-1]:
             if key in table:
                 raise ScenarioError(
                     f"port.{key} is only allowed with port.name = 'custom' (port {name!r} has "
@@ -182,6 +194,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
     motion = _spec(MotionSpec, top.get("motion", {}), "motion")
     wall = _spec(WallSpec, top.get("wall", {}), "wall")
     planner = _spec(PlannerSpec, top.get("planner", {}), "planner")
+    pick = _spec(PickSpec, top.get("pick", {}), "pick")
+    table = table_from_dict(top.get("table", {}))
+    camera = _spec(CameraSpec, top.get("camera", {}), "camera")
     scenario_name: Any = top.get("name", name)
     description: Any = top.get("description", "")
     seed: Any = top.get("seed", 0)
@@ -197,6 +212,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
             motion=motion,
             wall=wall,
             planner=planner,
+            pick=pick,
+            table=table,
+            camera=camera,
         )
     except ScenarioError as error:
         if error.key == "name" and "name" not in top:

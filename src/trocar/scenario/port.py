@@ -16,6 +16,8 @@ from trocar.scenario.errors import ScenarioError
 
 #: Allowed values of ``port.name``: the scene's ports and ``"custom"``.
 PORT_CHOICES = (*scene.PORT_NAMES, "custom")
+#: Allowed values of ``port.source``: the scene's known pose, or the stereo estimate of the port.
+PORT_SOURCES = ("known", "vision")
 #: Largest sensible coordinate of a custom port [m]: the arm reaches about 1.3 m from its base
 #: and the OR scene is a few metres across; farther ports are only out of reach.
 MAX_PORT_COORDINATE = 10.0
@@ -35,12 +37,15 @@ class PortSpec(f.ArrayEquality):
         rotation_x: For a custom port given by a rotation about world x [rad], else None.
         quaternion_wxyz: For a custom port given by a quaternion (w, x, y, z), as given (it is
             normalised only to build ``X_WF``), else None.
+        source: Where the task takes the port's pose from: ``"known"`` (``X_WF``) or
+            ``"vision"`` (the stereo estimate of the opening, :mod:`trocar.perception.ports`).
     """
 
     name: str
     X_WF: FloatArray
     rotation_x: float | None = None
     quaternion_wxyz: FloatArray | None = None
+    source: str = "known"
 
     def __post_init__(self) -> None:
         """Check the name and that ``X_WF`` is a rigid transform (the scene's for F1..F4).
@@ -50,6 +55,7 @@ class PortSpec(f.ArrayEquality):
                 the scene's.
         """
         f.choice(self.name, "port.name", PORT_CHOICES)
+        f.choice(self.source, "port.source", PORT_SOURCES)
         if self.rotation_x is not None:
             f.assign(self, "rotation_x", f.real(self.rotation_x, "port.rotation_x", unit="rad"))
         if self.quaternion_wxyz is not None:
@@ -148,8 +154,12 @@ class PortSpec(f.ArrayEquality):
     def to_dict(self) -> dict[str, Any]:
         """The port table: the name, and for a custom port its position and rotation."""
         if self.name != "custom":
-            return {"name": self.name}
-        out: dict[str, Any] = {"name": "custom", "position": self.X_WF[:3, 3].tolist()}
+            return {"name": self.name, "source": self.source}
+        out: dict[str, Any] = {
+            "name": "custom",
+            "source": self.source,
+            "position": self.X_WF[:3, 3].tolist(),
+        }
         if self.quaternion_wxyz is not None:
             out["quaternion_wxyz"] = self.quaternion_wxyz.tolist()
         elif self.rotation_x is not None:

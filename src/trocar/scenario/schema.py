@@ -32,6 +32,7 @@ from trocar.scenario.parts import (
     WallSpec,
 )
 from trocar.scenario.port import PORT_CHOICES, PortSpec
+from trocar.scenario.table import CameraSpec, PickSpec, TableSpec
 from trocar.scenario.toml_writer import dumps
 
 __all__ = [
@@ -39,11 +40,14 @@ __all__ = [
     "DEFAULT_START_Q",
     "DEFAULT_TIP_IN_FLANGE",
     "PORT_CHOICES",
+    "CameraSpec",
     "InstrumentSpec",
     "MotionSpec",
+    "PickSpec",
     "PlannerSpec",
     "PortSpec",
     "Scenario",
+    "TableSpec",
     "WallSpec",
     "roll_to_dict",
 ]
@@ -92,6 +96,9 @@ class Scenario:
         motion: Speed limits, approach and dwell.
         wall: Abdominal wall model.
         planner: Pivot planner settings.
+        pick: The instrument the task picks.
+        table: Where the instruments lie on the tool table (:mod:`trocar.scenario.table`).
+        camera: The stereo images' size and the scene's light scale.
 
     Two scenarios are equal when their :meth:`to_dict` are.
     """
@@ -106,6 +113,9 @@ class Scenario:
     motion: MotionSpec = field(default_factory=MotionSpec)
     wall: WallSpec = field(default_factory=WallSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
+    pick: PickSpec = field(default_factory=PickSpec)
+    table: TableSpec = field(default_factory=TableSpec)
+    camera: CameraSpec = field(default_factory=CameraSpec)
 
     def __post_init__(self) -> None:
         """Validate the scalars, the parts' types and the path against the instrument.
@@ -134,6 +144,9 @@ class Scenario:
             "motion": MotionSpec,
             "wall": WallSpec,
             "planner": PlannerSpec,
+            "pick": PickSpec,
+            "table": TableSpec,
+            "camera": CameraSpec,
         }
         for key, cls in parts.items():
             if not isinstance(getattr(self, key), cls):
@@ -193,6 +206,9 @@ class Scenario:
             "motion": plain(self.motion),
             "wall": plain(self.wall),
             "planner": plain(self.planner),
+            "pick": plain(self.pick),
+            "table": self.table.to_dict(),
+            "camera": plain(self.camera),
         }
 
     def to_toml(self) -> str:

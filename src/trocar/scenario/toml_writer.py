@@ -5,7 +5,8 @@ table's own keys), strings, ints, floats, bools, and arrays of these or of array
 an array of arrays gets one row per line). numpy arrays and scalars are converted to their Python
 values. Floats are written with ``repr``, the shortest text that reads back to the same float, so
 ``tomllib.loads(dumps(d)) == d`` bit for bit for finite floats (``inf`` and ``nan`` are written as
-TOML's ``inf`` and ``nan``). Arrays of tables and ``None`` have no place in a scenario and are
+TOML's ``inf`` and ``nan``). A table inside an array (``[[table.instruments]]`` in a file) is
+written as an inline table of an inline array. ``None`` has no place in a scenario and is
 refused.
 """
 
@@ -70,9 +71,14 @@ def _value(value: object, where: str) -> str:
         return _float(value)
     if isinstance(value, str):
         return _string(value)
+    if isinstance(value, Mapping):
+        pairs = [f"{_key(str(k))} = {_value(v, f'{where}.{k}')}" for k, v in value.items()]
+        return "{" + ", ".join(pairs) + "}"
     if isinstance(value, Sequence) and not isinstance(value, bytes | bytearray):
         items = [_value(v, f"{where}[{i}]") for i, v in enumerate(value)]
-        nested = any(isinstance(_plain(v), Sequence) and not isinstance(v, str) for v in value)
+        nested = any(
+            isinstance(_plain(v), Sequence | Mapping) and not isinstance(v, str) for v in value
+        )
         if nested and len(items) > 1:
             return "[\n" + "".join(f"    {item},\n" for item in items) + "]"
         return "[" + ", ".join(items) + "]"

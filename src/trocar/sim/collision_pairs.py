@@ -116,8 +116,10 @@ def pair_sets(model: mujoco.MjModel, held: str | None) -> PairSets:
     """
     parts = body_parts(model, held)
     geom_part = [parts[int(model.geom_bodyid[g])] for g in range(model.ngeom)]
-    robot = np.array([g for g in range(model.ngeom) if geom_part[g] != SCENE], dtype=np.int64)
-    scene = np.array([g for g in range(model.ngeom) if geom_part[g] == SCENE], dtype=np.int64)
+    # Visual-only geoms (contype = conaffinity = 0, e.g. the instruments' code bands) never touch.
+    solid = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    robot = np.array([g for g in solid if geom_part[g] != SCENE], dtype=np.int64)
+    scene = np.array([g for g in solid if geom_part[g] == SCENE], dtype=np.int64)
     vs_scene = np.array([exclusion_reason(geom_part[g], SCENE) is None for g in robot])
     self_pairs = [
         (i, j)

@@ -125,6 +125,8 @@ class Renderer:
         width: Image width [px].
         height: Image height [px].
         shadows: Render shadows and reflections (slow; off for perception).
+        sites: Draw the model's sites (markers such as the hand's grasp centre, which sits right
+            in front of the stereo cameras; off for perception).
 
     Raises:
         TrocarError: The size is not positive, or no OpenGL platform can render (set
@@ -132,7 +134,12 @@ class Renderer:
     """
 
     def __init__(
-        self, model: mujoco.MjModel, width: int = 1280, height: int = 720, shadows: bool = False
+        self,
+        model: mujoco.MjModel,
+        width: int = 1280,
+        height: int = 720,
+        shadows: bool = False,
+        sites: bool = False,
     ) -> None:
         """Create the offscreen context."""
         if width < 1 or height < 1:
@@ -154,6 +161,9 @@ class Renderer:
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = shadows
+        self._option = mujoco.MjvOption()
+        if not sites:
+            self._option.sitegroup[:] = 0
 
     def __enter__(self) -> Renderer:
         """Use as a context manager that closes the context."""
@@ -224,10 +234,10 @@ class Renderer:
             cam.azimuth = view.azimuth_deg
             cam.elevation = view.elevation_deg
             self.model.vis.global_.fovy = view.fovy_deg
-            renderer.update_scene(data, camera=cam)
+            renderer.update_scene(data, camera=cam, scene_option=self._option)
         else:
             self.camera(data, view)  # names the allowed cameras on a typo
-            renderer.update_scene(data, camera=view)
+            renderer.update_scene(data, camera=view, scene_option=self._option)
 
     def rgb(self, data: mujoco.MjData, view: str | LookAt) -> npt.NDArray[np.uint8]:
         """Colour image (H, W, 3) uint8 of ``view`` in ``data``'s state."""

@@ -41,6 +41,10 @@
     <material name="scene_pedestal" rgba="0.3 0.3 0.32 1" />
     <material name="scene_table" rgba="0.62 0.55 0.45 1" />
     <material name="scene_phantom" rgba="0.2 0.72 0.25 1" />
+    <material name="instrument_1_code" rgba="0.95 0.08 0.08 1" />
+    <material name="instrument_2_code" rgba="0.95 0.85 0.08 1" />
+    <material name="instrument_3_code" rgba="0.08 0.9 0.9 1" />
+    <material name="instrument_4_code" rgba="0.9 0.08 0.9 1" />
   </asset>
   <worldbody>
     <light name="key" pos="0.5 -1.5 4" dir="-0.1 0.3 -1" directional="true" />
@@ -756,6 +760,7 @@
       <geom name="instrument_1_shaft" type="cylinder" pos="0 0 0.2075" size="0.005 0.2075" mass="0.05" />
       <site name="instrument_1_tip" pos="0 0 0.415" size="0.003" rgba="1 0 0 1" />
       <site name="instrument_1_axis" pos="0 0 0" size="0.003" rgba="1 1 0 1" />
+      <geom name="instrument_1_code" type="box" pos="0 0.0252 -0.075" size="0.04 0.0002 0.035" material="instrument_1_code" group="2" contype="0" conaffinity="0" density="0" />
     </body>
     <body name="instrument_2" childclass="instrument" pos="-0.4 -0.53 1.04" quat="0.707106781186548 0.707106781186547 0 0">
       <freejoint name="instrument_2_joint" />
@@ -763,6 +768,7 @@
       <geom name="instrument_2_shaft" type="cylinder" pos="0 0 0.2075" size="0.005 0.2075" mass="0.05" />
       <site name="instrument_2_tip" pos="0 0 0.415" size="0.003" rgba="1 0 0 1" />
       <site name="instrument_2_axis" pos="0 0 0" size="0.003" rgba="1 1 0 1" />
+      <geom name="instrument_2_code" type="box" pos="0 0.0252 -0.075" size="0.04 0.0002 0.035" material="instrument_2_code" group="2" contype="0" conaffinity="0" density="0" />
     </body>
     <body name="instrument_3" childclass="instrument" pos="-0.2 -0.53 1.04" quat="0.707106781186548 0.707106781186547 0 0">
       <freejoint name="instrument_3_joint" />
@@ -770,6 +776,7 @@
       <geom name="instrument_3_shaft" type="cylinder" pos="0 0 0.2075" size="0.005 0.2075" mass="0.05" />
       <site name="instrument_3_tip" pos="0 0 0.415" size="0.003" rgba="1 0 0 1" />
       <site name="instrument_3_axis" pos="0 0 0" size="0.003" rgba="1 1 0 1" />
+      <geom name="instrument_3_code" type="box" pos="0 0.0252 -0.075" size="0.04 0.0002 0.035" material="instrument_3_code" group="2" contype="0" conaffinity="0" density="0" />
     </body>
     <body name="instrument_4" childclass="instrument" pos="0 -0.53 1.04" quat="0.707106781186548 0.707106781186547 0 0">
       <freejoint name="instrument_4_joint" />
@@ -777,6 +784,7 @@
       <geom name="instrument_4_shaft" type="cylinder" pos="0 0 0.2075" size="0.005 0.2075" mass="0.05" />
       <site name="instrument_4_tip" pos="0 0 0.415" size="0.003" rgba="1 0 0 1" />
       <site name="instrument_4_axis" pos="0 0 0" size="0.003" rgba="1 1 0 1" />
+      <geom name="instrument_4_code" type="box" pos="0 0.0252 -0.075" size="0.04 0.0002 0.035" material="instrument_4_code" group="2" contype="0" conaffinity="0" density="0" />
     </body>
   </worldbody>
   <contact>

@@ -1,0 +1,263 @@
+"""Stereo pose of each instrument: ``X_WI`` from a calibrated pair of colour images.
+
+For each instrument found and identified in both images (:func:`~trocar.perception.detect`):
+
+1. the shaft axis is the robust 3-D line through the triangulated centre-line points
+   (:mod:`trocar.perception.stereo`), directed from the handle toward the tip;
+2. the handle's code band (its centre is :data:`trocar.robots.instrument.P_I_CODE` in I, on the
+   handle face whose normal is +y_I) fixes where along the axis the body origin lies and the roll
+   about it: with e1, e2 unit vectors across the axis a, the band centre is
+   ``X(s, theta) = p + s a + h (cos(theta) e1 + sin(theta) e2)``, h its distance from the axis;
+   s and theta minimise, in both images, the distance between the band blob's centre of mass
+   and that of the band's outer face projected (the area centroid of the projected rectangle,
+   not the projection of its centre: perspective draws the band's near half larger), by
+   Gauss-Newton from the triangulated blob centres. Then ``z_I = a``,
+   ``y_I = cos(theta) e1 + sin(theta) e2``, ``x_I = y_I x z_I``, and the origin is the axis
+   point 0.075 m (the band centre's -z_I) toward the tip from the band's axis point.
+
+The residual is the RMS distance of the shaft's 3-D points from their line [m]; the band's
+reprojection error [px] is reported too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.geometry.so3 import quaternion_from_matrix
+from trocar.perception.camera import Calibration, project, triangulate
+from trocar.perception.detect import Detection2D, detect_instruments
+from trocar.perception.stereo import centre_points, fit_line_3d, triangulate_centre_lines
+from trocar.robots import instrument
+
+#: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
+CODE_HEIGHT = float(instrument.P_I_CODE[1])
+CODE_Z = float(instrument.P_I_CODE[2])
+_NAN3 = np.full(3, np.nan)
+
+
+@dataclass(frozen=True, eq=False)
+class InstrumentEstimate:
+    """The stereo estimate of one instrument.
+
+    Attributes:
+        name: Instrument name (``unidentified_k`` for an instrument without a code band).
+        detected: Seen in both images.
+        identified: Its code band was read in both images.
+        reason: ``""`` on success, else ``"not_detected"`` or ``"not_identified"``.
+        X_WI: Body pose in the world (4, 4) [m] (NaN when not estimated).
+        residual_m: RMS distance of the shaft points from the fitted axis [m].
+        reprojection_px: RMS reprojection error of the band centre in the two images [px].
+        shaft_points: The triangulated shaft points (n, 3) [m].
+        left: The left image's detection (None: not seen).
+        right: The right image's detection.
+    """
+
+    name: str
+    detected: bool
+    identified: bool
+    reason: str
+    X_WI: FloatArray = field(default_factory=lambda: np.full((4, 4), np.nan))
+    residual_m: float = float("nan")
+    reprojection_px: float = float("nan")
+    shaft_points: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    left: Detection2D | None = None
+    right: Detection2D | None = None
+
+    @property
+    def success(self) -> bool:
+        """Whether a pose was estimated."""
+        return self.reason == ""
+
+    @property
+    def position_m(self) -> FloatArray:
+        """Origin of I in the world (3,) [m]."""
+        return np.asarray(self.X_WI[:3, 3])
+
+    @property
+    def axis(self) -> FloatArray:
+        """Unit shaft direction toward the tip in the world (3,)."""
+        return np.asarray(self.X_WI[:3, 2])
+
+    @property
+    def roll_rad(self) -> float:
+        """Roll about the shaft [rad], 0 for an instrument resting as in the scene.
+
+        The angle about z_I from the world-up direction across the axis to y_I (the code band's
+        face normal).
+        """
+        if not self.success:
+            return float("nan")
+        a, y = self.X_WI[:3, 2], self.X_WI[:3, 1]
+        up = np.array([0.0, 0.0, 1.0]) - a[2] * a
+        if np.linalg.norm(up) < 1e-9:
+            return float("nan")
+        up /= np.linalg.norm(up)
+        return float(np.arctan2(np.cross(up, y) @ a, up @ y))
+
+    @property
+    def quaternion_wxyz(self) -> FloatArray:
+        """Orientation of I in the world, unit quaternion (w, x, y, z)."""
+        if not self.success:
+            return np.full(4, np.nan)
+        return np.asarray(quaternion_from_matrix(self.X_WI[:3, :3]))
+
+
+def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
+    helper = np.eye(3)[int(np.argmin(np.abs(a)))]
+    e1 = np.cross(a, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(a, e1)
+
+
+def quad_centroid(corners: FloatArray) -> FloatArray:
+    """Area centroid (2,) of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
+    x, y = corners[:, 0], corners[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2.0
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
+
+
+def _band_fit(
+    cams: tuple[Calibration, Calibration],
+    uv: tuple[FloatArray, FloatArray],
+    p: FloatArray,
+    a: FloatArray,
+) -> tuple[float, float, float]:
+    """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2)."""
+    e1, e2 = _basis(a)
+    P0 = triangulate(cams, (uv[0][None], uv[1][None]))[0]
+    s = float((P0 - p) @ a)
+    v = P0 - p - s * a
+    x = np.array([s, np.arctan2(v @ e2, v @ e1)])
+    target = np.concatenate(uv)
+
+    hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
+    signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+
+    def residual(x: FloatArray) -> FloatArray:
+        y = np.cos(x[1]) * e1 + np.sin(x[1]) * e2
+        X = p + x[0] * a + CODE_HEIGHT * y
+        corners = X + signs[:, :1] * hx * np.cross(y, a) + signs[:, 1:] * hz * a
+        return np.concatenate([quad_centroid(project(c, corners)) for c in cams]) - target
+
+    for _ in range(10):
+        r = residual(x)
+        J = np.column_stack([(residual(x + dx) - r) / 1e-7 for dx in np.eye(2) * 1e-7])
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        x = x + step
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    rms = float(np.sqrt(np.mean(residual(x).reshape(2, 2) ** 2) * 2))
+    return float(x[0]), float(x[1]), rms
+
+
+def estimate_pose(
+    name: str,
+    left: Detection2D,
+    right: Detection2D,
+    left_camera: Calibration,
+    right_camera: Calibration,
+) -> InstrumentEstimate:
+    """The pose of one instrument from its two detections (see the module docstring)."""
+    base = InstrumentEstimate(name, True, True, "", left=left, right=right)
+    if left.name is None or right.name is None:
+        return InstrumentEstimate(name, True, False, "not_identified", left=left, right=right)
+    if len(left.shaft_pixels) < 10 or len(right.shaft_pixels) < 10:
+        return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
+    lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
+    rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
+    points = triangulate_centre_lines(
+        left_camera,
+        right_camera,
+        lp,
+        (left.shaft_point, left.shaft_dir),
+        rp,
+        (right.shaft_point, right.shaft_dir),
+    )
+    line = fit_line_3d(points)
+    a = line.direction
+    uv = project(left_camera, np.stack([line.point, line.point + 0.05 * a]))
+    if (uv[1] - uv[0]) @ left.shaft_dir < 0.0:
+        a = -a
+    s, theta, rms = _band_fit(
+        (left_camera, right_camera), (left.code_px, right.code_px), line.point, a
+    )
+    e1, e2 = _basis(a)
+    y = np.cos(theta) * e1 + np.sin(theta) * e2
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
+    X[:3, 3] = line.point + (s - CODE_Z) * a
+    return InstrumentEstimate(
+        name,
+        base.detected,
+        base.identified,
+        "",
+        X_WI=X,
+        residual_m=line.residual_m,
+        reprojection_px=rms,
+        shaft_points=points,
+        left=left,
+        right=right,
+    )
+
+
+def estimate_instruments(
+    left_image: npt.NDArray[np.uint8],
+    right_image: npt.NDArray[np.uint8],
+    left_camera: Calibration,
+    right_camera: Calibration,
+    *,
+    names: tuple[str, ...] = tuple(instrument.CODE_RGBA),
+) -> dict[str, InstrumentEstimate]:
+    """Detect, identify and locate every instrument in a stereo pair.
+
+    Args:
+        left_image: Left RGB image (H, W, 3) uint8.
+        right_image: Right RGB image.
+        left_camera: Left calibration.
+        right_camera: Right calibration.
+        names: The instruments to report (each gets an entry, ``not_detected`` if unseen).
+
+    Returns:
+        One estimate per name, then one per unidentified instrument seen in the left image
+        (``unidentified_1`` ...), reason ``not_identified``.
+    """
+    left = detect_instruments(left_image)
+    right = detect_instruments(right_image)
+    out: dict[str, InstrumentEstimate] = {}
+    by_name_r = {d.name: d for d in right if d.name is not None}
+    for name in names:
+        dl = next((d for d in left if d.name == name), None)
+        dr = by_name_r.get(name)
+        if dl is None or dr is None:
+            out[name] = InstrumentEstimate(name, False, False, "not_detected", left=dl, right=dr)
+            continue
+        out[name] = estimate_pose(name, dl, dr, left_camera, right_camera)
+    unknown = [d for d in left if d.name is None]
+    for k, d in enumerate(unknown, start=1):
+        key = f"unidentified_{k}"
+        out[key] = InstrumentEstimate(key, True, False, "not_identified", left=d)
+    return out
+
+
+def perceive_pair(pair: object) -> dict[str, InstrumentEstimate]:
+    """:func:`estimate_instruments` of a stereo pair.
+
+    Args:
+        pair: Any object with ``left``, ``right``, ``left_camera`` and ``right_camera``
+            attributes (for example ``trocar.sim.render.StereoPair``).
+    """
+    return estimate_instruments(
+        getattr(pair, "left"),  # noqa: B009 (any stereo-pair-like object)
+        getattr(pair, "right"),  # noqa: B009
+        getattr(pair, "left_camera"),  # noqa: B009
+        getattr(pair, "right_camera"),  # noqa: B009
+    )
+
+
+__all__ = ["InstrumentEstimate", "estimate_instruments", "estimate_pose", "perceive_pair"]

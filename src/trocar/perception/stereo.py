@@ -1,0 +1,129 @@
+"""Stereo geometry of a thin straight object: centre-line points, their triangulation, 3-D lines.
+
+A shaft seen in two calibrated views: in each image its pixels are binned along its fitted 2-D
+line, 1 px per bin, and each bin's mean is a sub-pixel point of the image centre line. A left
+point's epipolar line meets the right image's centre line in its correspondence (and the other
+way round), so every bin gives one 3-D point by triangulation (:func:`camera.triangulate`). The
+3-D line through those points is fitted robustly: least squares (the principal direction of the
+points) after the points farther than 3 scaled median absolute deviations from the line of the
+previous round are dropped, three rounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.perception.camera import Calibration, epipolar_lines, fundamental, triangulate
+
+#: Rounds of the robust 3-D line fit and the outlier cut in scaled MADs.
+LINE_ROUNDS = 3
+OUTLIER_MADS = 3.0
+
+
+@dataclass(frozen=True)
+class Line3D:
+    """A fitted 3-D line.
+
+    Attributes:
+        point: A point of the line (3,) [m] (the inliers' mean).
+        direction: Unit direction (3,).
+        residual_m: RMS distance of the inliers from the line [m].
+        inliers: Inlier count.
+        outliers: Points dropped.
+        extent: Smallest and largest coordinate of the inliers along the direction [m].
+    """
+
+    point: FloatArray
+    direction: FloatArray
+    residual_m: float
+    inliers: int
+    outliers: int
+    extent: tuple[float, float]
+
+
+def centre_points(
+    pixels: npt.NDArray[np.int64], point: FloatArray, direction: FloatArray, min_count: int = 2
+) -> FloatArray:
+    """Sub-pixel centre-line points (n, 2) of a strip of pixels along the line (point, direction).
+
+    Pixels are binned by their coordinate along the line (1 px bins); each bin with at least
+    ``min_count`` pixels gives the mean of its pixels.
+    """
+    P = pixels.astype(float)
+    t = (P - point) @ direction
+    bins = np.floor(t - t.min()).astype(np.int64)
+    count = np.bincount(bins)
+    sx = np.bincount(bins, weights=P[:, 0])
+    sy = np.bincount(bins, weights=P[:, 1])
+    keep = count >= min_count
+    return np.column_stack([sx[keep] / count[keep], sy[keep] / count[keep]])
+
+
+def _meet(lines: FloatArray, point: FloatArray, direction: FloatArray) -> FloatArray:
+    """Where lines (n, 3) ``a u + b v + c = 0`` meet the line ``point + s direction`` (n, 2)."""
+    ph = np.append(point, 1.0)
+    dh = np.append(direction, 0.0)
+    denom = lines @ dh
+    s = -(lines @ ph) / np.where(np.abs(denom) < 1e-12, np.nan, denom)
+    return np.asarray(point + s[:, None] * direction)
+
+
+def triangulate_centre_lines(
+    left: Calibration,
+    right: Calibration,
+    left_points: FloatArray,
+    left_line: tuple[FloatArray, FloatArray],
+    right_points: FloatArray,
+    right_line: tuple[FloatArray, FloatArray],
+) -> FloatArray:
+    """3-D points (n, 3) [m] of two views' centre-line points matched through epipolar lines."""
+    F = fundamental(left, right)
+    to_right = _meet(epipolar_lines(F, left_points), *right_line)
+    to_left = _meet(epipolar_lines(F.T, right_points), *left_line)
+    uv_l = np.vstack([left_points, to_left])
+    uv_r = np.vstack([to_right, right_points])
+    ok = np.all(np.isfinite(uv_l), axis=1) & np.all(np.isfinite(uv_r), axis=1)
+    return triangulate((left, right), (uv_l[ok], uv_r[ok]))
+
+
+def fit_line_3d(points: npt.ArrayLike) -> Line3D:
+    """Robust 3-D line through points (n, 3) [m], n >= 2 (see the module docstring)."""
+    P = np.asarray(points, dtype=float)
+    keep = np.all(np.isfinite(P), axis=1)
+    if keep.sum() < 2:
+        raise ValueError("a 3-D line needs at least 2 finite points")
+    for _ in range(LINE_ROUNDS):
+        Q = P[keep]
+        mean = Q.mean(axis=0)
+        _, _, vt = np.linalg.svd(Q - mean, full_matrices=False)
+        direction = vt[0]
+        offset = P - mean
+        distance = np.linalg.norm(offset - np.outer(offset @ direction, direction), axis=1)
+        mad = float(np.median(distance[keep]))
+        cut = max(OUTLIER_MADS * 1.4826 * mad, 1e-9)
+        new = np.all(np.isfinite(P), axis=1) & (distance <= cut)
+        if new.sum() < 2 or np.array_equal(new, keep):
+            break
+        keep = new
+    Q = P[keep]
+    mean = Q.mean(axis=0)
+    _, _, vt = np.linalg.svd(Q - mean, full_matrices=False)
+    direction = vt[0]
+    offset = Q - mean
+    along = offset @ direction
+    distance = np.linalg.norm(offset - np.outer(along, direction), axis=1)
+    return Line3D(
+        point=mean,
+        direction=direction,
+        residual_m=float(np.sqrt(np.mean(distance**2))),
+        inliers=int(keep.sum()),
+        outliers=int(len(P) - keep.sum()),
+        extent=(float(along.min()), float(along.max())),
+    )
+
+
+__all__ = ["Line3D", "centre_points", "fit_line_3d", "triangulate_centre_lines"]
