@@ -22,6 +22,7 @@ from trocar.results.html_format import as_dict, as_joint_vector, as_number
 from trocar.results.metrics import PAPER_TABLE_I
 from trocar.results.plotting import FigureOptions, write_figures
 from trocar.results.report_html import FIGURE_DIR, SUMMARY, TIMESERIES, render_html
+from trocar.results.report_perception import perception_section
 from trocar.results.series import TimeSeries, read_timeseries
 from trocar.robots import bh282, iiwa14
 
@@ -64,7 +65,8 @@ def write_report(run_dir: Path) -> Path:
     )
     out = run_dir / REPORT
     partial = out.with_name(REPORT + ".partial")
-    partial.write_text(render_html(summary, ts, figures, notes), encoding="utf-8")
+    sections = [perception_section(summary, run_dir / FIGURE_DIR, FIGURE_DIR)]
+    partial.write_text(render_html(summary, ts, figures, notes, sections), encoding="utf-8")
     os.replace(partial, out)
     return out
 

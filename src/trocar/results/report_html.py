@@ -91,8 +91,12 @@ def render_html(
     ts: TimeSeries | None,
     figures: Sequence[FigureFile],
     notes: Sequence[str],
+    sections: Sequence[str] = (),
 ) -> str:
-    """The report page: header, failure, notes, phase and metric tables, figures, footer."""
+    """The report page: header, failure, notes, phase and metric tables, figures, footer.
+
+    ``sections`` are extra HTML sections (e.g. the perception section) put before the figures.
+    """
     scenario, mode = text(summary.get("scenario", "unknown")), text(summary.get("mode", "unknown"))
     title = f"trocar run: {scenario} ({mode})"
     state = text(summary.get("status", "unknown"))
@@ -115,6 +119,7 @@ def render_html(
         physics_table(summary),
         planner_table(summary),
         limits_table(summary),
+        *sections,
         _figures(figures),
         f"<footer>Run written by trocar {text(summary.get('trocar_version', 'unknown'))}; "
         f"report written by trocar {text(__version__)}.</footer>\n",

@@ -9,6 +9,10 @@ into each phase's :class:`~trocar.task.record.PhaseOutcome`, not here.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.planning.freespace import FreeSpaceOptions
@@ -42,6 +46,9 @@ class PhysicsOptions:
             the seed (no tracker noise by default).
         monitors: Watch every tick of every phase and may stop the run there (the phase is then
             ``aborted``); see :class:`~trocar.sim.loop.Monitor`.
+        perception: How the pick finds the instrument: ``"vision"`` (the hand's stereo cameras,
+            IBVS and the stereo pose; :class:`~trocar.task.phases.VisionPick`) or
+            ``"ground-truth"`` (the tracker's pose; :class:`~trocar.task.phases.Pick`).
         free_space: Settings of the free-space moves (planner, budget, clearance,
             manipulability floor, retries, ...); each move sets its own seed (the scenario's
             plus an offset per phase), joint speed and acceleration limits and lever on top.
@@ -51,6 +58,7 @@ class PhysicsOptions:
     grasp_pose_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     grasp_jitter_m: float = 0.0
     monitors: tuple[Monitor, ...] = ()
+    perception: Literal["vision", "ground-truth"] = "vision"
     free_space: FreeSpaceOptions = field(default_factory=FreeSpaceOptions)
 
 
@@ -72,6 +80,7 @@ class PhysicsContext:
         setup: The port and tool-in-hand transform of the last task plan (set by
             ``transport`` and ``rcm_task``).
         plan: The task plan being executed (set by ``transport`` and ``rcm_task``).
+        images: Images (H, W, 3) uint8 for the report, by name (set by the vision pick).
     """
 
     scenario: Scenario
@@ -83,6 +92,7 @@ class PhysicsContext:
     roll: float = 0.0
     setup: PortSetup | None = None
     plan: TaskPlan | None = None
+    images: dict[str, npt.NDArray[np.uint8]] = field(default_factory=dict)
 
 
 __all__ = ["INSTRUMENT", "PhysicsContext", "PhysicsOptions"]

@@ -31,7 +31,7 @@ from trocar.robots import iiwa14, scene
 from trocar.scenario import Scenario
 from trocar.sim.collision import CollisionChecker
 from trocar.sim.loop import TickLog, empty_log
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 from trocar.task.motion import follow
 from trocar.task.phase import loop_status
 from trocar.task.plans import task_limits
@@ -92,10 +92,10 @@ def checker_now(ctx: PhysicsContext, *, held: bool, distmax: float = 0.05) -> Co
     poses = {
         name: world.body_pose(name)
         for name in scene.INSTRUMENT_NAMES
-        if not (held and name == INSTRUMENT)
+        if not (held and name == world.scene.instrument_name)
     }
     return CollisionChecker(
-        held=INSTRUMENT if held else None,
+        held=world.scene.instrument_name if held else None,
         X_EI=ctx.X_EI if held else None,
         instrument_poses=poses,
         hand_qpos=world.hand_qpos,

@@ -28,7 +28,7 @@ from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.loop import Command, LoopResult, run_loop
 from trocar.sim.sample import WorldSample
 from trocar.sim.world import CONTROL_PERIOD, World
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 
 
 def tip_frame(roll: float = 0.0) -> FloatArray:
@@ -46,7 +46,7 @@ def tip_frame(roll: float = 0.0) -> FloatArray:
 def measure_tool(world: World) -> FloatArray:
     """``X_EI`` from the tracker and the arm's own kinematics (flange ``X_WB fk(q)``)."""
     X_WE = np.asarray(world.scene.X_WB) @ fk(world.q)
-    return invert_pose(X_WE) @ world.tracker_pose(INSTRUMENT)
+    return invert_pose(X_WE) @ world.tracker_pose(world.scene.instrument_name)
 
 
 def arm_controller(X_EI: FloatArray | None) -> ComputedTorqueController:

@@ -22,16 +22,25 @@ from trocar.robots import iiwa14
 from trocar.scenario import Scenario
 from trocar.sim.loop import TickLog, empty_log
 from trocar.sim.world import CONTROL_PERIOD, World
-from trocar.task.context import INSTRUMENT, PhysicsContext, PhysicsOptions
+from trocar.task.context import PhysicsContext, PhysicsOptions
 from trocar.task.phase import Phase, outcome, run_phases, skipped
-from trocar.task.phases import Pick, Place, RcmTask, ReturnHome, StartAtHome, Transport
+from trocar.task.phases import (
+    Pick,
+    Place,
+    RcmTask,
+    ReturnHome,
+    StartAtHome,
+    Transport,
+    VisionPick,
+)
 from trocar.task.progress import Progress, ProgressMonitor
 from trocar.task.record import Failure, PhaseOutcome, PhaseStatus, RunRecord, RunStatus
 
 
-def physics_phases() -> tuple[Phase[PhysicsContext], ...]:
-    """The phases of the physics task, in order."""
-    return (StartAtHome(), Pick(), Transport(), RcmTask(), Place(), ReturnHome())
+def physics_phases(perception: str = "vision") -> tuple[Phase[PhysicsContext], ...]:
+    """The phases of the physics task, in order; the pick on ``"vision"`` or ``"ground-truth"``."""
+    pick: Phase[PhysicsContext] = VisionPick() if perception == "vision" else Pick()
+    return (StartAtHome(), pick, Transport(), RcmTask(), Place(), ReturnHome())
 
 
 def run_physics(
@@ -58,11 +67,13 @@ def run_physics(
     if progress is not None:
         o = replace(o, monitors=(*o.monitors, ProgressMonitor(progress)))
     wall_start = time.perf_counter()
-    order = physics_phases() if phases is None else tuple(phases)
-    with World(seed=scenario.seed, instrument_name=INSTRUMENT) as world:
+    order = physics_phases(o.perception) if phases is None else tuple(phases)
+    target = scenario.pick.instrument
+    with World(seed=scenario.seed, instrument_name=target) as world:
+        prepare_table(world, scenario)
         world.reset(np.asarray(scenario.motion.start_q, dtype=np.float64))
         ctx = PhysicsContext(
-            scenario=scenario, options=o, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
+            scenario=scenario, options=o, world=world, X_WI_rest=world.body_pose(target)
         )
         try:
             result = run_phases(
@@ -77,6 +88,23 @@ def run_physics(
             raise
         warnings = world.mujoco_warnings
     return _record(ctx, result.outcomes, result.log, result.failed, fulcrum, wall_start, warnings)
+
+
+def prepare_table(world: World, scenario: Scenario) -> None:
+    """Place the instruments as ``[table]`` says and scale the lights as ``[camera]`` says.
+
+    The scene's own layout (no placement, no jitter) is left as the world settled it, so that
+    runs of scenarios without a ``[table]`` stay bit-identical to those before the keys existed.
+    """
+    from trocar.scenario.table import instrument_poses
+    from trocar.sim.lighting import scale_lights
+    from trocar.sim.placement import place_instruments
+
+    table = scenario.table
+    if table.instruments or table.jitter_xy > 0.0 or table.jitter_yaw_deg > 0.0:
+        place_instruments(world, instrument_poses(table, scenario.seed))
+    if scenario.camera.light_scale != 1.0:
+        scale_lights(world.model, scenario.camera.light_scale)
 
 
 def _record(
@@ -112,6 +140,7 @@ def _record(
         fulcrum=fulcrum,
         wall_time_s=time.perf_counter() - wall_start,
         facts=facts,
+        images=ctx.images,
     )
 
 
@@ -227,4 +256,4 @@ def _slip(log: TickLog, phase: np.ndarray, in_grasp: float) -> dict[str, Any]:
     }
 
 
-__all__ = ["PhysicsOptions", "physics_facts", "physics_phases", "run_physics"]
+__all__ = ["PhysicsOptions", "physics_facts", "physics_phases", "prepare_table", "run_physics"]

@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
 
+import numpy as np
+import numpy.typing as npt
+
 from trocar.geometry.arrays import FloatArray
 from trocar.scenario import Scenario
 from trocar.sim.loop import TickLog, empty_log
@@ -114,6 +117,7 @@ class RunRecord:
         fulcrum: The true trocar point (3,) [m] in W, as the simulation places it.
         wall_time_s: Wall time of the run [s].
         facts: Mode-level results for the summary (grasp, place, planner, timing, ...).
+        images: Images (H, W, 3) uint8 the report shows, by file stem (the vision pick's views).
     """
 
     scenario: Scenario
@@ -125,10 +129,12 @@ class RunRecord:
     fulcrum: FloatArray
     wall_time_s: float
     facts: Mapping[str, Any] = field(default_factory=dict)
+    images: Mapping[str, npt.NDArray[np.uint8]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        """Freeze the facts."""
+        """Freeze the facts and the images' mapping."""
         object.__setattr__(self, "facts", _frozen(self.facts))
+        object.__setattr__(self, "images", MappingProxyType(dict(self.images)))
 
     def phase(self, name: str) -> PhaseOutcome | None:
         """The first outcome named ``name`` (None if there is none)."""

@@ -11,8 +11,9 @@ twist becomes joint rates through the flange Jacobian
 reference integrates them tick by tick and a computed-torque controller tracks it.
 
 The servo converges when the largest pixel error of a frame is at most ``tolerance_px``; it is
-lost when the features are missing or not finite (no NaN reaches the torque controller: the
-reference then stops where it is). :class:`ServoMonitor` ends the tick loop on either.
+lost when the features are missing or not finite in ``patience`` frames in a row (no NaN
+reaches the torque controller: meanwhile the reference stops where it is).
+:class:`ServoMonitor` ends the tick loop on either.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ class VisualServo:
         period_ticks: Control ticks per servo frame.
         k_tilt: Gain of the optical axis' alignment with ``view_axis`` [1/s].
         view_axis: Wanted optical axis in the world (3,) (unit).
+        patience: Consecutive frames without usable features before the servo is lost (the arm
+            holds still meanwhile).
     """
 
     world: World
@@ -92,12 +95,14 @@ class VisualServo:
     period_ticks: int = round(1.0 / (CAMERA_RATE_HZ * CONTROL_PERIOD))
     k_tilt: float = 4.0
     view_axis: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
+    patience: int = 3
     frames: list[ServoFrame] = field(default_factory=list)
     state: Literal["running", "converged", "lost"] = "running"
     first: StereoPair | None = None
     last: StereoPair | None = None
     _q_ref: FloatArray | None = None
     _qd_ref: FloatArray = field(default_factory=lambda: np.zeros(7))
+    _missed: int = 0
 
     def command(self, k: int, sample: WorldSample) -> Command:
         """Render and servo on the frame ticks, integrate and track the reference every tick."""
@@ -135,8 +140,11 @@ class VisualServo:
         )
         if not usable or seen is None:
             self.frames.append(ServoFrame(pair.t, float("nan"), np.full_like(self.goal_uv, np.nan)))
-            self.state = "lost"
+            self._missed += 1
+            if self._missed >= self.patience:
+                self.state = "lost"
             return np.zeros(7)
+        self._missed = 0
         error = pixel_error(seen.uv, self.goal_uv)
         self.frames.append(ServoFrame(pair.t, error, np.array(seen.uv)))
         if error <= self.tolerance_px:

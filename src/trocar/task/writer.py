@@ -23,6 +23,8 @@ from trocar.results.metrics import (
     sample_metrics,
 )
 from trocar.results.report import write_report
+from trocar.results.report_html import FIGURE_DIR
+from trocar.results.report_perception import write_images
 from trocar.robots import iiwa14
 from trocar.sim.loop import LOGGED
 from trocar.sim.sample import column_names
@@ -131,6 +133,7 @@ def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict
     write_timeseries(run_dir / "timeseries.csv.gz", list(data), data)
     written = {**summary, **summary_of(record, metrics), "columns": list(data)}
     write_json(run_dir / "summary.json", written)
+    write_images(dict(record.images), run_dir / FIGURE_DIR)
     write_report(run_dir)
     return written
 

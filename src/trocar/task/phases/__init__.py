@@ -2,7 +2,9 @@
 
 - :class:`~trocar.task.phases.home.StartAtHome`: the arm at the scenario's start pose.
 - :class:`~trocar.task.phases.pick.Pick`: to the pregrasp, descend, close under force control,
-  lift.
+  lift (from the ground-truth pose; ``--perception ground-truth``).
+- :class:`~trocar.task.phases.vision_pick.VisionPick`: the pick on vision (the default): scan,
+  detect, IBVS to the pre-grasp view, stereo pose, then the same grasp.
 - :class:`~trocar.task.phases.transport.Transport`: the task planned with the measured grasp; the
   instrument carried to above the port.
 - :class:`~trocar.task.phases.rcm_task.RcmTask`: measured again, re-planned, then approach,
@@ -16,5 +18,6 @@ from trocar.task.phases.pick import Pick
 from trocar.task.phases.place import Place
 from trocar.task.phases.rcm_task import RcmTask
 from trocar.task.phases.transport import Transport
+from trocar.task.phases.vision_pick import VisionPick
 
-__all__ = ["Pick", "Place", "RcmTask", "ReturnHome", "StartAtHome", "Transport"]
+__all__ = ["Pick", "Place", "RcmTask", "ReturnHome", "StartAtHome", "Transport", "VisionPick"]

@@ -8,7 +8,7 @@ import numpy as np
 
 from trocar.planning.trajectory import still
 from trocar.sim.grasp import hand_instrument_contacts
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
 from trocar.task.phase import outcome
 from trocar.task.record import PhaseOutcome
@@ -41,7 +41,7 @@ class ReturnHome:
         """Move home; report the hand's contacts with the instrument left there and its motion."""
         world = ctx.world
         home = np.asarray(ctx.scenario.motion.start_q, dtype=np.float64)
-        X_WI0 = world.body_pose(INSTRUMENT)
+        X_WI0 = world.body_pose(world.scene.instrument_name)
         went = go_to(
             ctx,
             self.name,
@@ -53,8 +53,12 @@ class ReturnHome:
         )
         free = {"free_space": {self.name: went.move.facts()}}
         planning = went.move.plan.planning_time_s
-        moved = float(np.linalg.norm(world.body_pose(INSTRUMENT)[:3, 3] - X_WI0[:3, 3]))
-        contacts = int(hand_instrument_contacts(world, INSTRUMENT).positions.shape[0])
+        moved = float(
+            np.linalg.norm(world.body_pose(world.scene.instrument_name)[:3, 3] - X_WI0[:3, 3])
+        )
+        contacts = int(
+            hand_instrument_contacts(world, world.scene.instrument_name).positions.shape[0]
+        )
         status, reason = went.status, went.reason
         if went.ok and contacts:
             status, reason = (

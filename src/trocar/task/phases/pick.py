@@ -21,7 +21,7 @@ from trocar.planning.grasp import plan_top_down_grasp
 from trocar.planning.trajectory import still
 from trocar.sim.grasp import GraspResult, execute_grasp
 from trocar.sim.loop import TickLog
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
 from trocar.task.motion import measure_tool
 from trocar.task.phase import outcome
@@ -43,7 +43,7 @@ class Pick:
     def run(self, ctx: PhysicsContext) -> PhaseOutcome:
         """Run the phase (see the module docstring)."""
         world, o = ctx.world, ctx.options
-        X_WI = world.tracker_pose(INSTRUMENT)
+        X_WI = world.tracker_pose(world.scene.instrument_name)
         X_WI[:3, 3] += np.asarray(o.grasp_pose_error)
         facts: dict[str, Any] = {}
         if o.grasp_jitter_m > 0.0:
@@ -84,9 +84,9 @@ class Pick:
                 planning_time_s=planning,
                 facts=facts,
             )
-        grasp = execute_grasp(world, plan, name=INSTRUMENT, monitors=o.monitors)
+        grasp = execute_grasp(world, plan, name=world.scene.instrument_name, monitors=o.monitors)
         facts["grasp"] = grasp_facts(grasp)
-        log = went.log + _relabelled(grasp.log, self.name)
+        log = went.log + relabelled(grasp.log, self.name)
         ctx.grasp = grasp
         if grasp.success:
             ctx.X_EI = measure_tool(world)
@@ -120,7 +120,8 @@ def grasp_facts(grasp: GraspResult) -> dict[str, Any]:
     }
 
 
-def _relabelled(log: TickLog, phase: str) -> TickLog:
+def relabelled(log: TickLog, phase: str) -> TickLog:
+    """``log`` with every tick labelled ``phase``."""
     arrays = dict(log.arrays)
     arrays["phase"] = np.full(log.n, phase, dtype=f"<U{len(phase)}")
     return replace(log, arrays=arrays)

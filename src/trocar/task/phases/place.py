@@ -25,7 +25,7 @@ from trocar.planning.trajectory import Segment, Trajectory, joint_move, still
 from trocar.robots import bh282, iiwa14
 from trocar.sim.grasp import hand_instrument_contacts
 from trocar.sim.world import CONTROL_PERIOD
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
 from trocar.task.motion import follow, measure_tool
 from trocar.task.phase import loop_status, outcome
@@ -107,10 +107,12 @@ class Place:
                 planning_time_s=planning,
                 facts={"place": facts, **free},
             )
-        X_WI = world.body_pose(INSTRUMENT)
+        X_WI = world.body_pose(world.scene.instrument_name)
         rest = ctx.X_WI_rest
         error = float(np.linalg.norm(X_WI[:3, 3] - rest[:3, 3]))
-        contacts = int(hand_instrument_contacts(world, INSTRUMENT).positions.shape[0])
+        contacts = int(
+            hand_instrument_contacts(world, world.scene.instrument_name).positions.shape[0]
+        )
         reason = ""
         if contacts:
             reason = f"the hand still touches the instrument after rising ({contacts} contacts)"

@@ -19,7 +19,7 @@ import numpy as np
 
 from trocar.planning.trajectory import still
 from trocar.sim.wall import AbdominalWall
-from trocar.task.context import INSTRUMENT, PhysicsContext
+from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
 from trocar.task.motion import measure_tool
 from trocar.task.phase import outcome
@@ -67,7 +67,7 @@ class Transport:
         world.attach_wall(
             AbdominalWall(
                 world.model,
-                instrument=INSTRUMENT,
+                instrument=world.scene.instrument_name,
                 X_WF=scenario.port.X_WF,
                 stiffness=scenario.wall.stiffness,
             )
