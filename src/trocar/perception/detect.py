@@ -34,7 +34,7 @@ MIN_HANDLE_AREA = 150
 #: Code band width over shaft diameter in the model (0.08 m / 0.01 m).
 CODE_OVER_SHAFT = 8.0
 #: RANSAC draws of the shaft line.
-RANSAC_DRAWS = 64
+RANSAC_DRAWS = 128
 #: Down-scaling of the image for finding blobs and the handles' morphology (the shaft lines and
 #: the band centres use full resolution).
 COARSE = 4
@@ -53,6 +53,7 @@ class Detection2D:
         angle_rad: Direction of the shaft from the handle toward the tip in pixel coordinates
             (x right, y down), ``atan2(dy, dx)`` [rad].
         code_px: Centre of mass of the code band (2,) [px] (NaN when unidentified).
+        code_area_px: The code band's area [px] (0 when unidentified).
         handle_px: Centre of mass of the handle blob (2,) [px].
         shaft_point: A point of the shaft's centre line (2,) [px] (its pixels' mean).
         shaft_dir: Unit direction of the centre line toward the tip (2,).
@@ -67,6 +68,7 @@ class Detection2D:
     centroid_px: FloatArray
     angle_rad: float
     code_px: FloatArray
+    code_area_px: float
     handle_px: FloatArray
     shaft_point: FloatArray
     shaft_dir: FloatArray
@@ -129,9 +131,18 @@ def _disc(diameter: float) -> npt.NDArray[np.uint8]:
 
 
 def _fit_shaft(
-    pixels: npt.NDArray[np.int64], near: npt.NDArray[np.int64], tolerance: float, seed: int
+    pixels: npt.NDArray[np.int64],
+    near: npt.NDArray[np.int64],
+    tolerance: float,
+    seed: int,
+    anchor: FloatArray,
+    reach: float,
 ) -> npt.NDArray[np.bool_]:
-    """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``."""
+    """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``.
+
+    Only lines that pass within ``reach`` [px] of ``anchor`` (the handle's centre: the shaft's
+    axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
+    """
     rng = np.random.default_rng(seed)
     P = pixels.astype(float)
     if len(near) == 0 or len(P) < 2:
@@ -146,6 +157,10 @@ def _fit_shaft(
         return np.zeros(len(P), dtype=bool)
     a, d, length = a[usable], d[usable], length[usable]
     normal = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
+    through = np.abs(np.einsum("ij,ij->i", anchor - a, normal)) <= reach
+    if not through.any():
+        return np.zeros(len(P), dtype=bool)
+    a, normal = a[through], normal[through]
     offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
     k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
     return np.asarray(np.abs((P - a[k]) @ normal[k]) <= tolerance)
@@ -244,7 +259,9 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
         near = shaft_px[np.all((shaft_px >= lo) & (shaft_px <= hi), axis=1)]
-        inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i)
+        anchor = _centroid(bands[name]) if name is not None else _centroid(handle)
+        reach = CODE_OVER_SHAFT * shaft_width / 2
+        inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
         inliers = _widen(shaft_px, inliers, shaft_width)
         found = _detection(name, handle, shaft_px[inliers], bands.get(name), shaft_width, blue)
         detections.append(found)
@@ -292,6 +309,7 @@ def _detection(
         centroid_px=_centroid(mask),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
         code_px=_centroid(band) if band is not None else np.array([np.nan, np.nan]),
+        code_area_px=float(band.sum()) if band is not None else 0.0,
         handle_px=handle_px,
         shaft_point=point,
         shaft_dir=direction,

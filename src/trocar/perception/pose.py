@@ -15,6 +15,10 @@ For each instrument found and identified in both images (:func:`~trocar.percepti
    ``y_I = cos(theta) e1 + sin(theta) e2``, ``x_I = y_I x z_I``, and the origin is the axis
    point 0.075 m (the band centre's -z_I) toward the tip from the band's axis point.
 
+A band that shows less than :data:`MIN_BAND_FRACTION` of its predicted image area in either image
+is partly hidden (by a finger, say): the instrument is then reported ``not_detected`` rather than
+located from a shifted band centre.
+
 The residual is the RMS distance of the shaft's 3-D points from their line [m]; the band's
 reprojection error [px] is reported too.
 """
@@ -28,7 +32,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
-from trocar.perception.camera import Calibration, project, triangulate
+from trocar.perception.camera import Calibration, centre, project, triangulate
 from trocar.perception.detect import Detection2D, detect_instruments
 from trocar.perception.stereo import centre_points, fit_line_3d, triangulate_centre_lines
 from trocar.robots import instrument
@@ -36,7 +40,10 @@ from trocar.robots import instrument
 #: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
 CODE_HEIGHT = float(instrument.P_I_CODE[1])
 CODE_Z = float(instrument.P_I_CODE[2])
-_NAN3 = np.full(3, np.nan)
+#: Least fraction of its predicted image area a band must show to locate the instrument.
+MIN_BAND_FRACTION = 0.9
+#: Largest RMS distance [px] between the band blobs' centres and the fitted band's.
+MAX_BAND_PX = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,6 +120,12 @@ def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
     return e1, np.cross(a, e1)
 
 
+def quad_area(corners: FloatArray) -> float:
+    """Area of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
+    x, y = corners[:, 0], corners[:, 1]
+    return float(abs((x * np.roll(y, -1) - np.roll(x, -1) * y).sum()) / 2.0)
+
+
 def quad_centroid(corners: FloatArray) -> FloatArray:
     """Area centroid (2,) of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
     x, y = corners[:, 0], corners[:, 1]
@@ -122,38 +135,59 @@ def quad_centroid(corners: FloatArray) -> FloatArray:
     return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
 
 
+def _band_corners(p: FloatArray, a: FloatArray, s: float, theta: float) -> FloatArray:
+    """The band's outer-face corners (4, 3) [m] for axis (p, a) and band parameters (s, theta)."""
+    e1, e2 = _basis(a)
+    y = np.cos(theta) * e1 + np.sin(theta) * e2
+    X = p + s * a + CODE_HEIGHT * y
+    hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
+    signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return np.asarray(X + signs[:, :1] * hx * np.cross(y, a) + signs[:, 1:] * hz * a)
+
+
 def _band_fit(
     cams: tuple[Calibration, Calibration],
     uv: tuple[FloatArray, FloatArray],
     p: FloatArray,
     a: FloatArray,
 ) -> tuple[float, float, float]:
-    """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2)."""
+    """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2).
+
+    Gauss-Newton starts from the triangulated band centre and from the band facing the left
+    camera; the solution whose band faces both cameras with the smaller error wins (a band on the
+    far side of the handle would be hidden).
+    """
     e1, e2 = _basis(a)
     P0 = triangulate(cams, (uv[0][None], uv[1][None]))[0]
-    s = float((P0 - p) @ a)
-    v = P0 - p - s * a
-    x = np.array([s, np.arctan2(v @ e2, v @ e1)])
+    s0 = float((P0 - p) @ a)
+    v = P0 - p - s0 * a
+    toward = centre(cams[0]) - p
     target = np.concatenate(uv)
 
-    hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
-    signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-
     def residual(x: FloatArray) -> FloatArray:
-        y = np.cos(x[1]) * e1 + np.sin(x[1]) * e2
-        X = p + x[0] * a + CODE_HEIGHT * y
-        corners = X + signs[:, :1] * hx * np.cross(y, a) + signs[:, 1:] * hz * a
+        corners = _band_corners(p, a, float(x[0]), float(x[1]))
         return np.concatenate([quad_centroid(project(c, corners)) for c in cams]) - target
 
-    for _ in range(10):
-        r = residual(x)
-        J = np.column_stack([(residual(x + dx) - r) / 1e-7 for dx in np.eye(2) * 1e-7])
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        x = x + step
-        if np.max(np.abs(step)) < 1e-10:
-            break
-    rms = float(np.sqrt(np.mean(residual(x).reshape(2, 2) ** 2) * 2))
-    return float(x[0]), float(x[1]), rms
+    best: tuple[float, float, float] | None = None
+    for start in (np.arctan2(v @ e2, v @ e1), np.arctan2(toward @ e2, toward @ e1)):
+        x = np.array([s0, start])
+        for _ in range(12):
+            r = residual(x)
+            J = np.column_stack([(residual(x + dx) - r) / 1e-7 for dx in np.eye(2) * 1e-7])
+            step = np.linalg.lstsq(J, -r, rcond=None)[0]
+            x = x + step
+            if np.max(np.abs(step)) < 1e-10:
+                break
+        y = np.cos(x[1]) * e1 + np.sin(x[1]) * e2
+        band = p + x[0] * a + CODE_HEIGHT * y
+        if any(y @ (centre(c) - band) <= 0.0 for c in cams):
+            continue
+        rms = float(np.sqrt(np.mean(residual(x).reshape(2, 2) ** 2) * 2))
+        if best is None or rms < best[2]:
+            best = (float(x[0]), float(x[1]), rms)
+    if best is None:
+        return float("nan"), float("nan"), float("inf")
+    return best
 
 
 def estimate_pose(
@@ -187,6 +221,14 @@ def estimate_pose(
     s, theta, rms = _band_fit(
         (left_camera, right_camera), (left.code_px, right.code_px), line.point, a
     )
+    if not np.isfinite(rms) or rms > MAX_BAND_PX:
+        return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
+    corners = _band_corners(line.point, a, s, theta)
+    for camera, found in ((left_camera, left), (right_camera, right)):
+        if found.code_area_px < MIN_BAND_FRACTION * quad_area(project(camera, corners)):
+            # Part of the band is hidden (a finger, the image border): its centre is not the
+            # band's, so neither is the position along the axis.
+            return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
     e1, e2 = _basis(a)
     y = np.cos(theta) * e1 + np.sin(theta) * e2
     X = np.eye(4)
