@@ -478,7 +478,9 @@ def _run_task(
     spec = _load(argument, seed)
     if progress is not None:
         fulcrum = true_fulcrum(SceneModel(), spec)
-        progress.prepare(name=spec.name, mode=mode, rows=_phase_rows(mode), fulcrum=fulcrum)
+        progress.prepare(
+            name=spec.name, mode=mode, rows=_phase_rows(mode, spec.port.source), fulcrum=fulcrum
+        )
     if mode == "physics":
         options = PhysicsOptions(rcm_loop=rcm_loop, perception=perception)
         return run_scenario(
@@ -487,12 +489,13 @@ def _run_task(
     return run_scenario(spec, mode="kinematic", out=out, progress=progress)
 
 
-def _phase_rows(mode: RunMode) -> tuple[str, ...]:
+def _phase_rows(mode: RunMode, port_source: str = "known") -> tuple[str, ...]:
     """The summary rows of a run in ``mode``, in order."""
     if mode == "physics":
         from trocar.task.physics import physics_phases
 
-        return tuple(row for phase in physics_phases() for row in phase.rows)
+        phases = physics_phases(port_source=port_source)
+        return tuple(row for phase in phases for row in phase.rows)
     from trocar.planning.pivot_task import PHASES
 
     return PHASES

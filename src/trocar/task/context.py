@@ -81,6 +81,8 @@ class PhysicsContext:
             ``transport`` and ``rcm_task``).
         plan: The task plan being executed (set by ``transport`` and ``rcm_task``).
         images: Images (H, W, 3) uint8 for the report, by name (set by the vision pick).
+        X_WF: The port frame the task is planned with (4, 4) (set by ``register_port`` when
+            ``[port] source = "vision"``; None: the scenario's ``port.X_WF``).
     """
 
     scenario: Scenario
@@ -93,6 +95,7 @@ class PhysicsContext:
     setup: PortSetup | None = None
     plan: TaskPlan | None = None
     images: dict[str, npt.NDArray[np.uint8]] = field(default_factory=dict)
+    X_WF: FloatArray | None = None
 
 
 __all__ = ["INSTRUMENT", "PhysicsContext", "PhysicsOptions"]

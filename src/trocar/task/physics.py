@@ -28,6 +28,7 @@ from trocar.task.phases import (
     Pick,
     Place,
     RcmTask,
+    RegisterPort,
     ReturnHome,
     StartAtHome,
     Transport,
@@ -37,10 +38,21 @@ from trocar.task.progress import Progress, ProgressMonitor
 from trocar.task.record import Failure, PhaseOutcome, PhaseStatus, RunRecord, RunStatus
 
 
-def physics_phases(perception: str = "vision") -> tuple[Phase[PhysicsContext], ...]:
-    """The phases of the physics task, in order; the pick on ``"vision"`` or ``"ground-truth"``."""
+def physics_phases(
+    perception: str = "vision", port_source: str = "known"
+) -> tuple[Phase[PhysicsContext], ...]:
+    """The phases of the physics task, in order.
+
+    Args:
+        perception: The pick on ``"vision"`` or on the ``"ground-truth"`` pose.
+        port_source: ``"vision"``: the port is registered by stereo first (``register_port``);
+            ``"known"``: the task is planned with the scenario's port pose.
+    """
     pick: Phase[PhysicsContext] = VisionPick() if perception == "vision" else Pick()
-    return (StartAtHome(), pick, Transport(), RcmTask(), Place(), ReturnHome())
+    first: tuple[Phase[PhysicsContext], ...] = (StartAtHome(),)
+    if port_source == "vision":
+        first += (RegisterPort(),)
+    return (*first, pick, Transport(), RcmTask(), Place(), ReturnHome())
 
 
 def run_physics(
@@ -67,7 +79,7 @@ def run_physics(
     if progress is not None:
         o = replace(o, monitors=(*o.monitors, ProgressMonitor(progress)))
     wall_start = time.perf_counter()
-    order = physics_phases(o.perception) if phases is None else tuple(phases)
+    order = physics_phases(o.perception, scenario.port.source) if phases is None else tuple(phases)
     target = scenario.pick.instrument
     with World(seed=scenario.seed, instrument_name=target) as world:
         prepare_table(world, scenario)

@@ -52,6 +52,7 @@ def plan_task(
     X_WB: FloatArray,
     X_EI: FloatArray,
     rolls: tuple[float, ...],
+    X_WF: FloatArray | None = None,
 ) -> tuple[TaskPlan, float, PortSetup]:
     """The task planned from ``q`` with the first roll of ``rolls`` that plans.
 
@@ -65,6 +66,7 @@ def plan_task(
         X_WB: The robot base in W (4, 4).
         X_EI: The instrument body in the flange frame (4, 4), as measured.
         rolls: Rolls of the tip frame about the shaft to try, in order [rad].
+        X_WF: The port frame to plan with (4, 4); default the scenario's ``port.X_WF``.
 
     Returns:
         ``(plan, roll, setup)``; when no roll plans, the first roll's (failed) plan.
@@ -72,7 +74,8 @@ def plan_task(
     motion = ToolMotion(scenario.path, roll=scenario.roll, name="pivot")
     first: tuple[TaskPlan, float, PortSetup] | None = None
     for roll in rolls:
-        setup = PortSetup(X_WF=scenario.port.X_WF, X_WB=X_WB, X_ET=X_EI @ tip_frame(roll))
+        port = scenario.port.X_WF if X_WF is None else X_WF
+        setup = PortSetup(X_WF=port, X_WB=X_WB, X_ET=X_EI @ tip_frame(roll))
         plan = plan_pivot_task(
             setup, motion, q, task_limits(scenario), scenario.planner.options(), keep_sides=True
         )

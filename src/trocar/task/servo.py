@@ -106,6 +106,8 @@ class VisualServo:
 
     def command(self, k: int, sample: WorldSample) -> Command:
         """Render and servo on the frame ticks, integrate and track the reference every tick."""
+        if not bool(np.all(np.isfinite(self.goal_uv))):
+            self.state = "lost"
         if self._q_ref is None or k == 0:
             self._q_ref = np.array(sample.q)
             self.controller.reset()
@@ -153,7 +155,11 @@ class VisualServo:
         camera = pair.left_camera
         twist = self.law.twist(pair.t, seen.uv, self.goal_uv, seen.Z, camera.K)
         twist[3:5] = self._tilt(camera)[:2]
-        return joint_rates(twist, camera, self.world, sample.q)
+        rates = joint_rates(twist, camera, self.world, sample.q)
+        if not bool(np.all(np.isfinite(rates))):
+            self.state = "lost"
+            return np.zeros(7)
+        return rates
 
     def _tilt(self, camera: CameraModel) -> FloatArray:
         """Angular velocity (3,) in C that turns the optical axis toward ``view_axis``."""

@@ -1,6 +1,8 @@
 """The phases of the physics task, one file each, in the order they run.
 
 - :class:`~trocar.task.phases.home.StartAtHome`: the arm at the scenario's start pose.
+- :class:`~trocar.task.phases.register_port.RegisterPort`: with ``[port] source = "vision"``, the
+  port registered by stereo from the phantom scan pose (the task is planned with the estimate).
 - :class:`~trocar.task.phases.pick.Pick`: to the pregrasp, descend, close under force control,
   lift (from the ground-truth pose; ``--perception ground-truth``).
 - :class:`~trocar.task.phases.vision_pick.VisionPick`: the pick on vision (the default): scan,
@@ -17,7 +19,17 @@ from trocar.task.phases.home import ReturnHome, StartAtHome
 from trocar.task.phases.pick import Pick
 from trocar.task.phases.place import Place
 from trocar.task.phases.rcm_task import RcmTask
+from trocar.task.phases.register_port import RegisterPort
 from trocar.task.phases.transport import Transport
 from trocar.task.phases.vision_pick import VisionPick
 
-__all__ = ["Pick", "Place", "RcmTask", "ReturnHome", "StartAtHome", "Transport", "VisionPick"]
+__all__ = [
+    "Pick",
+    "Place",
+    "RcmTask",
+    "RegisterPort",
+    "ReturnHome",
+    "StartAtHome",
+    "Transport",
+    "VisionPick",
+]

@@ -38,7 +38,7 @@ class RcmTask:
         ctx.X_EI = measure_tool(world)
         start = time.perf_counter()
         plan, _, setup = plan_task(
-            scenario, world.q, np.asarray(world.scene.X_WB), ctx.X_EI, (ctx.roll,)
+            scenario, world.q, np.asarray(world.scene.X_WB), ctx.X_EI, (ctx.roll,), ctx.X_WF
         )
         planning = time.perf_counter() - start
         ctx.setup, ctx.plan = setup, plan

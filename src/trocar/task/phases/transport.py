@@ -46,7 +46,7 @@ class Transport:
         ctx.X_EI = measure_tool(world)
         start = time.perf_counter()
         plan, roll, setup = plan_task(
-            scenario, world.q, np.asarray(world.scene.X_WB), ctx.X_EI, ROLL_OFFSETS
+            scenario, world.q, np.asarray(world.scene.X_WB), ctx.X_EI, ROLL_OFFSETS, ctx.X_WF
         )
         planning = time.perf_counter() - start
         ctx.roll, ctx.setup, ctx.plan = roll, setup, plan
