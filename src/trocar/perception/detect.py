@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.colour import BLUE, CODES, to_hsv
+from trocar.perception.subpixel import chroma, edge_centre_points
 
 BoolImage = npt.NDArray[np.bool_]
 #: Smallest code band and handle areas that count [px].
@@ -58,6 +59,8 @@ class Detection2D:
         shaft_point: A point of the shaft's centre line (2,) [px] (its pixels' mean).
         shaft_dir: Unit direction of the centre line toward the tip (2,).
         shaft_pixels: The shaft's pixels (M, 2) [px] that fit the line.
+        centre_points_px: Sub-pixel points (n, 2) [px] of the shaft's centre line, from its
+            anti-aliased edges (:mod:`trocar.perception.subpixel`).
         shaft_width_px: The shaft's width estimated from the code band's size [px].
     """
 
@@ -73,13 +76,33 @@ class Detection2D:
     shaft_point: FloatArray
     shaft_dir: FloatArray
     shaft_pixels: npt.NDArray[np.int64]
+    centre_points_px: FloatArray
     shaft_width_px: float
 
 
-def _centroid(mask: BoolImage) -> FloatArray:
-    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+def _bounds(mask: BoolImage) -> tuple[int, int, int, int]:
+    """Bounding box (x, y, w, h) of a mask's pixels (the mask must hold some)."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
+    return int(cols[0]), int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1)
+
+
+Box = tuple[int, int, int, int]
+
+
+def _centroid(mask: BoolImage, box: Box | None = None) -> FloatArray:
+    x, y, w, h = _bounds(mask) if box is None else box
     m = cv2.moments(mask[y : y + h, x : x + w].astype(np.uint8), binaryImage=True)
     return np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]])
+
+
+def _grown(box: Box, grow: int, shape: tuple[int, ...]) -> tuple[slice, slice]:
+    """The slices of a box grown by ``grow`` px on each side, clipped to the image."""
+    x, y, w, h = box
+    return (
+        slice(max(0, y - grow), min(shape[0], y + h + grow)),
+        slice(max(0, x - grow), min(shape[1], x + w + grow)),
+    )
 
 
 def fit_line(points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -96,23 +119,23 @@ def _pixels(mask: npt.NDArray[np.uint8] | BoolImage) -> npt.NDArray[np.int64]:
     return np.zeros((0, 2), np.int64) if found is None else found.reshape(-1, 2).astype(np.int64)
 
 
-def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, BoolImage]:
-    """The largest blob of each code colour (at least :data:`MIN_CODE_AREA` px), by name.
+def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
+    """The largest blob of each code colour (at least :data:`MIN_CODE_AREA` px) and its box.
 
     Blobs are found on the image down-scaled by :data:`COARSE` and cut out at full resolution.
     """
     h, w = hsv.shape[:2]
+    coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
     bands = {}
     for name, cls in CODES.items():
-        full = cls.mask(hsv).astype(np.uint8)
-        small = cv2.resize(full, (w // COARSE, h // COARSE), interpolation=cv2.INTER_NEAREST)
+        small = cls.mask(coarse).astype(np.uint8)
         n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
         if n <= 1:
             continue
         k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
         x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
         x0, y0 = max(0, x - COARSE), max(0, y - COARSE)
-        roi = full[y0 : y + bh + COARSE, x0 : x + bw + COARSE]
+        roi = cls.mask(hsv[y0 : y + bh + COARSE, x0 : x + bw + COARSE]).astype(np.uint8)
         m, labels, roi_stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8)
         if m <= 1:
             continue
@@ -121,7 +144,8 @@ def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, BoolImage]:
             continue
         band = np.zeros((h, w), dtype=bool)
         band[y0 : y0 + roi.shape[0], x0 : x0 + roi.shape[1]] = labels == j
-        bands[name] = band
+        bx, by, bw_, bh_ = (int(v) for v in roi_stats[j, :4])
+        bands[name] = (band, (x0 + bx, y0 + by, bw_, bh_))
     return bands
 
 
@@ -180,15 +204,14 @@ def _widen(
 
 
 def _handles(
-    body: BoolImage, bands: dict[str, BoolImage], shaft_width: float
-) -> list[tuple[str | None, BoolImage]]:
-    """The handle blobs (full resolution) and the code band each holds (None: none)."""
+    body: BoolImage, bands: dict[str, tuple[BoolImage, Box]], shaft_width: float
+) -> list[tuple[str | None, BoolImage, Box]]:
+    """The handle blobs (full resolution), their boxes and the code band each holds."""
     h, w = body.shape
     filled = body.astype(np.uint8)
     grow = int(np.ceil(1.25 * shaft_width)) + 1
-    for band in bands.values():  # the thin blue frame around a band must not break the handle
-        x, y, bw, bh = cv2.boundingRect(band.astype(np.uint8))
-        box = np.s_[max(0, y - grow) : y + bh + grow, max(0, x - grow) : x + bw + grow]
+    for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
+        box = _grown(band_box, grow, body.shape)
         grown = cv2.dilate(band[box].astype(np.uint8), _disc(2.5 * shaft_width))
         filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
     small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
@@ -196,21 +219,23 @@ def _handles(
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
     big = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST)
     names = sorted(bands)
-    handles: list[tuple[str | None, BoolImage]] = []
+    handles: list[tuple[str | None, BoolImage, Box]] = []
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] * COARSE**2 < MIN_HANDLE_AREA:
             continue
         x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
+        bw, bh = min(bw, w - x), min(bh, h - y)
         blob = np.zeros(body.shape, dtype=bool)
         box = np.s_[y : y + bh, x : x + bw]
         blob[box] = (big[box] == k) & (filled[box] > 0)
-        inside = [name for name in names if (blob & bands[name]).any()]
+        inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
         if not inside:
-            handles.append((None, blob))
+            handles.append((None, blob, (x, y, bw, bh)))
         elif len(inside) == 1:
-            handles.append((inside[0], blob))
+            handles.append((inside[0], blob, (x, y, bw, bh)))
         else:
-            handles += _split(blob, {name: bands[name] for name in inside})
+            cells = _split(blob, {name: bands[name][0] for name in inside})
+            handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
     return handles
 
 
@@ -239,31 +264,34 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
     """
     hsv = to_hsv(image)
     blue = BLUE.mask(hsv)
+    chroma_image = chroma(image)
     bands = code_bands(hsv)
     body = blue.copy()
-    for band in bands.values():
-        body |= band
-    side = float(np.median([np.sqrt(b.sum()) for b in bands.values()])) if bands else 40.0
+    for band, (x, y, bw, bh) in bands.values():
+        body[y : y + bh, x : x + bw] |= band[y : y + bh, x : x + bw]
+    areas = [float(b[y : y + bh, x : x + bw].sum()) for b, (x, y, bw, bh) in bands.values()]
+    side = float(np.median(np.sqrt(areas))) if bands else 40.0
     shaft_width = max(2.0, side / CODE_OVER_SHAFT)
     handles = _handles(body, bands, shaft_width)
     taken = np.zeros(body.shape, dtype=np.uint8)
-    for _, handle in handles:
-        x, y, bw, bh = cv2.boundingRect(handle.astype(np.uint8))
-        grow = int(np.ceil(1.5 * shaft_width))
-        box = np.s_[max(0, y - grow) : y + bh + grow, max(0, x - grow) : x + bw + grow]
+    for _, handle, hbox in handles:
+        box = _grown(hbox, int(np.ceil(1.5 * shaft_width)), body.shape)
         taken[box] |= cv2.dilate(handle[box].astype(np.uint8), _disc(1.5 * shaft_width))
     shaft_px = _pixels(blue & (taken == 0))
     detections = []
-    for i, (name, handle) in enumerate(handles):
-        x, y, bw, bh = cv2.boundingRect(handle.astype(np.uint8))
+    for i, (name, handle, hbox) in enumerate(handles):
+        x, y, bw, bh = hbox
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
         near = shaft_px[np.all((shaft_px >= lo) & (shaft_px <= hi), axis=1)]
-        anchor = _centroid(bands[name]) if name is not None else _centroid(handle)
+        band = bands.get(name) if name is not None else None
+        anchor = _centroid(*band) if band is not None else _centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
         inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
         inliers = _widen(shaft_px, inliers, shaft_width)
-        found = _detection(name, handle, shaft_px[inliers], bands.get(name), shaft_width, blue)
+        found = _detection(
+            name, (handle, hbox), shaft_px[inliers], band, shaft_width, blue, chroma_image
+        )
         detections.append(found)
     detections.sort(key=lambda d: (d.name is None, d.name or "", *d.handle_px))
     return tuple(detections)
@@ -271,24 +299,24 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
 
 def _detection(
     name: str | None,
-    handle: BoolImage,
+    handle_blob: tuple[BoolImage, Box],
     shaft: npt.NDArray[np.int64],
-    band: BoolImage | None,
+    band: tuple[BoolImage, Box] | None,
     shaft_width: float,
     blue: BoolImage,
+    chroma_image: npt.NDArray[np.int16],
 ) -> Detection2D:
+    handle, hbox = handle_blob
     mask = handle.copy()
-    handle_px = _centroid(handle)
+    handle_px = _centroid(handle, hbox)
     if len(shaft) >= 2:
         mask[shaft[:, 1], shaft[:, 0]] = True
         point, direction = fit_line(shaft)
         if (point - handle_px) @ direction < 0.0:
             direction = -direction
         # The blue between the handle and the shaft's first fitted pixels joins them.
-        x, y, bw, bh = cv2.boundingRect(handle.astype(np.uint8))
-        grow = int(np.ceil(2.0 * shaft_width))
-        y0, x0 = max(0, y - grow), max(0, x - grow)
-        box = np.s_[y0 : y + bh + grow, x0 : x + bw + grow]
+        box = _grown(hbox, int(np.ceil(2.0 * shaft_width)), mask.shape)
+        y0, x0 = box[0].start, box[1].start
         gy, gx = np.nonzero(blue[box])
         gap = np.column_stack([gx + x0, gy + y0])
         normal = np.array([-direction[1], direction[0]])
@@ -296,7 +324,12 @@ def _detection(
         mask[gap[near, 1], gap[near, 0]] = True
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
-    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    x, y, w, h = hbox
+    if len(shaft):
+        x1 = max(x + w, int(shaft[:, 0].max()) + 1)
+        y1 = max(y + h, int(shaft[:, 1].max()) + 1)
+        x, y = min(x, int(shaft[:, 0].min())), min(y, int(shaft[:, 1].min()))
+        w, h = x1 - x, y1 - y
     contours, _ = cv2.findContours(
         mask[y : y + h, x : x + w].astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
     )
@@ -306,14 +339,17 @@ def _detection(
         mask=mask,
         handle_mask=handle,
         contour=contour,
-        centroid_px=_centroid(mask),
+        centroid_px=_centroid(mask, (x, y, w, h)),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
-        code_px=_centroid(band) if band is not None else np.array([np.nan, np.nan]),
-        code_area_px=float(band.sum()) if band is not None else 0.0,
+        code_px=_centroid(*band) if band is not None else np.array([np.nan, np.nan]),
+        code_area_px=float(band[0][_grown(band[1], 0, band[0].shape)].sum()) if band else 0.0,
         handle_px=handle_px,
         shaft_point=point,
         shaft_dir=direction,
         shaft_pixels=shaft,
+        centre_points_px=edge_centre_points(chroma_image, shaft, direction)
+        if len(shaft) >= 2
+        else np.zeros((0, 2)),
         shaft_width_px=shaft_width,
     )
 

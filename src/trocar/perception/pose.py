@@ -135,21 +135,55 @@ def quad_centroid(corners: FloatArray) -> FloatArray:
     return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
 
 
-def _band_corners(p: FloatArray, a: FloatArray, s: float, theta: float) -> FloatArray:
-    """The band's outer-face corners (4, 3) [m] for axis (p, a) and band parameters (s, theta)."""
-    e1, e2 = _basis(a)
-    y = np.cos(theta) * e1 + np.sin(theta) * e2
-    X = p + s * a + CODE_HEIGHT * y
-    hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
-    signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    return np.asarray(X + signs[:, :1] * hx * np.cross(y, a) + signs[:, 1:] * hz * a)
+class _Band:
+    """The band's outer-face corners as a function of (s, theta) for one axis (p, a)."""
+
+    def __init__(self, p: FloatArray, a: FloatArray) -> None:
+        self.p, self.a = p, a
+        self.e1, self.e2 = _basis(a)
+        self.x1, self.x2 = np.cross(self.e1, a), np.cross(self.e2, a)
+        hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
+        self.signs = np.array([[-hx, -hz], [hx, -hz], [hx, hz], [-hx, hz]])
+
+    def corners(self, x: FloatArray) -> FloatArray:
+        """Corners (n, 4, 3) [m] for parameter rows x (n, 2) = (s [m], theta [rad])."""
+        c, sn = np.cos(x[:, 1:2]), np.sin(x[:, 1:2])
+        y = c * self.e1 + sn * self.e2
+        across = c * self.x1 + sn * self.x2
+        centre_ = self.p + x[:, :1] * self.a + CODE_HEIGHT * y
+        return np.asarray(
+            centre_[:, None, :]
+            + self.signs[None, :, :1] * across[:, None, :]
+            + self.signs[None, :, 1:] * self.a
+        )
+
+    def normal(self, theta: float) -> FloatArray:
+        """The band's face normal (y_I) at roll parameter theta."""
+        return np.asarray(np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
+
+
+def _project_many(camera: Calibration, points: FloatArray) -> FloatArray:
+    """Pixels (..., 2) of world points (..., 3) in front of the camera."""
+    R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
+    P = (points - t) @ R @ np.asarray(camera.K).T
+    return np.asarray(P[..., :2] / P[..., 2:3])
+
+
+def _centroids(uv: FloatArray) -> FloatArray:
+    """Area centroids (n, 2) of quadrilaterals (n, 4, 2) (shoelace formula)."""
+    x, y = uv[..., 0], uv[..., 1]
+    xn, yn = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    cross = x * yn - xn * y
+    area = cross.sum(axis=-1) / 2.0
+    cx = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
+    cy = ((y + yn) * cross).sum(axis=-1) / (6.0 * area)
+    return np.stack([cx, cy], axis=-1)
 
 
 def _band_fit(
     cams: tuple[Calibration, Calibration],
     uv: tuple[FloatArray, FloatArray],
-    p: FloatArray,
-    a: FloatArray,
+    band: _Band,
 ) -> tuple[float, float, float]:
     """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2).
 
@@ -157,34 +191,40 @@ def _band_fit(
     camera; the solution whose band faces both cameras with the smaller error wins (a band on the
     far side of the handle would be hidden).
     """
-    e1, e2 = _basis(a)
+    p, a = band.p, band.a
     P0 = triangulate(cams, (uv[0][None], uv[1][None]))[0]
     s0 = float((P0 - p) @ a)
     v = P0 - p - s0 * a
     toward = centre(cams[0]) - p
     target = np.concatenate(uv)
+    steps = np.array([[0.0, 0.0], [1e-7, 0.0], [0.0, 1e-7]])
 
-    def residual(x: FloatArray) -> FloatArray:
-        corners = _band_corners(p, a, float(x[0]), float(x[1]))
-        return np.concatenate([quad_centroid(project(c, corners)) for c in cams]) - target
+    def residuals(x: FloatArray) -> FloatArray:
+        corners = band.corners(x)
+        return (
+            np.concatenate([_centroids(_project_many(c, corners)) for c in cams], axis=1) - target
+        )
 
     best: tuple[float, float, float] | None = None
-    for start in (np.arctan2(v @ e2, v @ e1), np.arctan2(toward @ e2, toward @ e1)):
+    starts = (np.arctan2(v @ band.e2, v @ band.e1), np.arctan2(toward @ band.e2, toward @ band.e1))
+    for start in starts:
         x = np.array([s0, start])
         for _ in range(12):
-            r = residual(x)
-            J = np.column_stack([(residual(x + dx) - r) / 1e-7 for dx in np.eye(2) * 1e-7])
-            step = np.linalg.lstsq(J, -r, rcond=None)[0]
+            r = residuals(x + steps)
+            J = (r[1:] - r[0]).T / 1e-7
+            step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
             x = x + step
-            if np.max(np.abs(step)) < 1e-10:
+            if np.max(np.abs(step)) < 1e-9:
                 break
-        y = np.cos(x[1]) * e1 + np.sin(x[1]) * e2
-        band = p + x[0] * a + CODE_HEIGHT * y
-        if any(y @ (centre(c) - band) <= 0.0 for c in cams):
+        y = band.normal(float(x[1]))
+        centre_ = p + x[0] * a + CODE_HEIGHT * y
+        if any(y @ (centre(c) - centre_) <= 0.0 for c in cams):
             continue
-        rms = float(np.sqrt(np.mean(residual(x).reshape(2, 2) ** 2) * 2))
+        rms = float(np.sqrt(np.mean(residuals(x[None])[0].reshape(2, 2) ** 2) * 2))
         if best is None or rms < best[2]:
             best = (float(x[0]), float(x[1]), rms)
+        if rms < 0.5:
+            break
     if best is None:
         return float("nan"), float("nan"), float("inf")
     return best
@@ -203,8 +243,10 @@ def estimate_pose(
         return InstrumentEstimate(name, True, False, "not_identified", left=left, right=right)
     if len(left.shaft_pixels) < 10 or len(right.shaft_pixels) < 10:
         return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
-    lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
-    rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
+    lp, rp = left.centre_points_px, right.centre_points_px
+    if len(lp) < 10 or len(rp) < 10:
+        lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
+        rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
     points = triangulate_centre_lines(
         left_camera,
         right_camera,
@@ -218,19 +260,17 @@ def estimate_pose(
     uv = project(left_camera, np.stack([line.point, line.point + 0.05 * a]))
     if (uv[1] - uv[0]) @ left.shaft_dir < 0.0:
         a = -a
-    s, theta, rms = _band_fit(
-        (left_camera, right_camera), (left.code_px, right.code_px), line.point, a
-    )
+    band = _Band(line.point, a)
+    s, theta, rms = _band_fit((left_camera, right_camera), (left.code_px, right.code_px), band)
     if not np.isfinite(rms) or rms > MAX_BAND_PX:
         return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
-    corners = _band_corners(line.point, a, s, theta)
+    corners = band.corners(np.array([[s, theta]]))[0]
     for camera, found in ((left_camera, left), (right_camera, right)):
         if found.code_area_px < MIN_BAND_FRACTION * quad_area(project(camera, corners)):
             # Part of the band is hidden (a finger, the image border): its centre is not the
             # band's, so neither is the position along the axis.
             return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
-    e1, e2 = _basis(a)
-    y = np.cos(theta) * e1 + np.sin(theta) * e2
+    y = band.normal(theta)
     X = np.eye(4)
     X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
     X[:3, 3] = line.point + (s - CODE_Z) * a

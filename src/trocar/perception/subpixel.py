@@ -1,0 +1,79 @@
+"""Sub-pixel centre line of a thin strip (a shaft) from the anti-aliased edges of its image.
+
+The renderer's multisampling blends an edge pixel's colour with the background's in proportion to
+the part of the pixel the object covers. With c the blue chroma ``B - max(R, G)`` (linear in the
+blend), a pixel's coverage is ``alpha = (c - c_out) / (c_in - c_out)`` between the local
+background (two pixels outside the strip) and the strip's own colour next to that edge (one
+pixel inside), so the shading across the cylinder does not bias it. Along each image row (for a
+strip steeper than 45 deg; columns otherwise) the strip's mask runs from pixel ``i0`` to ``i1``;
+the left edge lies at ``i0 + 0.5 - alpha(i0) - alpha(i0 - 1)`` and the right one at
+``i1 - 0.5 + alpha(i1) + alpha(i1 + 1)``; the centre point is their midpoint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+
+
+def chroma(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.int16]:
+    """Blue chroma ``B - max(R, G)`` (H, W) of an RGB image."""
+    rgb = image.astype(np.int16)
+    return np.asarray(rgb[..., 2] - np.maximum(rgb[..., 0], rgb[..., 1]))
+
+
+def edge_centre_points(
+    c: npt.NDArray[np.int16], pixels: npt.NDArray[np.int64], direction: FloatArray
+) -> FloatArray:
+    """Sub-pixel centre points (n, 2) [px] of a strip's pixels (m, 2), one per row or column.
+
+    Args:
+        c: Blue chroma image (:func:`chroma`).
+        pixels: The strip's pixels (x, y).
+        direction: The strip's unit direction in the image.
+
+    Returns:
+        One point per row (strips steeper than 45 deg) or column, where the run of pixels is
+        whole (its neighbours inside the image).
+    """
+    if len(pixels) == 0:
+        return np.zeros((0, 2))
+    steep = abs(direction[1]) >= abs(direction[0])
+    # Work in (along, across) = (row, column) for a steep strip, (column, row) otherwise.
+    along, across = (pixels[:, 1], pixels[:, 0]) if steep else (pixels[:, 0], pixels[:, 1])
+    img = c if steep else c.T
+    order = np.lexsort((across, along))
+    along, across = along[order], across[order]
+    starts = np.flatnonzero(np.r_[True, along[1:] != along[:-1]])
+    rows = along[starts]
+    lo = np.minimum.reduceat(across, starts)
+    hi = np.maximum.reduceat(across, starts)
+    width = img.shape[1]
+    ok = (lo >= 2) & (hi <= width - 3) & (hi - lo >= 2)
+    rows, lo, hi = rows[ok], lo[ok], hi[ok]
+    if len(rows) == 0:
+        return np.zeros((0, 2))
+    v = img.astype(float)
+
+    def coverage(
+        i: npt.NDArray[np.int64], inside: npt.NDArray[np.int64], out: npt.NDArray[np.int64]
+    ) -> FloatArray:
+        c_in, c_out = v[rows, inside], v[rows, out]
+        span = np.where(np.abs(c_in - c_out) < 1.0, np.nan, c_in - c_out)
+        return np.asarray(np.clip((v[rows, i] - c_out) / span, 0.0, 1.0))
+
+    left = lo + 0.5 - coverage(lo, lo + 1, lo - 2) - coverage(lo - 1, lo + 1, lo - 2)
+    right = hi - 0.5 + coverage(hi, hi - 1, hi + 2) + coverage(hi + 1, hi - 1, hi + 2)
+    mid = (left + right) / 2.0
+    keep = np.isfinite(mid)
+    points = (
+        np.column_stack([mid[keep], rows[keep]])
+        if steep
+        else np.column_stack([rows[keep], mid[keep]])
+    )
+    return np.asarray(points, dtype=float)
+
+
+__all__ = ["chroma", "edge_centre_points"]
