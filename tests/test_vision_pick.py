@@ -127,3 +127,23 @@ def test_each_perception_failure_ends_the_pick_with_its_reason(
     assert summary["status"] == "failed"
     assert summary["perception"]["failure"] == reason
     assert (tmp_path / "report.html").is_file()
+
+
+def test_the_port_registered_by_stereo_is_near_the_true_fulcrum() -> None:
+    from dataclasses import replace
+
+    from trocar.sim import SceneModel
+    from trocar.task.phases import RegisterPort
+
+    base = load_scenario(resolve_scenario("rp3b"))
+    scenario = replace(base, port=replace(base.port, source="vision"))
+    record = run_physics(
+        scenario,
+        phases=(StartAtHome(), RegisterPort()),
+        fulcrum=true_fulcrum(SceneModel(), scenario),
+    )
+    assert record.status == "success", record.failure
+    block = record.facts["port_registration"]
+    assert block["port"] == scenario.port.name
+    assert block["errors"]["position_m"] < 5e-3
+    assert block["errors"]["axis_rad"] < np.deg2rad(5.0)

@@ -118,7 +118,7 @@ def perception_section(summary: dict[str, object], figure_dir: Path, link_dir: s
             ("IBVS final error [px]", sig3(as_number(ibvs.get("final_error_px")))),
             (
                 "IBVS frames (rate [Hz])",
-                f"{text(ibvs.get('frames'))} ({text(ibvs.get('rate_hz'))})",
+                f"{text(ibvs.get('frames'))} ({sig3(as_number(ibvs.get('rate_hz')))})",
             ),
         ]
     if offset:

@@ -21,7 +21,6 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.kinematics import fk
-from trocar.perception.colour import BLUE, to_hsv
 from trocar.perception.detect import Detection2D, detect_instruments
 from trocar.perception.handle_corners import corner_order, handle_corners, order_corners
 from trocar.robots import instrument
@@ -111,6 +110,11 @@ def corner_pose(points_W: FloatArray, corners_I: FloatArray) -> CornerPose:
     return CornerPose(X_WI=X, residual_m=residual, roll_rad=roll)
 
 
+def shaft_of(corners: FloatArray) -> FloatArray:
+    """The shaft's image direction (2,) of four ordered corners: front pair minus back pair."""
+    return np.asarray(corners[2:].mean(axis=0) - corners[:2].mean(axis=0), dtype=float)
+
+
 def triangulate(
     left: CameraModel, right: CameraModel, uv_left: npt.ArrayLike, uv_right: npt.ArrayLike
 ) -> FloatArray:
@@ -136,22 +140,48 @@ def depths(camera: CameraModel, points_W: FloatArray) -> FloatArray:
     return np.asarray((points_W - camera.X_WC[:3, 3]) @ camera.X_WC[:3, 2], dtype=float)
 
 
-#: How far the detector's handle blob is grown before it is cut back to the body colour [px].
+#: Blue over red [0-255] of the instrument body's pixels: its blue stays far above its red from
+#: the darkest to the most washed-out shading (the table and the code bands are below zero).
+BLUISH = 40
+#: Downscaling of the opening that removes the shaft, and the margin it is grown back by [px].
+COARSE = 4
 HANDLE_MARGIN_PX = 8
 
 
 def full_handle(image: npt.NDArray[np.uint8], detection: Detection2D) -> npt.NDArray[np.bool_]:
     """The handle's pixels (H, W) at full resolution.
 
-    The detection's handle blob (its mask less the shaft) is grown by :data:`HANDLE_MARGIN_PX` and
-    cut back to the instrument body's colour: the detector finds the blob on a coarser grid, so
-    its edges are a few pixels off.
+    The body is what is bluish (blue at least :data:`BLUISH` above red; bright light washes the
+    top face out of a hue class, not out of this); its connected part under the detection's handle
+    blob, opened on a :data:`COARSE` grid by a disk of 0.4 times its largest inscribed radius (the
+    shaft does not survive), grown back by :data:`HANDLE_MARGIN_PX` and cut back to the body
+    gives the handle. What is left of a shaft stub, the side fit of
+    :func:`~trocar.perception.handle_corners.handle_corners` ignores.
     """
-    handle = detection.mask.copy()
-    handle[detection.shaft_pixels[:, 1], detection.shaft_pixels[:, 0]] = False
+    rgb = image.astype(np.int16)
+    body = ((rgb[..., 2] - rgb[..., 0]) > BLUISH).astype(np.uint8)
+    n, labels = cv2.connectedComponents(body, connectivity=8)
+    seed = detection.mask.copy()
+    seed[detection.shaft_pixels[:, 1], detection.shaft_pixels[:, 0]] = False
+    under = labels[seed & (body > 0)]
+    if n < 2 or under.size == 0:
+        return np.zeros(body.shape, dtype=np.bool_)
+    part = (labels == np.bincount(under).argmax()).astype(np.uint8)
+    # The code band is a hole in the body's colour: fill it, or the handle is a thin frame.
+    outline, _ = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    solid = np.zeros_like(part)
+    cv2.drawContours(solid, outline, -1, 1, thickness=cv2.FILLED)
+    part = solid
+    h, w = part.shape
+    small = cv2.resize(part, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
+    radius = max(1, int(0.4 * float(cv2.distanceTransform(small, cv2.DIST_L2, 3).max())))
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    opened = cv2.resize(
+        cv2.morphologyEx(small, cv2.MORPH_OPEN, disk), (w, h), interpolation=cv2.INTER_NEAREST
+    )
     size = 2 * HANDLE_MARGIN_PX + 1
-    grown = cv2.dilate(handle.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
-    return np.asarray(grown & BLUE.mask(to_hsv(image)))
+    grown = cv2.dilate(opened, np.ones((size, size), np.uint8))
+    return np.asarray((grown > 0) & (part > 0))
 
 
 @dataclass
@@ -160,11 +190,14 @@ class DetectorFeatures:
 
     Args:
         name: The instrument to follow.
+        direction: The shaft's image direction (2,) [px] toward the tip expected in the first
+            frame (e.g. that of the goal view); then the last frame's.
         detections: Frames in which it was found in both images (a count, for the summary).
         misses: Frames in which it was not.
     """
 
     name: str
+    direction: FloatArray
     detections: int = 0
     misses: int = 0
     last_left: FloatArray | None = field(default=None, repr=False)
@@ -178,13 +211,16 @@ class DetectorFeatures:
             if not found:
                 self.misses += 1
                 return None
-            c = handle_corners(full_handle(image, found[0]), found[0].shaft_dir, with_shaft=False)
+            # The corners are ordered by where the shaft pointed in the last frame (the two
+            # cameras are parallel; the servo turns the view little from frame to frame).
+            c = handle_corners(full_handle(image, found[0]), self.direction, with_shaft=False)
             if c is None:
                 self.misses += 1
                 return None
             corners.append(c)
         P = triangulate(pair.left_camera, pair.right_camera, corners[0], corners[1])
         self.detections += 1
+        self.direction = shaft_of(corners[0])
         self.last_left = corners[0]
         self.last_points = P
         return Features(uv=corners[0], Z=depths(pair.left_camera, P))
@@ -200,6 +236,7 @@ __all__ = [
     "levelled",
     "model_corners",
     "shaft_direction_px",
+    "shaft_of",
     "top_face_corners",
     "triangulate",
 ]

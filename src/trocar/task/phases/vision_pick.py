@@ -57,6 +57,7 @@ from trocar.task.vision import (
     goal_corners,
     levelled,
     model_corners,
+    shaft_of,
 )
 
 #: Height of the servo's start above the pregrasp [m].
@@ -211,7 +212,7 @@ class _Run:
         servo = VisualServo(
             world=world,
             renderer=self.renderer,
-            features=DetectorFeatures(world.scene.instrument_name),
+            features=DetectorFeatures(world.scene.instrument_name, direction=shaft_of(goal)),
             goal_uv=goal,
             controller=arm_controller(None),
             law=IbvsLaw(self.phase.gains),
