@@ -213,7 +213,7 @@ def test_a_grasp_planned_beside_the_handle_fails_the_pick() -> None:
     with World(instrument_name=INSTRUMENT) as world:
         ctx = PhysicsContext(
             scenario=SCENARIO,
-            options=PhysicsOptions(grasp_pose_error=(0.0, 0.15, 0.0)),
+            options=PhysicsOptions(grasp_pose_error=(0.0, 0.15, 0.0), perception="ground-truth"),
             world=world,
             X_WI_rest=world.body_pose(INSTRUMENT),
         )

@@ -154,7 +154,15 @@ def test_every_phase_completes_with_the_instrument_held(run) -> None:  # type: i
 def test_every_free_space_move_is_planned_clear_of_the_scene_and_of_singularities(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     moves = summary["free_space"]
-    assert set(moves) == {"pick", "transport", "place", "home"}
+    # The vision pick moves three times: to the scan pose, the servo start, the pregrasp.
+    assert set(moves) == {
+        "pick_scan",
+        "pick_approach",
+        "pick_pregrasp",
+        "transport",
+        "place",
+        "home",
+    }
     for name, move in moves.items():
         assert move["success"], (name, move["reason"])
         # Re-checked every 1 mm of motion of any point of the arm, hand and held instrument.
@@ -215,7 +223,7 @@ def test_a_grasp_that_closes_on_nothing_fails_with_a_complete_run_directory(
 ) -> None:
     out = tmp_path / "missed"
     # The grasp is planned 0.15 m beside the handle: the fingers close on nothing.
-    missed = PhysicsOptions(grasp_pose_error=(0.0, 0.15, 0.0))
+    missed = PhysicsOptions(grasp_pose_error=(0.0, 0.15, 0.0), perception="ground-truth")
     scenario = load_scenario(resolve_scenario("rp3b"))
     result = run_scenario(scenario, mode="physics", out=out, physics_options=missed)
     summary, ts = read(out)

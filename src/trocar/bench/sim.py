@@ -88,7 +88,9 @@ def _run_one(seed: int, rcm_loop: bool) -> dict[str, Any]:
     the run is returned as ``status = "error"`` with its reason.
     """
     scenario = replace(load_scenario(resolve_scenario(SCENARIO)), seed=seed)
-    options = PhysicsOptions(rcm_loop=rcm_loop, grasp_jitter_m=GRASP_JITTER_M)
+    options = PhysicsOptions(
+        rcm_loop=rcm_loop, grasp_jitter_m=GRASP_JITTER_M, perception="ground-truth"
+    )
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"trocar-bench-sim-{seed}-") as tmp:
         run_dir = Path(tmp) / "run"

@@ -38,7 +38,8 @@ class PhysicsOptions:
             (the arm's tracking error and the instrument's give in the hand), against 0.32 um
             with the loop.
         grasp_pose_error: Added to the ground-truth instrument position the grasp is planned
-            from (3,) [m] in W (a stand-in for a perception error; tests use it to miss).
+            from (3,) [m] in W (a stand-in for a perception error; tests use it to miss). The
+            ground-truth pick only (``perception = "ground-truth"``), as ``grasp_jitter_m``.
         grasp_jitter_m: Standard deviation [m] of a seeded horizontal offset (x, y in W, drawn
             from ``numpy.random.default_rng(scenario.seed)``) added to that position as well, so
             that runs with different seeds grasp the handle a few mm apart and differ

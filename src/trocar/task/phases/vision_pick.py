@@ -107,7 +107,7 @@ class _Run:
         facts: dict[str, Any] = {"free_space": {}}
         perception: dict[str, Any] = {"mode": "vision", "instrument": target, "frames_used": 0}
         facts["perception"] = perception
-        if (failed := self._move(table_scan().q, "the scan pose", facts, "pick")) is not None:
+        if (failed := self._move(table_scan().q, "the scan pose", facts, "pick_scan")) is not None:
             return failed
         scan = self._pair()
         perception["frames_used"] += 1
