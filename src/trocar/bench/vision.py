@@ -103,8 +103,9 @@ def run_static_vision_bench(
     Returns:
         ``detection_rate``, ``identification_rate``, ``position_error_mean_m`` / ``_max_m``,
         ``axis_error_mean_rad`` / ``_max_rad``, ``roll_error_mean_rad`` (of its magnitude),
-        ``frame_ms_median`` (detection and stereo of one stereo pair, wall clock), the port
-        keys of :func:`port_errors`, and the settings.
+        ``frame_ms_median`` (detection and stereo of one stereo pair, wall clock) and
+        ``frame_cpu_ms_median`` (the same in the process's CPU time), the port keys of
+        :func:`port_errors`, and the settings.
     """
     table_spec = TableSpec(jitter_xy=JITTER_XY, jitter_yaw_deg=JITTER_YAW_DEG)
     table = TableScene(width, height)
@@ -113,6 +114,7 @@ def run_static_vision_bench(
     axes: list[float] = []
     rolls: list[float] = []
     frames: list[float] = []
+    cpu_frames: list[float] = []
     failures: list[dict[str, Any]] = []
     start = time.perf_counter()
     try:
@@ -120,6 +122,7 @@ def run_static_vision_bench(
             light = float(np.random.default_rng([seed + k, 1]).uniform(LIGHT_MIN, LIGHT_MAX))
             view = table.look(instrument_poses(table_spec, seed + k), light)
             frames.append(view.frame_ms)
+            cpu_frames.append(view.frame_cpu_ms)
             for name in scene.INSTRUMENT_NAMES:
                 sightings += 1
                 estimate = view.estimates[name]
@@ -151,6 +154,7 @@ def run_static_vision_bench(
         **_stats(axes, "axis_error", "rad"),
         "roll_error_mean_rad": float(np.mean(rolls)) if rolls else None,
         "frame_ms_median": float(np.median(frames)),
+        "frame_cpu_ms_median": float(np.median(cpu_frames)),
         **port_errors(width, height),
         "failures": failures,
         "wall_time_s": time.perf_counter() - start,

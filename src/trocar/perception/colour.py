@@ -50,7 +50,7 @@ class HueClass:
         for a, b in ranges:
             low = np.array([np.ceil(a), self.min_saturation, self.min_value], dtype=np.uint8)
             high = np.array([np.floor(b), 255, 255], dtype=np.uint8)
-            out |= cv2.inRange(hsv, low, high)
+            out = np.bitwise_or(out, np.asarray(cv2.inRange(hsv, low, high), dtype=np.uint8))
         return np.asarray(out > 0)
 
 

@@ -193,13 +193,14 @@ def _fit_shaft(
 def _widen(
     pixels: npt.NDArray[np.int64], inliers: npt.NDArray[np.bool_], shaft_width: float
 ) -> npt.NDArray[np.bool_]:
-    """Grow RANSAC's core of the shaft to its full width: refit, keep pixels within a width."""
+    """Grow RANSAC's core of the shaft to its full width: refit, keep pixels within half a width
+    and 2 px of the line (a neighbour's shaft that runs close is left out)."""
     for _ in range(2):
         if inliers.sum() < 2:
             return inliers
         point, direction = fit_line(pixels[inliers])
         normal = np.array([-direction[1], direction[0]])
-        inliers = np.abs((pixels - point) @ normal) <= shaft_width + 1.0
+        inliers = np.abs((pixels - point) @ normal) <= shaft_width / 2 + 2.0
     return inliers
 
 
@@ -212,7 +213,9 @@ def _handles(
     grow = int(np.ceil(1.25 * shaft_width)) + 1
     for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
         box = _grown(band_box, grow, body.shape)
-        grown = cv2.dilate(band[box].astype(np.uint8), _disc(2.5 * shaft_width))
+        grown = np.asarray(
+            cv2.dilate(band[box].astype(np.uint8), _disc(2.5 * shaft_width)), np.uint8
+        )
         filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
     small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, _disc(3.0 * shaft_width / COARSE))
@@ -223,11 +226,16 @@ def _handles(
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] * COARSE**2 < MIN_HANDLE_AREA:
             continue
-        x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
-        bw, bh = min(bw, w - x), min(bh, h - y)
+        # The coarse blob, grown by a coarse pixel and cut back by the full-resolution mask
+        # (without the pixels of other blobs), keeps the handle's edges at full resolution.
+        x, y, bw, bh = (int(v) * COARSE - COARSE for v in stats[k, :4])
+        x, y = max(0, x), max(0, y)
+        bw, bh = min(bw + 3 * COARSE, w - x), min(bh + 3 * COARSE, h - y)
         blob = np.zeros(body.shape, dtype=bool)
         box = np.s_[y : y + bh, x : x + bw]
-        blob[box] = (big[box] == k) & (filled[box] > 0)
+        labels_box = big[box]
+        grown = cv2.dilate((labels_box == k).astype(np.uint8), _disc(2 * COARSE + 1)) > 0
+        blob[box] = grown & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
         inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
         if not inside:
             handles.append((None, blob, (x, y, bw, bh)))
@@ -267,8 +275,8 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
     chroma_image = chroma(image)
     bands = code_bands(hsv)
     body = blue.copy()
-    for band, (x, y, bw, bh) in bands.values():
-        body[y : y + bh, x : x + bw] |= band[y : y + bh, x : x + bw]
+    for band_mask, (x, y, bw, bh) in bands.values():
+        body[y : y + bh, x : x + bw] |= band_mask[y : y + bh, x : x + bw]
     areas = [float(b[y : y + bh, x : x + bw].sum()) for b, (x, y, bw, bh) in bands.values()]
     side = float(np.median(np.sqrt(areas))) if bands else 40.0
     shaft_width = max(2.0, side / CODE_OVER_SHAFT)
@@ -276,7 +284,10 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
     taken = np.zeros(body.shape, dtype=np.uint8)
     for _, handle, hbox in handles:
         box = _grown(hbox, int(np.ceil(1.5 * shaft_width)), body.shape)
-        taken[box] |= cv2.dilate(handle[box].astype(np.uint8), _disc(1.5 * shaft_width))
+        grown = np.asarray(
+            cv2.dilate(handle[box].astype(np.uint8), _disc(1.5 * shaft_width)), np.uint8
+        )
+        taken[box] |= grown
     shaft_px = _pixels(blue & (taken == 0))
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):

@@ -97,8 +97,10 @@ def detect_openings(image: npt.NDArray[np.uint8]) -> list[Opening2D]:
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (LOCAL_PX, LOCAL_PX))
     local = cv2.dilate(value, kernel)
     surface = green & (value >= DARK_RATIO * local)
-    green = cv2.morphologyEx(surface.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
-    contours, hierarchy = cv2.findContours(green, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    closed = cv2.morphologyEx(surface.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    contours, hierarchy = cv2.findContours(
+        np.asarray(closed, dtype=np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE
+    )
     out = []
     if hierarchy is None:
         return out

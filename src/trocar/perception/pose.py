@@ -33,7 +33,7 @@ import numpy.typing as npt
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.perception.camera import Calibration, centre, project, triangulate
-from trocar.perception.detect import Detection2D, detect_instruments
+from trocar.perception.detect import Detection2D, detect_instruments, fit_line
 from trocar.perception.stereo import centre_points, fit_line_3d, triangulate_centre_lines
 from trocar.robots import instrument
 
@@ -124,15 +124,6 @@ def quad_area(corners: FloatArray) -> float:
     """Area of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
     x, y = corners[:, 0], corners[:, 1]
     return float(abs((x * np.roll(y, -1) - np.roll(x, -1) * y).sum()) / 2.0)
-
-
-def quad_centroid(corners: FloatArray) -> FloatArray:
-    """Area centroid (2,) of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
-    x, y = corners[:, 0], corners[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = cross.sum() / 2.0
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
 
 
 class _Band:
@@ -247,14 +238,9 @@ def estimate_pose(
     if len(lp) < 10 or len(rp) < 10:
         lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
         rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
-    points = triangulate_centre_lines(
-        left_camera,
-        right_camera,
-        lp,
-        (left.shaft_point, left.shaft_dir),
-        rp,
-        (right.shaft_point, right.shaft_dir),
-    )
+    # Each image's centre line for the other's correspondences: the line through its own
+    # sub-pixel points (the pixel mask's line is biased by its threshold, differently per image).
+    points = triangulate_centre_lines(left_camera, right_camera, lp, fit_line(lp), rp, fit_line(rp))
     line = fit_line_3d(points)
     a = line.direction
     uv = project(left_camera, np.stack([line.point, line.point + 0.05 * a]))

@@ -36,7 +36,8 @@ def edge_centre_points(
 
     Returns:
         One point per row (strips steeper than 45 deg) or column, where the run of pixels is
-        whole (its neighbours inside the image).
+        whole (no gap, at most 1.5 times the median run plus a pixel, its neighbours inside the
+        image), less a median run's length (plus 2 px) at each end of the strip.
     """
     if len(pixels) == 0:
         return np.zeros((0, 2))
@@ -50,8 +51,12 @@ def edge_centre_points(
     rows = along[starts]
     lo = np.minimum.reduceat(across, starts)
     hi = np.maximum.reduceat(across, starts)
+    count = np.diff(np.r_[starts, len(along)])
     width = img.shape[1]
-    ok = (lo >= 2) & (hi <= width - 3) & (hi - lo >= 2)
+    run = hi - lo + 1
+    # A run with a gap, or much wider than the strip's median run, holds another object's pixels.
+    whole = (run == count) & (run <= 1.5 * np.median(run) + 1)
+    ok = whole & (lo >= 2) & (hi <= width - 3) & (hi - lo >= 2)
     rows, lo, hi = rows[ok], lo[ok], hi[ok]
     if len(rows) == 0:
         return np.zeros((0, 2))
@@ -68,12 +73,13 @@ def edge_centre_points(
     right = hi - 0.5 + coverage(hi, hi - 1, hi + 2) + coverage(hi + 1, hi - 1, hi + 2)
     mid = (left + right) / 2.0
     keep = np.isfinite(mid)
-    points = (
-        np.column_stack([mid[keep], rows[keep]])
-        if steep
-        else np.column_stack([rows[keep], mid[keep]])
-    )
-    return np.asarray(points, dtype=float)
+    points = np.column_stack([mid, rows]) if steep else np.column_stack([rows, mid])
+    # Rows that cross an end of the strip (the tip's end face, the cut at the handle) are not
+    # bounded by its two sides: drop a run's length of them at each end.
+    t = np.where(keep[:, None], points, 0.0) @ direction
+    trim = float(np.median(hi - lo + 1)) + 2.0
+    keep &= (t > t[keep].min() + trim) & (t < t[keep].max() - trim) if keep.any() else keep
+    return np.asarray(points[keep], dtype=float)
 
 
 __all__ = ["chroma", "edge_centre_points"]

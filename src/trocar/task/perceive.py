@@ -60,12 +60,15 @@ class SceneView:
         estimates: The estimate of each instrument, by name.
         truth: The simulator's pose X_WI (4, 4) [m] of each instrument, by name.
         frame_ms: Time of detection and stereo on the pair [ms] (wall clock).
+        frame_cpu_ms: The same in CPU time of the process [ms] (all its threads; unlike the
+            wall clock, not inflated by other processes on the machine).
     """
 
     pair: StereoPair
     estimates: dict[str, InstrumentEstimate]
     truth: dict[str, FloatArray]
     frame_ms: float
+    frame_cpu_ms: float
 
     def errors(self, name: str) -> PoseErrors | None:
         """The errors of an instrument's estimate (None when it has none)."""
@@ -103,10 +106,11 @@ class TableScene:
         data = self.world.data
         assert data is not None
         pair = self.renderer.stereo(data)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         estimates = estimate_instruments(pair.left, pair.right, pair.left_camera, pair.right_camera)
         frame_ms = 1e3 * (time.perf_counter() - start)
-        return SceneView(pair, estimates, settled, frame_ms)
+        frame_cpu_ms = 1e3 * (time.process_time() - cpu)
+        return SceneView(pair, estimates, settled, frame_ms, frame_cpu_ms)
 
 
 def perceive_scenario(scenario: Scenario) -> SceneView:
@@ -157,6 +161,7 @@ def view_to_dict(view: SceneView) -> dict[str, Any]:
         "instruments": instruments,
         "truth": truth,
         "frame_ms": view.frame_ms,
+        "frame_cpu_ms": view.frame_cpu_ms,
         "image_size_px": [view.pair.left_camera.width, view.pair.left_camera.height],
         "scan_pose_rad": _vector(table_scan().q),
     }
