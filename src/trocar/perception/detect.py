@@ -193,8 +193,11 @@ def _fit_shaft(
 def _widen(
     pixels: npt.NDArray[np.int64], inliers: npt.NDArray[np.bool_], shaft_width: float
 ) -> npt.NDArray[np.bool_]:
-    """Grow RANSAC's core of the shaft to its full width: refit, keep pixels within half a width
-    and 2 px of the line (a neighbour's shaft that runs close is left out)."""
+    """Grow RANSAC's core of the shaft to its full width.
+
+    Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
+    runs close is left out), twice.
+    """
     for _ in range(2):
         if inliers.sum() < 2:
             return inliers

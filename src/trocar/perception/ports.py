@@ -46,8 +46,9 @@ MIN_FILL = 0.85
 MIN_RELATIVE_AREA = 0.25
 #: The outer surface is the green at least DARK_RATIO as bright as the brightest green within
 #: LOCAL_PX [px]: through an opening the camera sees the phantom's inner walls, green too but
-#: lit from another side (about 0.6 of the surface's brightness at any light scale).
-DARK_RATIO = 0.8
+#: lit from another side (about 0.6 of the surface's brightness; nearer when a bright light
+#: clips the surface at 255: at 1.4x a ratio of 0.8 lost an opening, 0.85 and 0.9 keep all four).
+DARK_RATIO = 0.85
 LOCAL_PX = 41
 #: Largest distance from the epipolar line of a matched opening [px].
 MAX_EPIPOLAR_PX = 4.0
