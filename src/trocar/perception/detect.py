@@ -3,16 +3,16 @@
 Each instrument is a blue body (a box handle and a thin shaft) whose handle carries a coloured
 code band (:mod:`trocar.perception.colour`). In one image:
 
-1. the code bands are the largest blob of each code colour; each names an instrument;
-2. the handles are what a morphological opening of the blue-or-code mask keeps (a disc a few
-   shaft widths across, scaled from the size of the code bands, removes the shafts); touching
-   handles are split between their code bands by nearest band (the Voronoi cells of the bands);
-   a handle blob without a code band is an unidentified instrument;
-3. each shaft is the line through the blue pixels left outside the handles that starts at its
-   handle: RANSAC (one sample near the handle, one anywhere) keeps the pixels within half a shaft
-   width plus a pixel of the line, and a least-squares fit (cv2.fitLine) of those gives the
-   centre line. Pixels of a neighbour's shaft that touches it, or of a finger, do not fit;
-4. the instrument's mask is its handle and its shaft's pixels; its centre of mass and contour
+1. the code bands and the handles are found by :mod:`trocar.perception.blobs` (each code band
+   names an instrument; touching handles are split between their bands; a handle blob without a
+   code band is an unidentified instrument);
+2. each shaft is the line through the blue pixels left outside the handles that starts at its
+   handle and passes within half a band width of its band: RANSAC (one sample near the handle,
+   one anywhere) keeps the pixels within half a shaft width plus a pixel of the line, and two
+   least-squares refits keep those within half a width plus 2 px. Pixels of a neighbour's shaft
+   that runs close, or of a finger, do not fit. The shaft's sub-pixel centre points come from its
+   anti-aliased edges (:mod:`trocar.perception.subpixel`);
+3. the instrument's mask is its handle and its shaft's pixels; its centre of mass and contour
    come from that mask, its direction in the image from the handle toward the tip.
 """
 
@@ -25,20 +25,23 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.perception.colour import BLUE, CODES, to_hsv
+from trocar.perception.blobs import (
+    Box,
+    centroid,
+    code_bands,
+    disc,
+    grown_box,
+    handle_blobs,
+    pixels_of,
+)
+from trocar.perception.colour import BLUE, to_hsv
 from trocar.perception.subpixel import chroma, edge_centre_points
 
 BoolImage = npt.NDArray[np.bool_]
-#: Smallest code band and handle areas that count [px].
-MIN_CODE_AREA = 40
-MIN_HANDLE_AREA = 150
 #: Code band width over shaft diameter in the model (0.08 m / 0.01 m).
 CODE_OVER_SHAFT = 8.0
 #: RANSAC draws of the shaft line.
 RANSAC_DRAWS = 128
-#: Down-scaling of the image for finding blobs and the handles' morphology (the shaft lines and
-#: the band centres use full resolution).
-COARSE = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,78 +83,12 @@ class Detection2D:
     shaft_width_px: float
 
 
-def _bounds(mask: BoolImage) -> tuple[int, int, int, int]:
-    """Bounding box (x, y, w, h) of a mask's pixels (the mask must hold some)."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
-    return int(cols[0]), int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1)
-
-
-Box = tuple[int, int, int, int]
-
-
-def _centroid(mask: BoolImage, box: Box | None = None) -> FloatArray:
-    x, y, w, h = _bounds(mask) if box is None else box
-    m = cv2.moments(mask[y : y + h, x : x + w].astype(np.uint8), binaryImage=True)
-    return np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]])
-
-
-def _grown(box: Box, grow: int, shape: tuple[int, ...]) -> tuple[slice, slice]:
-    """The slices of a box grown by ``grow`` px on each side, clipped to the image."""
-    x, y, w, h = box
-    return (
-        slice(max(0, y - grow), min(shape[0], y + h + grow)),
-        slice(max(0, x - grow), min(shape[1], x + w + grow)),
-    )
-
-
 def fit_line(points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Total least-squares line of points (n, 2): (mean point, unit direction)."""
     P = np.asarray(points, dtype=float)
     mean = P.mean(axis=0)
     _, vectors = np.linalg.eigh(np.cov((P - mean).T))
     return mean, np.asarray(vectors[:, -1])
-
-
-def _pixels(mask: npt.NDArray[np.uint8] | BoolImage) -> npt.NDArray[np.int64]:
-    """The (x, y) of a mask's nonzero pixels (n, 2)."""
-    found = cv2.findNonZero(mask.astype(np.uint8))
-    return np.zeros((0, 2), np.int64) if found is None else found.reshape(-1, 2).astype(np.int64)
-
-
-def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
-    """The largest blob of each code colour (at least :data:`MIN_CODE_AREA` px) and its box.
-
-    Blobs are found on the image down-scaled by :data:`COARSE` and cut out at full resolution.
-    """
-    h, w = hsv.shape[:2]
-    coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
-    bands = {}
-    for name, cls in CODES.items():
-        small = cls.mask(coarse).astype(np.uint8)
-        n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
-        if n <= 1:
-            continue
-        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
-        x0, y0 = max(0, x - COARSE), max(0, y - COARSE)
-        roi = cls.mask(hsv[y0 : y + bh + COARSE, x0 : x + bw + COARSE]).astype(np.uint8)
-        m, labels, roi_stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8)
-        if m <= 1:
-            continue
-        j = 1 + int(np.argmax(roi_stats[1:, cv2.CC_STAT_AREA]))
-        if roi_stats[j, cv2.CC_STAT_AREA] < MIN_CODE_AREA:
-            continue
-        band = np.zeros((h, w), dtype=bool)
-        band[y0 : y0 + roi.shape[0], x0 : x0 + roi.shape[1]] = labels == j
-        bx, by, bw_, bh_ = (int(v) for v in roi_stats[j, :4])
-        bands[name] = (band, (x0 + bx, y0 + by, bw_, bh_))
-    return bands
-
-
-def _disc(diameter: float) -> npt.NDArray[np.uint8]:
-    d = max(3, round(diameter) | 1)
-    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d)))
 
 
 def _fit_shaft(
@@ -207,62 +144,6 @@ def _widen(
     return inliers
 
 
-def _handles(
-    body: BoolImage, bands: dict[str, tuple[BoolImage, Box]], shaft_width: float
-) -> list[tuple[str | None, BoolImage, Box]]:
-    """The handle blobs (full resolution), their boxes and the code band each holds."""
-    h, w = body.shape
-    filled = body.astype(np.uint8)
-    grow = int(np.ceil(1.25 * shaft_width)) + 1
-    for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
-        box = _grown(band_box, grow, body.shape)
-        grown = np.asarray(
-            cv2.dilate(band[box].astype(np.uint8), _disc(2.5 * shaft_width)), np.uint8
-        )
-        filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
-    small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
-    opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, _disc(3.0 * shaft_width / COARSE))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
-    big = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST)
-    names = sorted(bands)
-    handles: list[tuple[str | None, BoolImage, Box]] = []
-    for k in range(1, n):
-        if stats[k, cv2.CC_STAT_AREA] * COARSE**2 < MIN_HANDLE_AREA:
-            continue
-        # The coarse blob, grown by a coarse pixel and cut back by the full-resolution mask
-        # (without the pixels of other blobs), keeps the handle's edges at full resolution.
-        x, y, bw, bh = (int(v) * COARSE - COARSE for v in stats[k, :4])
-        x, y = max(0, x), max(0, y)
-        bw, bh = min(bw + 3 * COARSE, w - x), min(bh + 3 * COARSE, h - y)
-        blob = np.zeros(body.shape, dtype=bool)
-        box = np.s_[y : y + bh, x : x + bw]
-        labels_box = big[box]
-        grown = cv2.dilate((labels_box == k).astype(np.uint8), _disc(2 * COARSE + 1)) > 0
-        blob[box] = grown & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
-        inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
-        if not inside:
-            handles.append((None, blob, (x, y, bw, bh)))
-        elif len(inside) == 1:
-            handles.append((inside[0], blob, (x, y, bw, bh)))
-        else:
-            cells = _split(blob, {name: bands[name][0] for name in inside})
-            handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
-    return handles
-
-
-def _split(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:
-    """Split a blob of touching handles between its code bands: the bands' Voronoi cells."""
-    markers = np.ones(blob.shape, dtype=np.uint8)
-    for band in bands.values():
-        markers[band] = 0
-    _, nearest = cv2.distanceTransformWithLabels(
-        markers, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_CCOMP
-    )
-    return [
-        (name, blob & (nearest == int(np.median(nearest[band])))) for name, band in bands.items()
-    ]
-
-
 def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[Detection2D, ...]:
     """Every instrument seen in an RGB image (H, W, 3) uint8, identified ones first by name.
 
@@ -283,15 +164,15 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
     areas = [float(b[y : y + bh, x : x + bw].sum()) for b, (x, y, bw, bh) in bands.values()]
     side = float(np.median(np.sqrt(areas))) if bands else 40.0
     shaft_width = max(2.0, side / CODE_OVER_SHAFT)
-    handles = _handles(body, bands, shaft_width)
+    handles = handle_blobs(body, bands, shaft_width)
     taken = np.zeros(body.shape, dtype=np.uint8)
     for _, handle, hbox in handles:
-        box = _grown(hbox, int(np.ceil(1.5 * shaft_width)), body.shape)
+        box = grown_box(hbox, int(np.ceil(1.5 * shaft_width)), body.shape)
         grown = np.asarray(
-            cv2.dilate(handle[box].astype(np.uint8), _disc(1.5 * shaft_width)), np.uint8
+            cv2.dilate(handle[box].astype(np.uint8), disc(1.5 * shaft_width)), np.uint8
         )
         taken[box] |= grown
-    shaft_px = _pixels(blue & (taken == 0))
+    shaft_px = pixels_of(blue & (taken == 0))
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
@@ -299,7 +180,7 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
         near = shaft_px[np.all((shaft_px >= lo) & (shaft_px <= hi), axis=1)]
         band = bands.get(name) if name is not None else None
-        anchor = _centroid(*band) if band is not None else _centroid(handle, hbox)
+        anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
         inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
         inliers = _widen(shaft_px, inliers, shaft_width)
@@ -322,14 +203,14 @@ def _detection(
 ) -> Detection2D:
     handle, hbox = handle_blob
     mask = handle.copy()
-    handle_px = _centroid(handle, hbox)
+    handle_px = centroid(handle, hbox)
     if len(shaft) >= 2:
         mask[shaft[:, 1], shaft[:, 0]] = True
         point, direction = fit_line(shaft)
         if (point - handle_px) @ direction < 0.0:
             direction = -direction
         # The blue between the handle and the shaft's first fitted pixels joins them.
-        box = _grown(hbox, int(np.ceil(2.0 * shaft_width)), mask.shape)
+        box = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), mask.shape)
         y0, x0 = box[0].start, box[1].start
         gy, gx = np.nonzero(blue[box])
         gap = np.column_stack([gx + x0, gy + y0])
@@ -353,10 +234,10 @@ def _detection(
         mask=mask,
         handle_mask=handle,
         contour=contour,
-        centroid_px=_centroid(mask, (x, y, w, h)),
+        centroid_px=centroid(mask, (x, y, w, h)),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
-        code_px=_centroid(*band) if band is not None else np.array([np.nan, np.nan]),
-        code_area_px=float(band[0][_grown(band[1], 0, band[0].shape)].sum()) if band else 0.0,
+        code_px=centroid(*band) if band is not None else np.array([np.nan, np.nan]),
+        code_area_px=float(band[0][grown_box(band[1], 0, band[0].shape)].sum()) if band else 0.0,
         handle_px=handle_px,
         shaft_point=point,
         shaft_dir=direction,

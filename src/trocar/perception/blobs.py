@@ -1,0 +1,165 @@
+"""Blobs of the instruments' colours: code bands and handles, found coarse and cut out fine.
+
+The code bands are the largest blob of each code colour, found on the image down-scaled by
+:data:`COARSE` and cut out at full resolution. The handles are what a morphological opening of
+the blue-or-code mask keeps (a disc a few shaft widths across removes the shafts), on the
+down-scaled image, grown back by a coarse pixel and cut by the full-resolution mask; a blob that
+holds several code bands (touching handles) is split between them by nearest band (the bands'
+Voronoi cells). Every blob comes with its bounding box, so that later steps look only there.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.perception.colour import CODES
+
+BoolImage = npt.NDArray[np.bool_]
+#: Bounding box (x, y, width, height) [px].
+Box = tuple[int, int, int, int]
+#: Smallest code band and handle areas that count [px].
+MIN_CODE_AREA = 40
+MIN_HANDLE_AREA = 150
+#: Down-scaling of the image for finding blobs and the handles' morphology (the shaft lines and
+#: the band centres use full resolution).
+COARSE = 4
+
+
+def bounds(mask: BoolImage) -> tuple[int, int, int, int]:
+    """Bounding box (x, y, w, h) of a mask's pixels (the mask must hold some)."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
+    return int(cols[0]), int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1)
+
+
+def centroid(mask: BoolImage, box: Box | None = None) -> FloatArray:
+    """Centre of mass (x, y) [px] of a mask's pixels (only its ``box`` is read when given)."""
+    x, y, w, h = bounds(mask) if box is None else box
+    m = cv2.moments(mask[y : y + h, x : x + w].astype(np.uint8), binaryImage=True)
+    return np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]])
+
+
+def grown_box(box: Box, grow: int, shape: tuple[int, ...]) -> tuple[slice, slice]:
+    """The slices of a box grown by ``grow`` px on each side, clipped to the image."""
+    x, y, w, h = box
+    return (
+        slice(max(0, y - grow), min(shape[0], y + h + grow)),
+        slice(max(0, x - grow), min(shape[1], x + w + grow)),
+    )
+
+
+def pixels_of(mask: npt.NDArray[np.uint8] | BoolImage) -> npt.NDArray[np.int64]:
+    """The (x, y) of a mask's nonzero pixels (n, 2)."""
+    found = cv2.findNonZero(mask.astype(np.uint8))
+    return np.zeros((0, 2), np.int64) if found is None else found.reshape(-1, 2).astype(np.int64)
+
+
+def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
+    """The largest blob of each code colour (at least :data:`MIN_CODE_AREA` px) and its box.
+
+    Blobs are found on the image down-scaled by :data:`COARSE` and cut out at full resolution.
+    """
+    h, w = hsv.shape[:2]
+    coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
+    bands = {}
+    for name, cls in CODES.items():
+        small = cls.mask(coarse).astype(np.uint8)
+        n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
+        if n <= 1:
+            continue
+        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
+        x0, y0 = max(0, x - COARSE), max(0, y - COARSE)
+        roi = cls.mask(hsv[y0 : y + bh + COARSE, x0 : x + bw + COARSE]).astype(np.uint8)
+        m, labels, roi_stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8)
+        if m <= 1:
+            continue
+        j = 1 + int(np.argmax(roi_stats[1:, cv2.CC_STAT_AREA]))
+        if roi_stats[j, cv2.CC_STAT_AREA] < MIN_CODE_AREA:
+            continue
+        band = np.zeros((h, w), dtype=bool)
+        band[y0 : y0 + roi.shape[0], x0 : x0 + roi.shape[1]] = labels == j
+        bx, by, bw_, bh_ = (int(v) for v in roi_stats[j, :4])
+        bands[name] = (band, (x0 + bx, y0 + by, bw_, bh_))
+    return bands
+
+
+def disc(diameter: float) -> npt.NDArray[np.uint8]:
+    """An elliptic structuring element of an odd diameter of at least 3 px."""
+    d = max(3, round(diameter) | 1)
+    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d)))
+
+
+def handle_blobs(
+    body: BoolImage, bands: dict[str, tuple[BoolImage, Box]], shaft_width: float
+) -> list[tuple[str | None, BoolImage, Box]]:
+    """The handle blobs (full resolution), their boxes and the code band each holds."""
+    h, w = body.shape
+    filled = body.astype(np.uint8)
+    grow = int(np.ceil(1.25 * shaft_width)) + 1
+    for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
+        box = grown_box(band_box, grow, body.shape)
+        grown = np.asarray(
+            cv2.dilate(band[box].astype(np.uint8), disc(2.5 * shaft_width)), np.uint8
+        )
+        filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
+    small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
+    opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
+    big = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST)
+    names = sorted(bands)
+    handles: list[tuple[str | None, BoolImage, Box]] = []
+    for k in range(1, n):
+        if stats[k, cv2.CC_STAT_AREA] * COARSE**2 < MIN_HANDLE_AREA:
+            continue
+        # The coarse blob, grown by a coarse pixel and cut back by the full-resolution mask
+        # (without the pixels of other blobs), keeps the handle's edges at full resolution.
+        x0, y0, bw, bh = (int(v) * COARSE for v in stats[k, :4])
+        x, y = max(0, x0 - COARSE), max(0, y0 - COARSE)
+        bw, bh = min(x0 + bw + COARSE, w) - x, min(y0 + bh + COARSE, h) - y
+        blob = np.zeros(body.shape, dtype=bool)
+        box = np.s_[y : y + bh, x : x + bw]
+        labels_box = big[box]
+        near = cv2.dilate((labels_box == k).astype(np.uint8), disc(2 * COARSE + 1)) > 0
+        blob[box] = near & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
+        inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
+        if not inside:
+            handles.append((None, blob, (x, y, bw, bh)))
+        elif len(inside) == 1:
+            handles.append((inside[0], blob, (x, y, bw, bh)))
+        else:
+            cells = split_blob(blob, {name: bands[name][0] for name in inside})
+            handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
+    return handles
+
+
+def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:
+    """Split a blob of touching handles between its code bands: the bands' Voronoi cells."""
+    markers = np.ones(blob.shape, dtype=np.uint8)
+    for band in bands.values():
+        markers[band] = 0
+    _, nearest = cv2.distanceTransformWithLabels(
+        markers, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_CCOMP
+    )
+    return [
+        (name, blob & (nearest == int(np.median(nearest[band])))) for name, band in bands.items()
+    ]
+
+
+__all__ = [
+    "COARSE",
+    "MIN_CODE_AREA",
+    "MIN_HANDLE_AREA",
+    "Box",
+    "bounds",
+    "centroid",
+    "code_bands",
+    "disc",
+    "grown_box",
+    "handle_blobs",
+    "pixels_of",
+    "split_blob",
+]
