@@ -146,9 +146,13 @@ BLUISH = 40
 #: Downscaling of the opening that removes the shaft, and the margin it is grown back by [px].
 COARSE = 4
 HANDLE_MARGIN_PX = 8
+#: Fewest body pixels outside the handle that locate the shaft [px].
+MIN_SHAFT_PX = 200
 
 
-def full_handle(image: npt.NDArray[np.uint8], detection: Detection2D) -> npt.NDArray[np.bool_]:
+def full_handle(
+    image: npt.NDArray[np.uint8], detection: Detection2D
+) -> tuple[npt.NDArray[np.bool_], FloatArray | None]:
     """The handle's pixels (H, W) at full resolution.
 
     The body is what is bluish (blue at least :data:`BLUISH` above red; bright light washes the
@@ -157,6 +161,10 @@ def full_handle(image: npt.NDArray[np.uint8], detection: Detection2D) -> npt.NDA
     shaft does not survive), grown back by :data:`HANDLE_MARGIN_PX` and cut back to the body
     gives the handle. What is left of a shaft stub, the side fit of
     :func:`~trocar.perception.handle_corners.handle_corners` ignores.
+
+    Returns:
+        The handle's pixels, and the centre [px] of the body's pixels outside it (the shaft's
+        visible part; None when fewer than :data:`MIN_SHAFT_PX`).
     """
     rgb = image.astype(np.int16)
     body = ((rgb[..., 2] - rgb[..., 0]) > BLUISH).astype(np.uint8)
@@ -165,7 +173,7 @@ def full_handle(image: npt.NDArray[np.uint8], detection: Detection2D) -> npt.NDA
     seed[detection.shaft_pixels[:, 1], detection.shaft_pixels[:, 0]] = False
     under = labels[seed & (body > 0)]
     if n < 2 or under.size == 0:
-        return np.zeros(body.shape, dtype=np.bool_)
+        return np.zeros(body.shape, dtype=np.bool_), None
     part = (labels == np.bincount(under).argmax()).astype(np.uint8)
     # The code band is a hole in the body's colour: fill it, or the handle is a thin frame.
     outline, _ = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -181,7 +189,9 @@ def full_handle(image: npt.NDArray[np.uint8], detection: Detection2D) -> npt.NDA
     )
     size = 2 * HANDLE_MARGIN_PX + 1
     grown = cv2.dilate(opened, np.ones((size, size), np.uint8))
-    return np.asarray((grown > 0) & (part > 0))
+    rest = np.nonzero((part > 0) & (grown == 0))
+    shaft = None if rest[0].size < MIN_SHAFT_PX else np.array([rest[1].mean(), rest[0].mean()])
+    return np.asarray((grown > 0) & (part > 0)), shaft
 
 
 @dataclass
@@ -202,10 +212,22 @@ class DetectorFeatures:
     misses: int = 0
     last_left: FloatArray | None = field(default=None, repr=False)
     last_points: FloatArray | None = field(default=None, repr=False)
+    last_shaft: FloatArray | None = field(default=None, repr=False)
+
+    def shaft_reversed(self) -> bool:
+        """Whether the shaft seen in the last frame leaves the handle at its back corners.
+
+        True means the order of the corners (from the goal view, from the scan's estimate) has
+        front and back the wrong way round: the shaft is seen on the other side.
+        """
+        if self.last_left is None or self.last_shaft is None:
+            return False
+        centre = self.last_left.mean(axis=0)
+        return bool((self.last_shaft - centre) @ shaft_of(self.last_left) < 0.0)
 
     def __call__(self, pair: StereoPair) -> Features | None:
         """The corners in the left image and their stereo depths, or None if not seen."""
-        corners = []
+        corners: list[FloatArray] = []
         for image in (pair.left, pair.right):
             found = [d for d in detect_instruments(image) if d.name == self.name]
             if not found:
@@ -213,7 +235,10 @@ class DetectorFeatures:
                 return None
             # The corners are ordered by where the shaft pointed in the last frame (the two
             # cameras are parallel; the servo turns the view little from frame to frame).
-            c = handle_corners(full_handle(image, found[0]), self.direction, with_shaft=False)
+            handle, shaft = full_handle(image, found[0])
+            c = handle_corners(handle, self.direction, with_shaft=False)
+            if not corners:
+                self.last_shaft = shaft
             if c is None:
                 self.misses += 1
                 return None

@@ -149,6 +149,10 @@ class _Run:
         if features.last_points is None:
             return self._fail("not_detected", f"{target} lost in the pre-grasp view", facts)
         corners_I = model_corners(servo.last.left_camera, levelled(estimate.X_WI))
+        # Seen near, the shaft tells the handle's front from its back: it overrides the scan.
+        perception["shaft_reversed_at_pregrasp"] = features.shaft_reversed()
+        if features.shaft_reversed():
+            corners_I = corners_I[::-1]
         near = corner_pose(features.last_points, corners_I)
         truth = world.body_pose(target)
         perception["pregrasp"] = estimate_facts(near, truth)
