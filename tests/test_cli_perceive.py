@@ -55,3 +55,27 @@ def test_perceive_names_the_key_of_an_overlap(tmp_path: Path) -> None:
     assert result.exit_code == 2
     assert "table.instruments" in result.output
     assert "overlap" in result.output
+
+
+def test_bench_vision_static_reports_the_issue_keys() -> None:
+    result = runner.invoke(app, ["bench", "vision", "--placements", "1", "--static-only", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    for key in (
+        "detection_rate",
+        "identification_rate",
+        "position_error_mean_m",
+        "position_error_max_m",
+        "axis_error_mean_rad",
+        "axis_error_max_rad",
+        "roll_error_mean_rad",
+        "frame_ms_median",
+        "port_position_error_mean_m",
+        "port_position_error_max_m",
+        "port_axis_error_mean_rad",
+    ):
+        assert key in data, key
+    assert data["detection_rate"] == 1.0
+    assert data["identification_rate"] == 1.0
+    assert 0.0 < data["position_error_mean_m"] <= data["position_error_max_m"] < 5e-3
+    assert data["dynamic"] is False

@@ -116,6 +116,9 @@ def bench_vision(
     seed: Annotated[int, typer.Option(help="Seed of the placements.")] = 0,
     width: Annotated[int, typer.Option(min=64, help="Image width [px].")] = 1280,
     height: Annotated[int, typer.Option(min=48, help="Image height [px].")] = 720,
+    picks: Annotated[
+        int, typer.Option(min=1, help="Physics picks on vision of the dynamic part.")
+    ] = 20,
     static_only: Annotated[
         bool, typer.Option("--static-only", help="Only the static part (no servoing, no picks).")
     ] = False,
@@ -130,7 +133,8 @@ def bench_vision(
     0.6x to 1.4x; the instruments settle on the table, the stereo pair looks from the scan pose.
     Reports detection and identification rates, position, axis and roll errors against the
     simulator's poses, the time of detection and stereo per stereo pair, and the port estimate's
-    errors against the fulcrum sites.
+    errors against the fulcrum sites. Unless `--static-only`, the dynamic part follows: visual
+    servoing and `--picks` physics picks on vision (minutes each).
     """
     from trocar.bench.vision import run_vision_benchmark
     from trocar.cli.progress import stage
@@ -140,7 +144,12 @@ def bench_vision(
     result = cli._guarded(
         Console(stderr=True),
         lambda: run_vision_benchmark(
-            placements=placements, seed=seed, width=width, height=height, dynamic=not static_only
+            placements=placements,
+            seed=seed,
+            width=width,
+            height=height,
+            picks=picks,
+            dynamic=not static_only,
         ),
         stage(cli._progress_console(quiet), text),
     )
