@@ -41,6 +41,8 @@ from trocar.task.perceive import TableScene
 JITTER_XY = 0.03
 JITTER_YAW_DEG = 25.0
 LIGHT_MIN, LIGHT_MAX = 0.6, 1.4
+#: Sightings with the largest position errors listed in the result.
+WORST = 5
 #: Light scales of the port views.
 PORT_LIGHTS = (0.6, 0.8, 1.0, 1.2, 1.4)
 
@@ -105,7 +107,8 @@ def run_static_vision_bench(
         ``axis_error_mean_rad`` / ``_max_rad``, ``roll_error_mean_rad`` (of its magnitude),
         ``frame_ms_median`` (detection and stereo of one stereo pair, wall clock) and
         ``frame_cpu_ms_median`` (the same in the process's CPU time), the port keys of
-        :func:`port_errors`, and the settings.
+        :func:`port_errors`, the sightings that failed, the :data:`WORST` with the largest
+        position errors, and the settings.
     """
     table_spec = TableSpec(jitter_xy=JITTER_XY, jitter_yaw_deg=JITTER_YAW_DEG)
     table = TableScene(width, height)
@@ -116,6 +119,7 @@ def run_static_vision_bench(
     frames: list[float] = []
     cpu_frames: list[float] = []
     failures: list[dict[str, Any]] = []
+    sightings_of: list[dict[str, Any]] = []
     start = time.perf_counter()
     try:
         for k in range(placements):
@@ -134,6 +138,15 @@ def run_static_vision_bench(
                         {"seed": seed + k, "instrument": name, "reason": estimate.reason}
                     )
                     continue
+                sightings_of.append(
+                    {
+                        "seed": seed + k,
+                        "instrument": name,
+                        "light_scale": light,
+                        "position_error_m": errors.position_m,
+                        "axis_error_rad": errors.axis_rad,
+                    }
+                )
                 positions.append(errors.position_m)
                 axes.append(errors.axis_rad)
                 rolls.append(abs(errors.roll_rad))
@@ -157,6 +170,7 @@ def run_static_vision_bench(
         "frame_cpu_ms_median": float(np.median(cpu_frames)),
         **port_errors(width, height),
         "failures": failures,
+        "worst": sorted(sightings_of, key=lambda row: -row["position_error_m"])[:WORST],
         "wall_time_s": time.perf_counter() - start,
     }
 

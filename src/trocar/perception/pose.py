@@ -33,8 +33,13 @@ import numpy.typing as npt
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.perception.camera import Calibration, centre, project, triangulate
-from trocar.perception.detect import Detection2D, detect_instruments, fit_line
-from trocar.perception.stereo import centre_points, fit_line_3d, triangulate_centre_lines
+from trocar.perception.detect import Detection2D, detect_instruments
+from trocar.perception.stereo import (
+    centre_points,
+    fit_line_3d,
+    robust_line_2d,
+    triangulate_centre_lines,
+)
 from trocar.robots import instrument
 
 #: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
@@ -238,9 +243,19 @@ def estimate_pose(
     if len(lp) < 10 or len(rp) < 10:
         lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
         rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
-    # Each image's centre line for the other's correspondences: the line through its own
-    # sub-pixel points (the pixel mask's line is biased by its threshold, differently per image).
-    points = triangulate_centre_lines(left_camera, right_camera, lp, fit_line(lp), rp, fit_line(rp))
+    # Each image's centre line for the other's correspondences: the robust line through its own
+    # sub-pixel points (the pixel mask's line is biased by its threshold, differently per image;
+    # points where a neighbour's shaft runs close are dropped).
+    *left_line, left_ok = robust_line_2d(lp)
+    *right_line, right_ok = robust_line_2d(rp)
+    points = triangulate_centre_lines(
+        left_camera,
+        right_camera,
+        lp[left_ok],
+        (left_line[0], left_line[1]),
+        rp[right_ok],
+        (right_line[0], right_line[1]),
+    )
     line = fit_line_3d(points)
     a = line.direction
     uv = project(left_camera, np.stack([line.point, line.point + 0.05 * a]))

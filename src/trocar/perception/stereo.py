@@ -63,6 +63,26 @@ def centre_points(
     return np.column_stack([sx[keep] / count[keep], sy[keep] / count[keep]])
 
 
+def robust_line_2d(points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Line through image points (n, 2) robust to outliers: (point, unit direction, inliers).
+
+    Total least squares, then three rounds that drop the points farther than
+    :data:`OUTLIER_MADS` scaled median absolute deviations (at least 0.5 px) and refit.
+    """
+    keep = np.ones(len(points), dtype=bool)
+    for _ in range(LINE_ROUNDS + 1):
+        mean = points[keep].mean(axis=0)
+        _, vectors = np.linalg.eigh(np.cov((points[keep] - mean).T))
+        direction = vectors[:, -1]
+        distance = np.abs((points - mean) @ np.array([-direction[1], direction[0]]))
+        cut = max(OUTLIER_MADS * 1.4826 * float(np.median(distance[keep])), 0.5)
+        new = distance <= cut
+        if new.sum() < 2 or np.array_equal(new, keep):
+            break
+        keep = new
+    return np.asarray(mean), np.asarray(direction), keep
+
+
 def _meet(lines: FloatArray, point: FloatArray, direction: FloatArray) -> FloatArray:
     """Where lines (n, 3) ``a u + b v + c = 0`` meet the line ``point + s direction`` (n, 2)."""
     ph = np.append(point, 1.0)
@@ -126,4 +146,4 @@ def fit_line_3d(points: npt.ArrayLike) -> Line3D:
     )
 
 
-__all__ = ["Line3D", "centre_points", "fit_line_3d", "triangulate_centre_lines"]
+__all__ = ["Line3D", "centre_points", "fit_line_3d", "robust_line_2d", "triangulate_centre_lines"]
