@@ -194,6 +194,16 @@ def full_handle(
     return np.asarray((grown > 0) & (part > 0)), shaft
 
 
+#: Closest a corner may be to the image border [px].
+BORDER_PX = 3.0
+
+
+def _inside(corners: FloatArray, width: int, height: int) -> bool:
+    """Whether every corner is at least :data:`BORDER_PX` inside the image."""
+    lo, hi = BORDER_PX - 0.5, np.array([width, height]) - 0.5 - BORDER_PX
+    return bool(np.all((corners >= lo) & (corners <= hi)))
+
+
 @dataclass
 class DetectorFeatures:
     """The named instrument's handle corners in a stereo pair, from the detector (RGB only).
@@ -237,6 +247,8 @@ class DetectorFeatures:
             # cameras are parallel; the servo turns the view little from frame to frame).
             handle, shaft = full_handle(image, found[0])
             c = handle_corners(handle, self.direction, with_shaft=False)
+            if c is not None and not _inside(c, image.shape[1], image.shape[0]):
+                c = None  # a handle cut by the image border has false corners
             if not corners:
                 self.last_shaft = shaft
             if c is None:

@@ -6,11 +6,13 @@
    images. The scenario's ``[pick] instrument`` must be among them: not found -> ``not_detected``,
    found but not told apart by its handle code -> ``not_identified``.
 2. **Approach.** The grasp is planned from that estimate
-   (:func:`~trocar.planning.grasp.plan_top_down_grasp`); a free move brings the hand
-   :data:`APPROACH_RISE_M` above its pregrasp, the servo's start.
+   (:func:`~trocar.planning.grasp.plan_top_down_grasp`) with its pregrasp raised by
+   :data:`SERVO_VIEW_RISE_M`: the pre-grasp view, the servo's goal; a free move brings the hand
+   :data:`APPROACH_RISE_M` above it, the servo's start.
 3. **Servo.** IBVS (:class:`~trocar.task.servo.VisualServo`) on the handle's four corners, seen
    by the detector every frame with stereo depth (:class:`~trocar.task.vision.DetectorFeatures`),
-   drives them to where they appear from the pregrasp (:func:`~trocar.task.vision.goal_corners`),
+   drives them to where they appear from the pre-grasp view
+   (:func:`~trocar.task.vision.goal_corners`),
    within :data:`SERVO_TIMEOUT_S`; otherwise ``servo_not_converged``.
 4. **Grasp.** The pose is estimated again in the pre-grasp view, near and top-down: the rigid fit
    (:func:`~trocar.task.vision.corner_pose`) of the handle's top face to its four corners
@@ -60,7 +62,10 @@ from trocar.task.vision import (
     shaft_of,
 )
 
-#: Height of the servo's start above the pregrasp [m].
+#: Height of the servo's goal view above the pregrasp [m]: from the pregrasp itself the handle's
+#: back edge is 15 px from the image border, a few millimetres of scan error put it outside.
+SERVO_VIEW_RISE_M = 0.05
+#: Height of the servo's start above its goal view [m].
 APPROACH_RISE_M = 0.10
 #: Simulated time the servo may take before it is declared not converged [s].
 SERVO_TIMEOUT_S = 6.0
@@ -120,11 +125,9 @@ class _Run:
             return self._fail(why, f"{target} {why.replace('_', ' ')} from the scan pose", facts)
         perception["scan"] = estimate_facts(estimate, truth)
         start = time.perf_counter()
-        plan = plan_top_down_grasp(estimate.X_WI, like=world.q)
+        plan = plan_top_down_grasp(estimate.X_WI, geometry=_above(SERVO_VIEW_RISE_M), like=world.q)
         high = plan_top_down_grasp(
-            estimate.X_WI,
-            geometry=GraspGeometry(pregrasp_height=0.08 + APPROACH_RISE_M),
-            like=world.q,
+            estimate.X_WI, geometry=_above(SERVO_VIEW_RISE_M + APPROACH_RISE_M), like=world.q
         )
         self.planning += time.perf_counter() - start
         if not (plan.success and high.success):
@@ -244,6 +247,12 @@ class _Run:
         )
 
 
+def _above(rise: float) -> GraspGeometry:
+    """The grasp geometry with its pregrasp ``rise`` [m] higher."""
+    g = GraspGeometry()
+    return GraspGeometry(pregrasp_height=g.pregrasp_height + rise)
+
+
 def perception_reason(estimates: dict[str, Any]) -> str:
     """Why the named instrument has no estimate.
 
@@ -254,4 +263,11 @@ def perception_reason(estimates: dict[str, Any]) -> str:
     return "not_identified" if unread else "not_detected"
 
 
-__all__ = ["APPROACH_RISE_M", "SERVO_GAINS", "SERVO_TIMEOUT_S", "VisionPick", "perception_reason"]
+__all__ = [
+    "APPROACH_RISE_M",
+    "SERVO_GAINS",
+    "SERVO_TIMEOUT_S",
+    "SERVO_VIEW_RISE_M",
+    "VisionPick",
+    "perception_reason",
+]
