@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import replace
@@ -22,6 +23,7 @@ from rich.text import Text
 
 from trocar import __version__
 from trocar.cli import view as view_cli
+from trocar.cli.perceive import register as register_perceive
 from trocar.cli.progress import RunProgress, stage
 from trocar.cli.study import register_study_commands
 
@@ -33,6 +35,8 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 #: The simulation modes of ``trocar run``.
 RunMode = Literal["physics", "kinematic"]
+#: How the physics pick finds the instrument (``trocar run --perception``).
+Perception = Literal["vision", "ground-truth"]
 
 #: Exit codes (DESIGN.md): success, a phase failed, bad input, a safety abort, an internal error,
 #: interrupted.
@@ -354,6 +358,13 @@ def run(
             help="Physics: whether the adaptive RCM loop corrects the arm (off: it only logs).",
         ),
     ] = True,
+    perception: Annotated[
+        Perception,
+        typer.Option(
+            help="Physics: how the pick finds the instrument: vision (the hand's stereo cameras, "
+            "IBVS, stereo pose) or ground-truth (the simulator's pose).",
+        ),
+    ] = "vision",
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress on stderr.")] = False,
     dry_run: Annotated[
         bool,
@@ -399,7 +410,13 @@ def run(
     result = _guarded(
         err,
         lambda: _run_task(
-            scenario, mode=mode, out=out, seed=seed, rcm_loop=rcm_loop, progress=progress
+            scenario,
+            mode=mode,
+            out=out,
+            seed=seed,
+            rcm_loop=rcm_loop,
+            progress=progress,
+            perception=perception,
         ),
         progress,
     )
@@ -471,6 +488,7 @@ def _run_task(
     seed: int | None,
     rcm_loop: bool,
     progress: Any,
+    perception: Perception = "vision",
 ) -> RunResult:
     """Load the scenario named by ``argument`` and run it (see :func:`run`)."""
     from trocar.sim import SceneModel
@@ -481,21 +499,24 @@ def _run_task(
     spec = _load(argument, seed)
     if progress is not None:
         fulcrum = true_fulcrum(SceneModel(), spec)
-        progress.prepare(name=spec.name, mode=mode, rows=_phase_rows(mode), fulcrum=fulcrum)
+        progress.prepare(
+            name=spec.name, mode=mode, rows=_phase_rows(mode, spec.port.source), fulcrum=fulcrum
+        )
     if mode == "physics":
-        options = PhysicsOptions(rcm_loop=rcm_loop)
+        options = PhysicsOptions(rcm_loop=rcm_loop, perception=perception)
         return run_scenario(
             spec, mode="physics", out=out, physics_options=options, progress=progress
         )
     return run_scenario(spec, mode="kinematic", out=out, progress=progress)
 
 
-def _phase_rows(mode: RunMode) -> tuple[str, ...]:
+def _phase_rows(mode: RunMode, port_source: str = "known") -> tuple[str, ...]:
     """The summary rows of a run in ``mode``, in order."""
     if mode == "physics":
         from trocar.task.physics import physics_phases
 
-        return tuple(row for phase in physics_phases() for row in phase.rows)
+        phases = physics_phases(port_source=port_source)
+        return tuple(row for phase in phases for row in phase.rows)
     from trocar.planning.pivot_task import PHASES
 
     return PHASES
@@ -607,6 +628,7 @@ def _columns(table: Table, *headers: str) -> None:
 app.command("video")(view_cli.video)
 app.command("view")(view_cli.view)
 app.command("teleop")(view_cli.teleop)
+register_perceive(app, bench_app, sys.modules[__name__])
 
 
 def main() -> None:

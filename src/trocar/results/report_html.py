@@ -90,13 +90,12 @@ def render_html(
     ts: TimeSeries | None,
     figures: Sequence[FigureFile],
     notes: Sequence[str],
-    *,
-    video: str = "",
+    sections: Sequence[str] = (),
 ) -> str:
     """The report page: header, failure, notes, phase and metric tables, figures, footer.
 
-    ``video`` is the HTML of the section on seeing the run (:mod:`trocar.results.report_video`),
-    placed before the figures.
+    ``sections`` are extra HTML sections put before the figures: seeing the run
+    (:mod:`trocar.results.report_video`), perception (:mod:`trocar.results.report_perception`).
     """
     scenario, mode = text(summary.get("scenario", "unknown")), text(summary.get("mode", "unknown"))
     title = f"trocar run: {scenario} ({mode})"
@@ -120,7 +119,7 @@ def render_html(
         physics_table(summary),
         planner_table(summary),
         limits_table(summary),
-        video,
+        *sections,
         _figures(figures),
         f"<footer>Run written by trocar {text(summary.get('trocar_version', 'unknown'))}; "
         f"report written by trocar {text(__version__)}.</footer>\n",
