@@ -2,7 +2,8 @@
 
 - ``run``: :func:`trocar.task.run_scenario` (option ``mode``, ``physics`` by default; option
   ``grasp_jitter_m``, the seeded grasp offset of
-  :class:`~trocar.task.context.PhysicsOptions`, 0 by default) into
+  :class:`~trocar.task.context.PhysicsOptions`, 0 by default, which needs option ``perception =
+  "ground-truth"``; the default pick is ``vision``) into
   ``runs/<run_id>/``; the row is the summary flattened
   (:func:`~trocar.experiments.rows.summary_row`) plus the paper's one-component metric
   recomputed from the run's time series (``paper_metric.pivoting.mean_m``, ...).
@@ -116,7 +117,12 @@ def _run(spec: RunSpec, out: Path) -> dict[str, Any]:
 
     scenario = build_scenario(spec)
     mode = spec.options.get("mode", "physics")
-    options = PhysicsOptions(grasp_jitter_m=float(spec.options.get("grasp_jitter_m", 0.0)))
+    perception = spec.options.get("perception", "vision")
+    if perception not in ("vision", "ground-truth"):
+        raise StudyError(f"option perception must be vision or ground-truth, got {perception!r}")
+    options = PhysicsOptions(
+        grasp_jitter_m=float(spec.options.get("grasp_jitter_m", 0.0)), perception=perception
+    )
     result = run_scenario(scenario, mode=mode, out=_fresh(out), physics_options=options)
     return run_row(result.summary, result.run_dir)
 

@@ -3,8 +3,9 @@
 N seeded runs of a scenario (rp3b, physics by default), each grasping the instrument
 :data:`GRASP_JITTER_M` (standard deviation per horizontal axis, drawn from the seed) from where
 it lies, as ``trocar bench sim`` does, so that the runs differ (a physics run without it does not
-depend on the seed). The table shows, for pivoting and still,
-mean, standard deviation and sample count of all samples together
+depend on the seed). The offset applies to the ground-truth pick (:data:`PERCEPTION`): the table is
+about the pivot, and a seeded offset of known size stands in for the perception error. The table
+shows, for pivoting and still, mean, standard deviation and sample count of all samples together
 (:func:`~trocar.experiments.stats.pooled`):
 
 - ours: the distance from the true trocar point to the simulated shaft line (``rcm.*``);
@@ -26,6 +27,8 @@ from trocar.results.metrics import PAPER_TABLE_I
 Table = tuple[str, list[str], list[list[Any]]]
 #: Standard deviation of the seeded grasp offset per horizontal axis [m].
 GRASP_JITTER_M = 0.002
+#: The pick of every run: from the true pose, offset by the seeded grasp error.
+PERCEPTION = "ground-truth"
 
 
 def define(
@@ -38,7 +41,7 @@ def define(
             job="run",
             scenario=scenario,
             seed=s,
-            options={"mode": mode, "grasp_jitter_m": GRASP_JITTER_M},
+            options={"mode": mode, "grasp_jitter_m": GRASP_JITTER_M, "perception": PERCEPTION},
         )
         for s in range(seed, seed + runs)
     )
@@ -48,6 +51,7 @@ def define(
         "scenario": scenario,
         "mode": mode,
         "grasp_jitter_m": GRASP_JITTER_M,
+        "perception": PERCEPTION,
     }
     return StudySpec(name="table1", runs=specs, options=options)
 
@@ -136,4 +140,4 @@ def figures(rows: Sequence[Row], summary: dict[str, Any], out: Path) -> list[tup
     ]
 
 
-__all__ = ["GRASP_JITTER_M", "define", "figures", "summarise", "tables"]
+__all__ = ["GRASP_JITTER_M", "PERCEPTION", "define", "figures", "summarise", "tables"]
