@@ -21,6 +21,7 @@ from rich.table import Table
 from rich.text import Text
 
 from trocar import __version__
+from trocar.cli.bench_profile import bench_profile
 from trocar.cli.progress import RunProgress, stage
 
 if TYPE_CHECKING:
@@ -71,6 +72,7 @@ bench_app = typer.Typer(
     rich_markup_mode="markdown",
 )
 app.add_typer(bench_app, name="bench")
+bench_app.command("profile")(bench_profile)
 
 
 def _version(value: bool) -> None:

@@ -252,7 +252,7 @@ class ComputedTorqueController:
         )
         limit = self.gains.integral_limit
         grown = np.where(out.saturated, self._integral, self._integral + self.period * out.error)
-        self._integral = np.clip(grown, -limit, limit)
+        self._integral = np.minimum(np.maximum(grown, -limit), limit)
         self._tick_ns.append(time.perf_counter_ns() - start)
         self._saturated_ticks += int(out.any_saturated)
         return out

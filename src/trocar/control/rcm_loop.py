@@ -101,13 +101,13 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import TrocarError
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array
-from trocar.geometry.se3 import invert_pose, make_pose
-from trocar.geometry.so3 import axis_angle, rotation_vector
+from trocar.geometry.se3 import invert_pose
+from trocar.geometry.so3 import rotation_vector
 from trocar.kinematics import fk, ik_configuration
-from trocar.rcm.frames import swing, unit
+from trocar.rcm.frames import DirectionError
 from trocar.rcm.fulcrum import estimate_fulcrum
-from trocar.rcm.metrics import rcm_error_vector
 
 
 @dataclass(frozen=True, slots=True)
@@ -303,6 +303,7 @@ class RcmLoop:
         self._integral = np.zeros(3)
         self._u = np.zeros(3)
         self._error = np.zeros(3)
+        self._e_rcm = 0.0
         self._fulcrum = self.prior.copy()
         self._axes.clear()
         self._X_ET_hat = self.X_ET.copy()
@@ -345,37 +346,37 @@ class RcmLoop:
         Returns:
             The reference to track and the logged error.
         """
-        q = as_float_array(q_plan, "q_plan", trailing=(7,)).reshape(7)
+        q = _checked(q_plan, "q_plan", (7,))
         updated = self._tick % self.decimation == 0
         self._tick += 1
         if updated:
             self._update(
-                as_float_array(axis_point, "axis_point", trailing=(3,)).reshape(3),
-                unit(axis_direction, "axis_direction").reshape(3),
+                _checked(axis_point, "axis_point", (3,)),
+                _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
             )
             if self.enabled and self.tool_bandwidth > 0.0 and tool_pose is not None:
                 if q_measured is None:
                     raise TrocarError("tool_pose needs q_measured (the flange it is measured from)")
                 self._update_tool(
-                    as_float_array(tool_pose, "tool_pose", trailing=(4, 4)).reshape(4, 4),
-                    as_float_array(q_measured, "q_measured", trailing=(7,)).reshape(7),
+                    _checked(tool_pose, "tool_pose", (4, 4)),
+                    _checked(q_measured, "q_measured", (7,)),
                 )
         success = True
         if self.enabled and self.hold_offset:
             if updated:
                 corrected = self._correct(q, psi, gc)
-                success = bool(np.all(np.isfinite(corrected)))
+                success = bool(np.isfinite(corrected).all())
                 if success:
                     self._dq = corrected - q
             q = q + self._dq
         elif self.enabled:
             corrected = self._correct(q, psi, gc)
-            success = bool(np.all(np.isfinite(corrected)))
+            success = bool(np.isfinite(corrected).all())
             q = corrected if success else q
         return RcmStep(
             q=np.array(q),
             error=self._error.copy(),
-            e_rcm=float(np.linalg.norm(self._error)),
+            e_rcm=self._e_rcm,
             correction=self._u.copy(),
             fulcrum=self._fulcrum.copy(),
             updated=updated,
@@ -389,7 +390,11 @@ class RcmLoop:
             P = np.eye(3) - directions[:, :, None] * directions[:, None, :]
             if len(self._axes) >= 2 and np.linalg.eigvalsh(P.mean(axis=0))[0] >= self.min_spread**2:
                 self._fulcrum = estimate_fulcrum(np.array([q for q, _ in self._axes]), directions)
-        self._error = np.asarray(rcm_error_vector(self._fulcrum, p, x)).reshape(3)
+        # rcm_error_vector(self._fulcrum, p, x) on one axis, operation for operation.
+        x = x / single.norm_last(x)
+        v = self._fulcrum - p
+        self._error = v - float(np.einsum("...i,...i->...", v, x)) * x
+        self._e_rcm = single.norm(self._error)
         if self.enabled:
             g = self.gains
             self._integral = _clamp(
@@ -398,7 +403,7 @@ class RcmLoop:
             self._u = _clamp(g.kp * self._error + self._integral, g.max_correction)
 
     def _update_tool(self, X_WT: FloatArray, q: FloatArray) -> None:
-        X_ET = invert_pose(self.X_WB @ fk(q)) @ X_WT
+        X_ET = single.inverse(self.X_WB @ fk(q)) @ X_WT
         hat, v, T = self._X_ET_hat, self._tool_v, self.period
         a, b = self._ab
         limits = self.tool_rate
@@ -410,15 +415,15 @@ class RcmLoop:
         for part, limit in zip((slice(0, 3), slice(3, 6)), limits, strict=True):
             step[part] = _clamp(step[part], limit * T)
             v[part] = _clamp(v[part] + b * residual[part] / T, limit)
-        self._X_ET_hat = make_pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
+        self._X_ET_hat = single.pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
 
     def _tool_ahead(self) -> FloatArray:
         """``X_ET^^-1`` extrapolated with its rate to this tick plus :attr:`tool_lead`."""
         if not np.any(self._tool_v):
-            return invert_pose(self._X_ET_hat)
+            return single.inverse(self._X_ET_hat)
         dt = ((self._tick - 1) % self.decimation) * self.control_period + self.tool_lead
         hat, v = self._X_ET_hat, self._tool_v
-        return invert_pose(make_pose(_exp(hat[:3, :3], v[3:] * dt), hat[:3, 3] + v[:3] * dt))
+        return single.inverse(single.pose(_exp(hat[:3, :3], v[3:] * dt), hat[:3, 3] + v[:3] * dt))
 
     def _correct(self, q: FloatArray, psi: float, gc: npt.ArrayLike) -> FloatArray:
         X_WT = self.X_WB @ fk(q) @ self.X_ET
@@ -426,18 +431,43 @@ class RcmLoop:
         d = R[:, 2]
         h = float((tip - self._fulcrum) @ d)
         c = tip + max(self.lever - h, 0.0) * d
-        S = swing(d, unit(c - (self._fulcrum + self._u), "shaft direction"))
-        X_WT_new = make_pose(S @ R, c + S @ (tip - c))
+        S = _swing(d, _unit(c - (self._fulcrum + self._u), "shaft direction"))
+        X_WT_new = single.pose(S @ R, c + S @ (tip - c))
         return ik_configuration(self._X_BW @ X_WT_new @ self._tool_ahead(), psi, gc)
 
 
 def _exp(R: FloatArray, w: FloatArray) -> FloatArray:
     """``R exp([w]x)``: ``R`` turned by the rotation vector ``w`` [rad] in its own frame."""
-    angle = float(np.linalg.norm(w))
-    return R @ axis_angle(w / angle, angle) if angle > 0.0 else R.copy()
+    angle = single.norm(w)
+    return R @ single.axis_angle(w / angle, angle) if angle > 0.0 else R.copy()
 
 
 def _clamp(v: FloatArray, limit: float) -> FloatArray:
     """``v`` scaled down to norm ``limit`` if longer."""
-    norm = float(np.linalg.norm(v))
+    norm = single.norm(v)
     return v if norm <= limit else v * (limit / norm)
+
+
+def _checked(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> FloatArray:
+    """``value`` as a finite float64 array of ``shape`` (``as_float_array``'s errors if not)."""
+    array = np.asarray(value, dtype=np.float64)
+    if array.shape != shape or not np.isfinite(array).all():
+        return as_float_array(value, name, trailing=shape).reshape(shape)
+    return array
+
+
+def _unit(v: FloatArray, name: str) -> FloatArray:
+    """``trocar.rcm.frames.unit(v, name)`` of one vector (3,)."""
+    length = single.norm_last(v)
+    if length < 1e-12:
+        raise DirectionError(f"{name} must be a nonzero vector, got a norm below 1e-12")
+    return v / length
+
+
+def _swing(u: FloatArray, d: FloatArray) -> FloatArray:
+    """``trocar.rcm.frames.swing(u, d)`` of one pair of unit vectors (3,)."""
+    c = np.einsum("...i,...i->...", u, d)
+    if c <= -1.0 + 1e-9:
+        raise DirectionError("the swing rotation is undefined for opposite directions")
+    K = single.skew(single.cross(u, d))
+    return np.asarray(np.eye(3) + K + (K @ K) / (1.0 + c))

@@ -15,6 +15,7 @@ from trocar.errors import NonFiniteError, ShapeError
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IndexArray = npt.NDArray[np.intp]
 
 
 def frozen(values: npt.ArrayLike) -> FloatArray:
@@ -60,4 +61,15 @@ def as_float_array(
     if bad.any():
         what = "infinite" if allow_nan else "non-finite (NaN or infinite)"
         raise NonFiniteError(f"{name} contains {what} values")
+    return array
+
+
+def index_span(index: npt.ArrayLike) -> slice | IndexArray:
+    """A slice for consecutive indices (indexing with it gives a view, not a gather), else them.
+
+    ``a[index_span(i)]`` reads the same elements as ``a[i]`` and writes to the same ones.
+    """
+    array = np.asarray(index, dtype=np.intp).reshape(-1)
+    if array.size and np.array_equal(array, np.arange(array[0], array[0] + array.size)):
+        return slice(int(array[0]), int(array[0]) + array.size)
     return array

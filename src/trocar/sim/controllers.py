@@ -149,6 +149,8 @@ class JointTracker:
         self._constrained = active if rcm is not None else np.zeros_like(active)
         self._psi = arm_angle(reference.q) if self._constrained.any() else np.zeros(reference.n)
         self._looping = False
+        self._phases: list[str] = reference.phase.tolist()
+        self._rcm_ticks: list[bool] = self._constrained.tolist()
 
     def command(self, k: int, sample: WorldSample) -> Command:
         """Track row ``k`` of the reference (see the module docstring)."""
@@ -157,7 +159,7 @@ class JointTracker:
         q_ref = r.q[k]
         correction = 0.0
         ik_failed = False
-        if self._constrained[k] and self.rcm is not None:
+        if self._rcm_ticks[k] and self.rcm is not None:
             if not self._looping:
                 self.rcm.reset()
                 self._looping = True
@@ -184,7 +186,7 @@ class JointTracker:
         return Command(
             tau=out.tau,
             hand=hand,
-            phase=str(r.phase[k]),
+            phase=self._phases[k],
             q_ref=q_ref,
             tip_ref=r.tip_ref[k],
             q_error_max=float(np.abs(out.error).max()),

@@ -22,12 +22,30 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import ModelError, ShapeError, TrocarError
-from trocar.geometry.arrays import FloatArray, as_float_array
+from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import asset_path, bh282, iiwa14, instrument, scene
 
 #: Name of the payload body the controller model adds at the flange.
 PAYLOAD_BODY = "controller_payload"
+#: The root body of the arm in the scene (everything the arm carries hangs below it).
+ARM_ROOT = "iiwa_base"
+
+
+def _keep_only_the_arm(spec: mujoco.MjSpec) -> None:
+    """Remove what the arm's dynamics never see: the static scene, the sensors and the sites.
+
+    The tables, the phantom (about 500 geoms) and the world's geoms are bodies and geoms
+    without joints, not carried by the arm; sensors and sites have no mass. Every kinematics
+    call would still place all of them; without them the model's inverse dynamics give the same
+    bits (the arm's bodies keep their order), about 3 times faster.
+    """
+    arm_root = spec.body(ARM_ROOT)
+    for body in list(spec.worldbody.bodies):
+        if body.name != arm_root.name:
+            spec.delete(body)
+    for element in (*spec.worldbody.geoms, *spec.sensors, *spec.sites):
+        spec.delete(element)
 
 
 class ArmDynamicsModel:
@@ -49,6 +67,7 @@ class ArmDynamicsModel:
             payload.mass = 0.0
             payload.inertia = [0.0, 0.0, 0.0]
             spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+            _keep_only_the_arm(spec)
             self.model = spec.compile()
         except (ValueError, KeyError) as error:
             raise ModelError(
@@ -64,6 +83,10 @@ class ArmDynamicsModel:
         self._payload = m.body(PAYLOAD_BODY).id
         self._rne = np.zeros(m.nv)
         self._M = np.zeros((m.nv, m.nv))
+        d = self.data
+        self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
+        self._arm_qs, self._arm_vs = index_span(self._arm_q), index_span(self._arm_v)
+        self._hand_qs = index_span(self._hand_q)
 
     @property
     def hand_qpos(self) -> FloatArray:
@@ -72,8 +95,10 @@ class ArmDynamicsModel:
 
     def set_hand_qpos(self, q_hand: npt.ArrayLike) -> None:
         """Lock the hand joints at ``q_hand`` (``bh282.JOINT_NAMES`` order) [rad]."""
-        value = as_float_array(q_hand, "q_hand", trailing=(len(bh282.JOINT_NAMES),))
-        self.data.qpos[self._hand_q] = value
+        value = np.asarray(q_hand, dtype=np.float64)
+        if value.shape != (len(bh282.JOINT_NAMES),) or not np.isfinite(value).all():
+            value = as_float_array(q_hand, "q_hand", trailing=(len(bh282.JOINT_NAMES),))
+        self._qpos[self._hand_qs] = value
 
     def set_payload(
         self,
@@ -120,9 +145,9 @@ class ArmDynamicsModel:
 
     def _kinematics(self, q: FloatArray, qd: FloatArray) -> None:
         d = self.data
-        d.qpos[self._arm_q] = q
-        d.qvel[:] = 0.0
-        d.qvel[self._arm_v] = qd
+        self._qpos[self._arm_qs] = q
+        self._qvel[:] = 0.0
+        self._qvel[self._arm_vs] = qd
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
 
@@ -141,8 +166,8 @@ class ArmDynamicsModel:
         """``M(q) qdd + h(q, qd)`` (7,) [N m], hand joints locked (zero hand acceleration)."""
         self._kinematics(q, qd)
         mujoco.mj_comVel(self.model, self.data)
-        self.data.qacc[:] = 0.0
-        self.data.qacc[self._arm_v] = qdd
+        self._qacc[:] = 0.0
+        self._qacc[self._arm_vs] = qdd
         mujoco.mj_rne(self.model, self.data, 1, self._rne)
-        tau: FloatArray = self._rne[self._arm_v] + self._armature * qdd + self._damping * qd
+        tau: FloatArray = self._rne[self._arm_vs] + self._armature * qdd + self._damping * qd
         return tau

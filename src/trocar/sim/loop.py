@@ -16,6 +16,7 @@ no tick that ran is lost.
 
 from __future__ import annotations
 
+import operator
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -175,8 +176,8 @@ def run_loop(
     Returns:
         The log of the ticks run and the stop, if any.
     """
-    rows: dict[str, list[object]] = {name: [] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)}
-    tick_s: list[float] = []
+    rows = _Rows(ticks)
+    tick_s = np.zeros(ticks)
     saturated = ik_failed = 0
     warnings0 = world.mujoco_warnings
     previous: Command | None = None
@@ -185,34 +186,28 @@ def run_loop(
     try:
         for k in range(ticks):
             sample = world.sense()
-            reason = next(
-                ((m.name, r) for m in monitors if (r := m.check(k, sample, previous)) is not None),
-                None,
-            )
-            if reason is not None:
-                stop = Stop(monitor=reason[0], reason=reason[1], tick=k, sample=sample)
+            for monitor in monitors:
+                reason = monitor.check(k, sample, previous)
+                if reason is not None:
+                    stop = Stop(monitor=monitor.name, reason=reason, tick=k, sample=sample)
+                    break
+            if stop is not None:
                 break
             command = controller.command(k, sample)
             world.step(command.tau, command.hand)
-            for name in SAMPLE_FIELDS:
-                rows[name].append(getattr(sample, name))
-            for name in COMMAND_FIELDS:
-                rows[name].append(getattr(command, name))
-            rows["tau"][-1] = world.tau
-            tick_s.append(command.tick_s)
+            tick_s[k] = command.tick_s
+            rows.add(k, sample, command, world.tau)
             saturated += int(command.saturated)
             ik_failed += int(command.ik_failed)
             previous = command
     finally:
         # Also on an exception or an interrupt: the ticks that ran are kept in the world's
-        # journal (an interrupt between two appends leaves one tick half logged: it is dropped).
-        n = min([len(tick_s), *(len(values) for values in rows.values())])
-        empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
-        arrays = {name: _stack(v[:n]) if n else empty[name] for name, v in rows.items()}
+        # journal (an interrupt inside rows.add leaves that tick half logged: it is dropped).
+        n = rows.n
         log = TickLog(
-            arrays=arrays,
+            arrays=rows.arrays(),
             wall_s=time.perf_counter() - start,
-            tick_s=np.asarray(tick_s[:n], dtype=np.float64),
+            tick_s=tick_s[:n].copy(),
             saturated_ticks=saturated,
             ik_failures=ik_failed,
             warnings=world.mujoco_warnings - warnings0,
@@ -227,10 +222,64 @@ def empty_log() -> TickLog:
     return TickLog(arrays={name: every[name] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)})
 
 
-def _stack(values: list[object]) -> npt.NDArray[np.generic]:
-    if isinstance(values[0], str):
-        return np.asarray(values, dtype=np.str_)
-    return np.asarray(values)
+#: The fields of a log row in the order :class:`_Rows` writes them (the applied torques ``tau``
+#: between the sample's fields and the rest of the command's).
+_ROW_FIELDS = (*SAMPLE_FIELDS, "tau", *(name for name in COMMAND_FIELDS if name != "tau"))
+_sample_values = operator.attrgetter(*SAMPLE_FIELDS)
+_command_values = operator.attrgetter(*(name for name in COMMAND_FIELDS if name != "tau"))
+
+
+class _Rows:
+    """The per-tick log of one loop: a preallocated array per field, filled row by row.
+
+    Each field's array is made at the first tick, with that tick's value's shape and dtype (as
+    ``numpy.asarray`` gives it); string fields (the phase) are kept in a list. :attr:`n` counts
+    the rows written completely.
+    """
+
+    def __init__(self, ticks: int) -> None:
+        self.ticks = ticks
+        self.n = 0
+        self._arrays: dict[str, npt.NDArray[Any]] = {}
+        self._strings: dict[str, list[str]] = {}
+        self._targets: list[npt.NDArray[Any] | list[str]] = []
+
+    def _allocate(self, values: tuple[object, ...]) -> None:
+        for name, value in zip(_ROW_FIELDS, values, strict=True):
+            if isinstance(value, str):
+                self._strings[name] = []
+                self._targets.append(self._strings[name])
+                continue
+            first = np.asarray(value)
+            self._arrays[name] = np.empty((self.ticks, *first.shape), dtype=first.dtype)
+            self._targets.append(self._arrays[name])
+
+    def add(self, k: int, sample: WorldSample, command: Command, tau: FloatArray) -> None:
+        """Write row ``k``: the sample's fields, the command's, and the torques as applied."""
+        values = (*_sample_values(sample), tau, *_command_values(command))
+        if not self._targets:
+            self._allocate(values)
+        for target, value in zip(self._targets, values, strict=True):
+            if isinstance(target, list):
+                target.append(value)
+            else:
+                target[k] = value
+        self.n = k + 1
+
+    def arrays(self) -> dict[str, npt.NDArray[np.generic]]:
+        """The rows written, as arrays in field order (shaped (0, ...) when there are none)."""
+        n = self.n
+        if n == 0 or not self._targets:
+            empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
+            return {name: empty[name] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)}
+        out: dict[str, npt.NDArray[np.generic]] = {}
+        for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS):
+            if name in self._strings:
+                out[name] = np.asarray(self._strings[name][:n], dtype=np.str_)
+            else:
+                array = self._arrays[name]
+                out[name] = array[:n].copy() if n < self.ticks else array
+        return out
 
 
 __all__ = [

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
-from trocar.geometry.so3 import rotation_distance
 
 #: Field metadata: ``shape`` of an array field (the log needs it to shape an empty run),
 #: ``column`` False for a field kept out of the time series.
@@ -66,8 +66,8 @@ class WorldSample:
 
 def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:
     """Slip of the grasp ``X_HI`` against ``X_HI0``: (position [m], rotation angle [rad])."""
-    dp = float(np.linalg.norm(X_HI[:3, 3] - X_HI0[:3, 3]))
-    return dp, float(rotation_distance(X_HI0[:3, :3], X_HI[:3, :3]))
+    dp = single.norm(X_HI[:3, 3] - X_HI0[:3, 3])
+    return dp, single.rotation_distance(X_HI0[:3, :3], X_HI[:3, :3])
 
 
 def logged_fields(cls: type) -> tuple[str, ...]:

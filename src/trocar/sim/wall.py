@@ -32,8 +32,8 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import TrocarError, UnknownNameError
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array
-from trocar.rcm.metrics import wall_contact
 
 #: Default wall elasticity lambda [N/m] (the scenario's default).
 DEFAULT_STIFFNESS = 500.0
@@ -116,6 +116,8 @@ class AbdominalWall:
         self._axis = int(model.site(f"{instrument}_axis").id)
         self._tip = int(model.site(f"{instrument}_tip").id)
         self._qfrc = np.zeros(model.nv)
+        self._n = self.z_F / single.norm_last(self.z_F)
+        self._zero3 = np.zeros(3)
 
     def apply(self, data: mujoco.MjData) -> WallForce:
         """Compute the wall force for the current state and apply it for the next steps.
@@ -134,23 +136,31 @@ class AbdominalWall:
         m = self.model
         mujoco.mj_kinematics(m, data)
         mujoco.mj_comPos(m, data)
-        p = np.array(data.site_xpos[self._axis])
-        x = np.array(data.site_xmat[self._axis]).reshape(3, 3)[:, 2]
-        shaft = float((data.site_xpos[self._tip] - p) @ x)
-        contact = wall_contact(self.O_F, self.z_F, p, x, self.stiffness)
-        crossing = np.asarray(contact.crossing, dtype=np.float64).reshape(3)
-        e_s = float(contact.e_s)
-        depth = float((crossing - p) @ x)
+        # The arithmetic of trocar.rcm.metrics.wall_contact on one shaft, operation for operation
+        # (a test checks both give the same bits), without its validation and broadcasting.
+        p = data.site_xpos[self._axis].copy()
+        x_raw = data.site_xmat[self._axis].reshape(3, 3).copy()[:, 2]
+        x = x_raw / single.norm_last(x_raw)
+        shaft = float((data.site_xpos[self._tip] - p) @ x_raw)
+        along = float(np.einsum("...i,...i->...", x, self._n))
+        if abs(along) > 1e-12:
+            t = float(np.einsum("...i,...i->...", self.O_F - p, self._n)) / along
+            crossing = p + t * x
+        else:
+            crossing = np.full(3, np.nan)
+        offset = self.O_F - crossing
+        e_s = single.norm_last(offset)
+        depth = float((crossing - p) @ x_raw)
         active = bool(
-            np.all(np.isfinite(crossing)) and 0.0 <= depth <= shaft and e_s <= self.capture_radius
+            np.isfinite(crossing).all() and 0.0 <= depth <= shaft and e_s <= self.capture_radius
         )
-        force = np.array(contact.force, dtype=np.float64).reshape(3) if active else np.zeros(3)
-        self._qfrc[:] = 0.0
+        force = self.stiffness * offset if active else np.zeros(3)
+        qfrc = self._qfrc
+        qfrc[:] = 0.0
         if active:
-            mujoco.mj_applyFT(m, data, force, np.zeros(3), crossing, self._body, self._qfrc)
-        data.qfrc_applied[self._dofs] = self._qfrc[self._dofs]
-        com = np.array(data.xipos[self._body])
-        torque = np.cross(crossing - com, force) if active else np.zeros(3)
+            mujoco.mj_applyFT(m, data, force, self._zero3, crossing, self._body, qfrc)
+        data.qfrc_applied[self._dofs] = qfrc[self._dofs]
+        torque = single.cross(crossing - data.xipos[self._body], force) if active else np.zeros(3)
         return WallForce(
             active=active, crossing=crossing, e_s=e_s, depth=depth, force=force, torque=torque
         )

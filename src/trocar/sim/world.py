@@ -24,9 +24,9 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
-from trocar.geometry.arrays import FloatArray, as_float_array
-from trocar.geometry.se3 import invert_pose
-from trocar.geometry.so3 import axis_angle, matrix_from_quaternion, quaternion_from_matrix
+from trocar.geometry import single
+from trocar.geometry.arrays import FloatArray, as_float_array, index_span
+from trocar.geometry.so3 import axis_angle, quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
@@ -105,6 +105,9 @@ class World:
         self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES])
         self._hand_range = np.array(m.actuator_ctrlrange[self._hand_u])
         self._tau_max = np.array(m.actuator_ctrlrange[self._arm_u, 1])
+        self._tau_min = -self._tau_max
+        self._hand_lo = self._hand_range[:, 0].copy()
+        self._hand_hi = self._hand_range[:, 1].copy()
         self._tactile = np.array([m.sensor_adr[m.sensor(n).id] for n in bh282.TACTILE_SENSORS])
         self._instrument_q = {
             name: int(m.jnt_qposadr[m.body(name).jntadr[0]]) for name in scene.INSTRUMENT_NAMES
@@ -112,6 +115,13 @@ class World:
         self._instrument = int(m.body(self.scene.instrument_name).id)
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
+        self._views = _Views(self.data, self)
+        # The instrument's and the phantom's geoms, for the rim force: 1 and 2 (else 0), so that a
+        # contact of the two has codes multiplying to 2.
+        self._rim_code = np.where(m.geom_bodyid == self._instrument, 1, 0) + np.where(
+            m.geom_bodyid == self._phantom, 2, 0
+        )
+        self._elliptic = m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         self.wall: AbdominalWall | None = None
         #: The logs of every tick loop run on this world since its last reset, in order
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
@@ -240,19 +250,20 @@ class World:
             ShapeError: Wrong shapes or non-finite values.
         """
         d = self._live()
+        v = self._views if self._views.data is d else self._refresh(d)
         tau = np.asarray(tau_arm, dtype=np.float64)
-        if tau.shape != (iiwa14.N_JOINTS,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (iiwa14.N_JOINTS,) or not np.isfinite(tau).all():
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
-        tau_c = np.clip(tau, -self._tau_max, self._tau_max)
-        clipped = bool(np.any(tau_c != tau))
-        d.ctrl[self._arm_u] = tau_c
+        tau_c = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
+        clipped = bool((tau_c != tau).any())
+        v.ctrl[v.arm_u] = tau_c
         if hand_ctrl is None:
-            d.ctrl[self._hand_u] = 0.0
+            v.ctrl[v.hand_u] = 0.0
         else:
             hand = np.asarray(hand_ctrl, dtype=np.float64)
-            if hand.shape != (len(self._hand_u),) or not np.all(np.isfinite(hand)):
+            if hand.shape != (len(self._hand_u),) or not np.isfinite(hand).all():
                 raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
-            d.ctrl[self._hand_u] = np.clip(hand, self._hand_range[:, 0], self._hand_range[:, 1])
+            v.ctrl[v.hand_u] = np.minimum(np.maximum(hand, self._hand_lo), self._hand_hi)
         mujoco.mj_step(self.model, d, nstep=self.substeps)
         self.clipped_steps += int(clipped)
         return clipped
@@ -287,36 +298,64 @@ class World:
         Contact forces and touch cells are those of the last step.
         """
         d = self._live()
-        m = self.model
         if self.wall is not None:
             force = self.wall.apply(d)
             wall_force, wall_active = force.magnitude, force.active
         else:
-            mujoco.mj_kinematics(m, d)
+            mujoco.mj_kinematics(self.model, d)
             wall_force, wall_active = 0.0, False
+        v = self._views if self._views.data is d else self._refresh(d)
         sc = self.scene
-        R = np.array(d.site_xmat[sc.axis_site]).reshape(3, 3)
+        R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
         if self._grip is not None:
-            X_WH, X_WI = self.body_pose(self._palm), self.body_pose(self._instrument)
-            slip_m, slip_rad = slip(self._grip, invert_pose(X_WH) @ X_WI)
+            X_HI = single.inverse(self._body_pose(v, self._palm)) @ self._body_pose(
+                v, self._instrument
+            )
+            slip_m, slip_rad = slip(self._grip, X_HI)
         return WorldSample(
             t=float(d.time),
-            q=np.array(d.qpos[self._arm_q]),
-            qd=np.array(d.qvel[self._arm_v]),
-            hand_qpos=np.array(d.qpos[self._hand_q]),
-            tip=np.array(d.site_xpos[sc.tip_site]),
+            q=v.qpos[v.arm_q].copy(),
+            qd=v.qvel[v.arm_v].copy(),
+            hand_qpos=v.qpos[v.hand_q].copy(),
+            tip=v.site_xpos[sc.tip_site].copy(),
             axis=R[:, 2].copy(),
-            flange=np.array(d.site_xpos[sc.flange_site]),
+            flange=v.site_xpos[sc.flange_site].copy(),
             R_WT=R,
             X_WI=self.tracker_pose(),
             wall_force=wall_force,
             wall_active=wall_active,
-            rim_force=self.contact_force(self._instrument, self._phantom),
+            rim_force=self._rim_force(d),
             slip_m=slip_m,
             slip_rad=slip_rad,
-            tactile=np.array(d.sensordata[self._tactile]),
+            tactile=v.sensordata[v.tactile].copy(),
         )
+
+    def _refresh(self, d: mujoco.MjData) -> _Views:
+        self._views = _Views(d, self)
+        return self._views
+
+    @staticmethod
+    def _body_pose(v: _Views, index: int) -> FloatArray:
+        X = np.eye(4)
+        X[:3, :3] = v.xmat[index].reshape(3, 3)
+        X[:3, 3] = v.xpos[index]
+        return X
+
+    def _rim_force(self, d: mujoco.MjData) -> float:
+        """``contact_force(instrument, phantom)`` with the geoms' codes looked up once."""
+        n = int(d.ncon)
+        if n == 0:
+            return 0.0
+        c = d.contact
+        codes = self._rim_code[c.geom[:n]]
+        touching = codes[:, 0] * codes[:, 1] == 2
+        if not touching.any():
+            return 0.0
+        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            address = c.efc_address[:n][touching]
+            return float(d.efc_force[address[address >= 0]].sum())
+        return self.contact_force(self._instrument, self._phantom)
 
     @property
     def time(self) -> float:
@@ -336,7 +375,9 @@ class World:
     @property
     def tau(self) -> FloatArray:
         """Arm motor torques applied in the last step (7,) [N m] (after clipping)."""
-        return np.array(self._live().actuator_force[self._arm_u])
+        d = self._live()
+        v = self._views if self._views.data is d else self._refresh(d)
+        return v.actuator_force[v.arm_u].copy()
 
     @property
     def hand_targets(self) -> FloatArray:
@@ -399,9 +440,10 @@ class World:
             allowed = ", ".join(self._instrument_q)
             raise UnknownNameError(f"unknown instrument {key!r}; allowed: {allowed}")
         a = self._instrument_q[key]
-        qpos = self._live().qpos
+        d = self._live()
+        qpos = (self._views if self._views.data is d else self._refresh(d)).qpos
         X = np.eye(4)
-        X[:3, :3] = matrix_from_quaternion(qpos[a + 3 : a + 7])
+        X[:3, :3] = single.rotation_of_quaternion(qpos[a + 3 : a + 7])
         X[:3, 3] = qpos[a : a + 3]
         noise = self.tracker_noise
         if noise.position_std > 0.0:
@@ -431,3 +473,26 @@ class World:
     def __exit__(self, *exc: object) -> None:
         """Close the world."""
         self.close()
+
+
+class _Views:
+    """Numpy views of the fixed-size MjData arrays the tick loop reads, and its index spans.
+
+    Each attribute access of an MjData array makes a new numpy view; the tick loop reads a dozen
+    of them per tick, so it keeps these (valid as long as the MjData lives: it never reallocates).
+    """
+
+    def __init__(self, d: mujoco.MjData, world: World) -> None:
+        self.data = d
+        self.qpos: FloatArray = d.qpos
+        self.qvel: FloatArray = d.qvel
+        self.ctrl: FloatArray = d.ctrl
+        self.site_xpos: FloatArray = d.site_xpos
+        self.site_xmat: FloatArray = d.site_xmat
+        self.xpos: FloatArray = d.xpos
+        self.xmat: FloatArray = d.xmat
+        self.sensordata: FloatArray = d.sensordata
+        self.actuator_force: FloatArray = d.actuator_force
+        self.arm_q, self.arm_v = index_span(world._arm_q), index_span(world._arm_v)
+        self.arm_u, self.hand_u = index_span(world._arm_u), index_span(world._hand_u)
+        self.hand_q, self.tactile = index_span(world._hand_q), index_span(world._tactile)

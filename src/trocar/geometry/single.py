@@ -1,0 +1,103 @@
+"""Single-pose versions of the batched geometry helpers, for the 1 kHz tick loop.
+
+The batched helpers of :mod:`trocar.geometry.so3`, :mod:`trocar.geometry.se3` and
+:mod:`trocar.rcm.metrics` validate and broadcast their arguments, which costs far more than the
+arithmetic on one pose. These take exactly one well-formed float64 pose, vector or quaternion
+(no validation: the callers own their arrays) and compute **bit-identical** results: the same
+floating-point operations in the same order (the same numpy reductions and matrix products where
+the order of a sum is numpy's business, Python float arithmetic where it is element by element).
+A test checks each against its batched twin for equality on random inputs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from trocar.geometry.arrays import FloatArray
+
+_add = np.add.reduce
+
+
+def norm_last(v: FloatArray) -> float:
+    """``np.linalg.norm(v, axis=-1)`` of one vector: ``sqrt`` of numpy's sum of squares."""
+    return float(np.sqrt(_add(v * v)))
+
+
+def norm(v: FloatArray) -> float:
+    """``np.linalg.norm(v)`` of one vector: ``sqrt(v . v)`` (on the vector made contiguous)."""
+    flat = v.ravel(order="K")
+    return math.sqrt(float(flat.dot(flat)))
+
+
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross(a, b)`` of two 3-vectors (each entry ``a_i b_j - a_j b_i``, as numpy does)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def pose(R: FloatArray, p: FloatArray) -> FloatArray:
+    """``make_pose(R, p)`` of one rotation (3, 3) and translation (3,)."""
+    X = np.zeros((4, 4))
+    X[:3, :3] = R
+    X[:3, 3] = p
+    X[3, 3] = 1.0
+    return X
+
+
+def inverse(X: FloatArray) -> FloatArray:
+    """``invert_pose(X)`` of one pose (4, 4): ``[[R^T, -R^T p], [0, 1]]``."""
+    Rt = X[:3, :3].T
+    return pose(Rt, -(Rt @ X[:3, 3:])[:, 0])
+
+
+def rotation_distance(R_a: FloatArray, R_b: FloatArray) -> float:
+    """``so3.rotation_distance(R_a, R_b)`` of two rotations (3, 3) [rad]."""
+    M = R_a.T @ R_b
+    w = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+    cos = (M.trace() - 1.0) / 2.0
+    return float(np.arctan2(np.sqrt(_add(w * w)) / 2.0, cos))
+
+
+def rotation_of_quaternion(q: FloatArray) -> FloatArray:
+    """``so3.matrix_from_quaternion(q)`` of one quaternion ``(w, x, y, z)`` (4,), normalised."""
+    w, x, y, z = (q / norm(q)).tolist()
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def skew(v: FloatArray) -> FloatArray:
+    """``so3.skew(v)`` of one vector (3,)."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
+def axis_angle(axis: FloatArray, angle: float) -> FloatArray:
+    """``so3.axis_angle(axis, angle)`` of one unit axis (3,) and angle [rad] (Rodrigues)."""
+    k = skew(axis)
+    a = np.float64(angle)
+    return np.asarray(_EYE3 + np.sin(a) * k + (1.0 - np.cos(a)) * (k @ k))
+
+
+__all__ = [
+    "axis_angle",
+    "cross",
+    "inverse",
+    "norm",
+    "norm_last",
+    "pose",
+    "rotation_distance",
+    "rotation_of_quaternion",
+    "skew",
+]

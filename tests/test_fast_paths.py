@@ -1,0 +1,187 @@
+"""The tick loop's fast paths give the same bits as the general code they replace.
+
+The single-pose helpers of :mod:`trocar.geometry.single`, the wall, the RCM loop's geometry and
+the controller's trimmed dynamics model are checked against the batched or original computation
+on random inputs: equal, not merely close (the physics run's time series must not change).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from trocar.geometry import se3, single, so3
+from trocar.rcm.frames import swing, unit
+from trocar.rcm.metrics import rcm_error_vector, wall_contact
+from trocar.robots import asset_path, iiwa14, scene
+from trocar.sim.dynamics_model import PAYLOAD_BODY, ArmDynamicsModel
+
+N = 2000
+
+
+def _rotations(rng: np.random.Generator, n: int) -> np.ndarray:
+    q = rng.normal(size=(n, 4))
+    return np.array([so3.matrix_from_quaternion(v) for v in q])
+
+
+def _poses(rng: np.random.Generator, n: int) -> np.ndarray:
+    X = np.tile(np.eye(4), (n, 1, 1))
+    X[:, :3, :3] = _rotations(rng, n)
+    X[:, :3, 3] = rng.normal(size=(n, 3))
+    return X
+
+
+def _same(a: object, b: object) -> bool:
+    return bool(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True))
+
+
+def test_single_pose_helpers_equal_the_batched_ones_bit_for_bit() -> None:
+    rng = np.random.default_rng(1)
+    X, Y = _poses(rng, N), _poses(rng, N)
+    # Rotations a tiny angle apart too (the atan2 form matters there).
+    tiny = np.array([so3.axis_angle(unit(rng.normal(size=3), "a"), 1e-9) for _ in range(50)])
+    for k in range(N):
+        v, w = rng.normal(size=3), rng.normal(size=3)
+        q = rng.normal(size=4)
+        assert _same(single.inverse(X[k]), se3.invert_pose(X[k]))
+        assert _same(single.pose(X[k, :3, :3], v), se3.make_pose(X[k, :3, :3], v))
+        assert single.rotation_distance(X[k, :3, :3], Y[k, :3, :3]) == so3.rotation_distance(
+            X[k, :3, :3], Y[k, :3, :3]
+        )
+        assert _same(single.rotation_of_quaternion(q), so3.matrix_from_quaternion(q))
+        assert _same(single.cross(v, w), np.cross(v, w))
+        assert _same(single.skew(v), so3.skew(v))
+        assert single.norm(v) == float(np.linalg.norm(v))
+        assert single.norm(X[k, :3, 0]) == float(np.linalg.norm(X[k, :3, 0]))
+        assert single.norm_last(v) == float(np.linalg.norm(v, axis=-1))
+        angle = float(rng.uniform(-4.0, 4.0))
+        axis = unit(v, "v")
+        assert _same(single.axis_angle(axis, angle), so3.axis_angle(axis, angle))
+    for R in tiny:
+        assert single.rotation_distance(np.eye(3), R) == so3.rotation_distance(np.eye(3), R)
+        assert 0.0 < single.rotation_distance(np.eye(3), R) < 2e-9
+
+
+def test_the_rcm_loops_geometry_equals_the_general_functions() -> None:
+    from trocar.control import rcm_loop
+
+    rng = np.random.default_rng(2)
+    for _ in range(N):
+        R = _rotations(rng, 1)[0]
+        u = R[:, 2]
+        d = unit(u + 0.3 * rng.normal(size=3), "d")
+        assert _same(rcm_loop._swing(u, d), swing(u, d))
+        c = rng.normal(size=3)
+        assert _same(rcm_loop._unit(c, "c"), unit(c, "c"))
+
+
+def test_the_rcm_error_of_one_update_equals_rcm_error_vector() -> None:
+    from trocar.control.rcm_loop import RcmLoop, RcmLoopOptions
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        fulcrum = rng.normal(size=3)
+        loop = RcmLoop(
+            X_WB=np.eye(4), X_ET=np.eye(4), fulcrum=fulcrum, options=RcmLoopOptions(enabled=False)
+        )
+        p, x = rng.normal(size=3), unit(rng.normal(size=3), "x")
+        step = loop.step(np.zeros(7), psi=0.0, gc=(1, 1, 1), axis_point=p, axis_direction=x)
+        # The old step made the direction a unit vector, then rcm_error_vector normalised it again.
+        expected = rcm_error_vector(fulcrum, p, unit(x, "axis_direction"))
+        assert _same(step.error, expected)
+        assert step.e_rcm == float(np.linalg.norm(expected))
+
+
+def test_the_wall_applies_the_force_of_wall_contact() -> None:
+    from trocar.sim.wall import AbdominalWall
+    from trocar.sim.world import World
+
+    rng = np.random.default_rng(4)
+    with World() as world:
+        d = world.data
+        assert d is not None
+        X_WF = world.scene.fulcrum_pose("F2")
+        wall = AbdominalWall(world.model, instrument="instrument_1", X_WF=X_WF, capture_radius=1.0)
+        a = world.scene.instrument_qpos
+        body = world.model.body("instrument_1").id
+        active = 0
+        for _ in range(300):
+            d.qpos[a : a + 3] = X_WF[:3, 3] + rng.normal(scale=0.05, size=3)
+            quaternion = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
+            d.qpos[a + 3 : a + 7] = quaternion / np.linalg.norm(quaternion)
+            force = wall.apply(d)
+            p = np.array(d.site_xpos[wall._axis])
+            x = np.array(d.site_xmat[wall._axis]).reshape(3, 3)[:, 2]
+            contact = wall_contact(X_WF[:3, 3], X_WF[:3, 2], p, x, wall.stiffness)
+            assert _same(force.crossing, contact.crossing)
+            assert force.e_s == float(contact.e_s)
+            active += force.active
+            if force.active:
+                assert _same(force.force, contact.force)
+                qfrc = np.zeros(world.model.nv)
+                mujoco.mj_applyFT(
+                    world.model, d, contact.force, np.zeros(3), contact.crossing, body, qfrc
+                )
+                assert _same(d.qfrc_applied[wall._dofs], qfrc[wall._dofs])
+                com = np.array(d.xipos[body])
+                assert _same(force.torque, np.cross(contact.crossing - com, contact.force))
+        assert active > 20
+
+
+def _full_controller_model() -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The controller's model as it was built before it was trimmed to the arm."""
+    spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
+    for name in scene.INSTRUMENT_NAMES:
+        spec.delete(spec.body(name))
+    flange = spec.site(iiwa14.FLANGE_SITE)
+    payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
+    payload.explicitinertial = True
+    payload.mass = 0.0
+    payload.inertia = [0.0, 0.0, 0.0]
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    model = spec.compile()
+    return model, mujoco.MjData(model)
+
+
+@pytest.mark.parametrize("payload", [False, True])
+def test_the_trimmed_dynamics_model_gives_the_inverse_dynamics_of_the_full_one(
+    payload: bool,
+) -> None:
+    rng = np.random.default_rng(5)
+    fast = ArmDynamicsModel()
+    m, d = _full_controller_model()
+    if payload:
+        X_EI = se3.make_pose(so3.rot_x(0.3), [0.01, -0.02, 0.15])
+        fast.hold_instrument(X_EI)
+        b = m.body(PAYLOAD_BODY).id
+        b_fast = fast.model.body(PAYLOAD_BODY).id
+        for name in ("body_mass", "body_ipos", "body_inertia", "body_iquat"):
+            getattr(m, name)[b] = getattr(fast.model, name)[b_fast]
+    hand = np.array([m.joint(n).qposadr[0] for n in fast_hand_joints()])
+    rne = np.zeros(m.nv)
+    for _ in range(500):
+        q = rng.uniform(iiwa14.Q_MIN, iiwa14.Q_MAX)
+        qd, qdd = rng.normal(size=7), rng.normal(scale=5.0, size=7)
+        q_hand = rng.uniform(0.0, 1.0, size=8)
+        fast.set_hand_qpos(q_hand)
+        tau = fast.inverse_dynamics(q, qd, qdd)
+        d.qpos[:] = 0.0
+        d.qpos[:7] = q
+        d.qpos[hand] = q_hand
+        d.qvel[:] = 0.0
+        d.qvel[:7] = qd
+        d.qacc[:] = 0.0
+        d.qacc[:7] = qdd
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rne(m, d, 1, rne)
+        expected = rne[:7] + m.dof_armature[:7] * qdd + m.dof_damping[:7] * qd
+        assert _same(tau, expected)
+
+
+def fast_hand_joints() -> tuple[str, ...]:
+    from trocar.robots import bh282
+
+    return tuple(bh282.JOINT_NAMES)
