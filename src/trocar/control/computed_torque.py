@@ -251,10 +251,13 @@ class ComputedTorqueController:
             tau_max=self.tau_max,
         )
         limit = self.gains.integral_limit
-        grown = np.where(out.saturated, self._integral, self._integral + self.period * out.error)
+        grown = self._integral + self.period * out.error
+        saturated = out.any_saturated
+        if saturated:
+            grown = np.where(out.saturated, self._integral, grown)
         self._integral = np.minimum(np.maximum(grown, -limit), limit)
         self._tick_ns.append(time.perf_counter_ns() - start)
-        self._saturated_ticks += int(out.any_saturated)
+        self._saturated_ticks += int(saturated)
         return out
 
     @property

@@ -31,6 +31,7 @@ lower kp or max_speed for stiff contacts or slow servos.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -212,24 +213,33 @@ class FingerForceControl:
         prev = error if state.prev_error is None else state.prev_error
         limit = g.max_speed * g.dt
         ds = np.clip(g.dt * g.kp * error + g.kd * (error - prev), -limit, limit)
-        lo, hi = (float(v) for v in bh282.PROXIMAL_RANGE)
         flex = np.empty(3)
         saturated = np.zeros(3, dtype=np.bool_)
         for k in range(3):
-            finger = k + 1
-            u = float(state.flex[k])
-            target = free_path_point(state.spread, u, finger)
-            target = target + ds[k] * closing_direction(state.spread, u, finger)
-            q = finger_ik(target, finger=finger)
-            if np.all(np.isfinite(q)):
-                u_new = 0.75 * float(q[1] + q[2])
-            else:  # beyond a joint limit: hold the limit in the direction of motion
-                u_new = hi if ds[k] > 0.0 else lo
-            saturated[k] = (u_new >= hi and ds[k] > 0.0) or (u_new <= lo and ds[k] < 0.0)
-            flex[k] = min(max(u_new, lo), hi)
+            flex[k], saturated[k] = _flex_step(
+                state.spread, float(state.flex[k]), float(ds[k]), k + 1
+            )
         next_state = FingerState(spread=state.spread, flex=flex, prev_error=error)
         ctrl = np.concatenate([[state.spread], flex])
         return FingerCommand(state=next_state, ctrl=ctrl, error=error, step=ds, saturated=saturated)
+
+
+@functools.lru_cache(maxsize=256)
+def _flex_step(spread: float, u: float, ds: float, finger: int) -> tuple[float, bool]:
+    """One finger's new flex reference and whether it is held at a limit (see ``step``).
+
+    A pure function of its arguments, cached: a finger that holds its reference (an anchor,
+    whose force error and so ``ds`` are zero) asks the same question every tick.
+    """
+    lo, hi = (float(v) for v in bh282.PROXIMAL_RANGE)
+    target = free_path_point(spread, u, finger)
+    target = target + np.float64(ds) * closing_direction(spread, u, finger)
+    q = finger_ik(target, finger=finger)
+    # Beyond a joint limit (no finite solution): hold the limit in the direction of motion.
+    limit = hi if ds > 0.0 else lo
+    u_new = 0.75 * float(q[1] + q[2]) if np.all(np.isfinite(q)) else limit
+    saturated = (u_new >= hi and ds > 0.0) or (u_new <= lo and ds < 0.0)
+    return min(max(u_new, lo), hi), bool(saturated)
 
 
 __all__ = [

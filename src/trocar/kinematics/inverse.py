@@ -14,6 +14,7 @@ from the extracted (q1, q2, q3).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,6 +111,12 @@ def ik(X_BE: npt.ArrayLike, psi: npt.ArrayLike = 0.0) -> IKSolution:
     )
 
 
+#: Row of each global configuration's signs in :data:`GLOBAL_CONFIGURATIONS`.
+_CONFIGURATION_INDEX = {
+    tuple(row): index for index, row in enumerate(np.asarray(GLOBAL_CONFIGURATIONS).tolist())
+}
+
+
 def ik_configuration(X_BE: npt.ArrayLike, psi: npt.ArrayLike, gc: npt.ArrayLike) -> FloatArray:
     """The IK solution of one global configuration only (8x less work than :func:`ik`).
 
@@ -125,11 +132,25 @@ def ik_configuration(X_BE: npt.ArrayLike, psi: npt.ArrayLike, gc: npt.ArrayLike)
     Raises:
         ShapeError: Wrong shapes or ``gc`` entries other than +-1.
     """
-    signs = as_float_array(gc, "gc", trailing=(3,))
-    matches = np.flatnonzero((signs.reshape(1, 3) == GLOBAL_CONFIGURATIONS).all(axis=1))
-    if signs.shape != (3,) or matches.size != 1:
+    signs_in = np.asarray(gc, dtype=np.float64)
+    configuration = _CONFIGURATION_INDEX.get(tuple(signs_in)) if signs_in.shape == (3,) else None
+    if configuration is None:
+        signs = as_float_array(gc, "gc", trailing=(3,))
         raise ShapeError(f"gc must be 3 signs +1 or -1, got {signs.tolist()}")
-    flat_X, flat_psi, shape = _prepare(X_BE, psi)
+    # One pose and one arm angle (the RCM loop's case): the same kernel input without the
+    # validation and broadcasting of _prepare, which would cost more than the solve.
+    one = (
+        isinstance(X_BE, np.ndarray)
+        and X_BE.shape == (4, 4)
+        and X_BE.dtype == np.float64
+        and isinstance(psi, float)
+        and math.isfinite(psi)
+        and bool(np.isfinite(X_BE).all())
+    )
+    if one:
+        flat_X, flat_psi, shape = X_BE.reshape(1, 4, 4).copy(), np.array([psi]), ()
+    else:
+        flat_X, flat_psi, shape = _prepare(X_BE, psi)
     n = flat_X.shape[0]
     q = np.empty((n, 1, 7))
     ik_kernel(
@@ -138,6 +159,6 @@ def ik_configuration(X_BE: npt.ArrayLike, psi: npt.ArrayLike, gc: npt.ArrayLike)
         q,
         np.empty(n, dtype=np.bool_),
         np.empty((n, 1), dtype=np.bool_),
-        int(matches[0]),
+        configuration,
     )
     return q.reshape(*shape, 7)
