@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from trocar.errors import ShapeError
 from trocar.geometry import se3, single, so3
 from trocar.rcm.frames import swing, unit
 from trocar.rcm.metrics import rcm_error_vector, wall_contact
@@ -185,3 +186,77 @@ def fast_hand_joints() -> tuple[str, ...]:
     from trocar.robots import bh282
 
     return tuple(bh282.JOINT_NAMES)
+
+
+def test_ik_configuration_of_one_pose_equals_the_batched_solve() -> None:
+    from trocar.kinematics import fk, ik_configuration
+    from trocar.kinematics.redundancy import GLOBAL_CONFIGURATIONS
+
+    rng = np.random.default_rng(6)
+    q = rng.uniform(iiwa14.Q_MIN, iiwa14.Q_MAX, size=(300, 7))
+    X = fk(q)
+    psi = rng.uniform(-np.pi, np.pi, size=300)
+    for k in range(300):
+        gc = GLOBAL_CONFIGURATIONS[k % 8]
+        one = ik_configuration(X[k], float(psi[k]), gc)
+        batched = ik_configuration(X[k : k + 1], psi[k : k + 1], gc)[0]
+        assert _same(one, batched)
+    with pytest.raises(ShapeError):
+        ik_configuration(X[0], 0.0, (1.0, 0.0, 1.0))
+
+
+def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed() -> None:
+    from trocar.planning.trajectory import SampledTrajectory
+    from trocar.sim.controllers import JointReference, JointTracker
+    from trocar.sim.loop import run_loop
+    from trocar.sim.world import World
+    from trocar.task.motion import arm_controller
+
+    class Watch:
+        name = "watch"
+
+        def __init__(self, world: World) -> None:
+            self.world = world
+            self.samples: list[object] = []
+            self.commands: list[object] = []
+            self.rim: list[tuple[float, float]] = []
+
+        def check(self, k: int, sample: object, previous: object) -> None:
+            self.samples.append(sample)
+            if previous is not None:
+                self.commands.append(previous)
+            self.rim.append((sample.rim_force, self.world.contact_force("instrument_1", "phantom")))  # type: ignore[attr-defined]
+            return None
+
+    with World() as world:
+        # Drop the instrument onto the phantom, so that the rim force is not zero.
+        X = world.scene.fulcrum_pose("F2")
+        X[:3, 3] += [0.0, -0.05, 0.03]
+        X[:3, :3] = so3.rot_y(np.pi / 2)
+        world.place_instrument("instrument_1", X)
+        n = 60
+        q0 = world.q
+        sampled = SampledTrajectory(
+            t=np.arange(n) * 1e-3,
+            segment=np.zeros(n, dtype=np.int64),
+            phase=np.array(["hold"] * n),
+            q=np.tile(q0, (n, 1)),
+            qd=np.zeros((n, 7)),
+            qdd=np.zeros((n, 7)),
+        )
+        watch = Watch(world)
+        tracker = JointTracker(
+            JointReference.from_sampled(sampled, hand=np.zeros(4)), arm_controller(None)
+        )
+        log = run_loop(world, tracker, n, monitors=(watch,)).log
+    assert log.n == n
+    for name in ("t", "q", "qd", "tip", "axis", "R_WT", "X_WI", "tactile", "slip_m", "rim_force"):
+        stacked = np.asarray([getattr(s, name) for s in watch.samples])
+        assert _same(log[name], stacked), name
+    for name in ("hand", "q_ref", "tip_ref", "q_error_max", "rcm_correction"):
+        stacked = np.asarray([getattr(c, name) for c in watch.commands])
+        assert _same(log[name][:-1], stacked), name
+    assert log["phase"].tolist() == ["hold"] * n
+    rim = np.array(watch.rim)
+    assert _same(rim[:, 0], rim[:, 1])
+    assert rim[:, 0].max() > 0.01

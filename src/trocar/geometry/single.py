@@ -5,7 +5,8 @@ The batched helpers of :mod:`trocar.geometry.so3`, :mod:`trocar.geometry.se3` an
 arithmetic on one pose. These take exactly one well-formed float64 pose, vector or quaternion
 (no validation: the callers own their arrays) and compute **bit-identical** results: the same
 floating-point operations in the same order (the same numpy reductions and matrix products where
-the order of a sum is numpy's business, Python float arithmetic where it is element by element).
+the order of a sum is numpy's business, Python float arithmetic where it is element by element or
+a three-term sum, which numpy adds left to right).
 A test checks each against its batched twin for equality on random inputs.
 """
 
@@ -17,12 +18,13 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 
-_add = np.add.reduce
-
-
 def norm_last(v: FloatArray) -> float:
-    """``np.linalg.norm(v, axis=-1)`` of one vector: ``sqrt`` of numpy's sum of squares."""
-    return float(np.sqrt(_add(v * v)))
+    """``np.linalg.norm(v, axis=-1)`` of one 3-vector: ``sqrt`` of its sum of squares.
+
+    numpy's reduction adds three terms left to right, ``(a0 + a1) + a2``, as done here.
+    """
+    x, y, z = v.tolist()
+    return math.sqrt((x * x + y * y) + z * z)
 
 
 def norm(v: FloatArray) -> float:
@@ -55,10 +57,11 @@ def inverse(X: FloatArray) -> FloatArray:
 
 def rotation_distance(R_a: FloatArray, R_b: FloatArray) -> float:
     """``so3.rotation_distance(R_a, R_b)`` of two rotations (3, 3) [rad]."""
-    M = R_a.T @ R_b
-    w = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-    cos = (M.trace() - 1.0) / 2.0
-    return float(np.arctan2(np.sqrt(_add(w * w)) / 2.0, cos))
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = (R_a.T @ R_b).tolist()
+    w0, w1, w2 = m21 - m12, m02 - m20, m10 - m01
+    cos = ((m00 + m11) + m22 - 1.0) / 2.0
+    # atan2 stays numpy's (its float64 kernel can differ from the C library's in the last bit).
+    return float(np.arctan2(math.sqrt((w0 * w0 + w1 * w1) + w2 * w2) / 2.0, cos))
 
 
 def rotation_of_quaternion(q: FloatArray) -> FloatArray:
