@@ -18,6 +18,7 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 
+
 def norm_last(v: FloatArray) -> float:
     """``np.linalg.norm(v, axis=-1)`` of one 3-vector: ``sqrt`` of its sum of squares.
 
