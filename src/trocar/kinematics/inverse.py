@@ -139,15 +139,15 @@ def ik_configuration(X_BE: npt.ArrayLike, psi: npt.ArrayLike, gc: npt.ArrayLike)
         raise ShapeError(f"gc must be 3 signs +1 or -1, got {signs.tolist()}")
     # One pose and one arm angle (the RCM loop's case): the same kernel input without the
     # validation and broadcasting of _prepare, which would cost more than the solve.
-    one = (
+    shape: tuple[int, ...]
+    if (
         isinstance(X_BE, np.ndarray)
         and X_BE.shape == (4, 4)
         and X_BE.dtype == np.float64
         and isinstance(psi, float)
         and math.isfinite(psi)
         and bool(np.isfinite(X_BE).all())
-    )
-    if one:
+    ):
         flat_X, flat_psi, shape = X_BE.reshape(1, 4, 4).copy(), np.array([psi]), ()
     else:
         flat_X, flat_psi, shape = _prepare(X_BE, psi)
