@@ -12,7 +12,8 @@
    functions). ``tick_loop`` is what the loop itself costs beyond them (its Python overhead and
    the logging of every tick); ``outside_loops`` is the rest of the physics run (planning,
    sampling the trajectories, the grasp check). The timers cost about ``timer_overhead_us``
-   per timed call; it is measured and reported, not subtracted.
+   per timed call in isolation (more on a loaded machine); it is measured and reported, not
+   subtracted, and ``timed_run_cpu_ratio`` says how much slower the timed run was.
 
 Optionally (``cprofile > 0``) a third run under :mod:`cProfile` with a CPU-time clock lists the
 functions with the most own time (cProfile's per-call cost inflates small functions: the
@@ -223,11 +224,14 @@ def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
         "cpu_us_per_tick": 1e6 * loop_cpu / max(ticks, 1),
         "parts_us_per_tick": per_tick,
         "parts_calls": {name: timers.calls[name] for name in PARTS},
-        "parts_note": "exclusive CPU time per tick of the timed run; tick_loop: the loop's own "
-        "Python and logging; outside_loops: planning and setup between the loops",
+        "parts_note": "exclusive CPU time per tick of the timed run (the timers make it "
+        "timed_run_cpu_ratio times slower than the plain run, most in the parts with the most "
+        "calls); tick_loop: the loop's own Python and logging; outside_loops: planning and setup "
+        "between the loops",
         "physics_cpu_s": plain_cpu,
         "physics_wall_s": plain_wall,
         "timed_physics_cpu_s": timed_cpu,
+        "timed_run_cpu_ratio": timed_cpu / plain_cpu if plain_cpu > 0.0 else None,
         "write_cpu_s": write_cpu,
         "write_wall_s": write_wall,
         "pivot_rcm_mean_m": pivot.get("mean_m"),
