@@ -17,6 +17,9 @@ pass (no dense matrix).
 
 from __future__ import annotations
 
+import copy
+import functools
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -48,6 +51,26 @@ def _keep_only_the_arm(spec: mujoco.MjSpec) -> None:
         spec.delete(element)
 
 
+@functools.cache
+def _compiled() -> mujoco.MjModel:
+    """The controller's model, compiled from the scene asset (scene minus instruments, payload)."""
+    try:
+        spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
+        for name in scene.INSTRUMENT_NAMES:
+            spec.delete(spec.body(name))
+        flange = spec.site(iiwa14.FLANGE_SITE)
+        payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
+        payload.explicitinertial = True
+        payload.mass = 0.0
+        payload.inertia = [0.0, 0.0, 0.0]
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        _keep_only_the_arm(spec)
+        model: mujoco.MjModel = spec.compile()
+    except (ValueError, KeyError) as error:
+        raise ModelError(f"the controller's dynamics model does not compile: {error}") from error
+    return model
+
+
 class ArmDynamicsModel:
     """Implements :class:`trocar.control.ArmDynamics` on its own MuJoCo model of arm and hand.
 
@@ -57,22 +80,8 @@ class ArmDynamicsModel:
 
     def __init__(self) -> None:
         """Build the controller's model (scene minus instruments, plus the payload body)."""
-        try:
-            spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
-            for name in scene.INSTRUMENT_NAMES:
-                spec.delete(spec.body(name))
-            flange = spec.site(iiwa14.FLANGE_SITE)
-            payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
-            payload.explicitinertial = True
-            payload.mass = 0.0
-            payload.inertia = [0.0, 0.0, 0.0]
-            spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-            _keep_only_the_arm(spec)
-            self.model = spec.compile()
-        except (ValueError, KeyError) as error:
-            raise ModelError(
-                f"the controller's dynamics model does not compile: {error}"
-            ) from error
+        # A copy of the model compiled once per process: each instance sets its own payload.
+        self.model = copy.copy(_compiled())
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._arm_q = np.array([m.joint(n).qposadr[0] for n in iiwa14.JOINT_NAMES])
