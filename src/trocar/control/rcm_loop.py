@@ -51,7 +51,15 @@ fingers; see :class:`RcmLoopOptions` for what was measured.
 measured axes and uses their least-squares nearest point (:func:`estimate_fulcrum`) once their
 directions spread enough (smallest eigenvalue of ``mean(I - x x^T)`` at least
 ``min_spread^2``), and the given fulcrum as the prior until then (during a straight insertion the
-axes are parallel and the estimate is undefined). The estimate finds the point the real shaft
+axes are parallel and the estimate is undefined). ``"wall_force"`` takes the trocar point from the
+measured force of the abdominal wall on the shaft at every update where the wall acts: the wall
+pulls the shaft toward its trocar point with ``f = lambda (O_F - c)`` at the crossing ``c`` of
+the measured shaft with the wall plane (through the current estimate, normal ``wall_normal``), so
+
+    O_F^ = c + f / lambda,   filtered as   O <- O + (1 - exp(-T / smoothing_s)) (O_F^ - O),
+
+an estimate without lag (``smoothing_s = 0``) that follows a patient who moves or breathes; where
+the wall does not act the last estimate is kept. The estimate finds the point the real shaft
 pivots about, which is the incision where the abdominal wall holds the shaft: it serves to steer
 the commanded pivot onto the real one when the incision is not exactly where it was registered.
 
@@ -170,6 +178,9 @@ class RcmLoopOptions:
         tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
         tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
             (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
+        wall_normal: Normal of the wall plane for ``fulcrum_source = "wall_force"`` (3,).
+        wall_stiffness: The wall's stiffness lambda [N/m] for that source (> 0).
+        smoothing_s: Time constant of that estimate's filter [s] (>= 0; 0: none).
         hold_offset: True (default): the IK is solved at the updates only, for that tick's
             planned reference, and the joint offset ``q_ref - q_plan`` it gives is added to the
             planned references until the next update (a 100 Hz outer loop handing a correction
@@ -184,7 +195,7 @@ class RcmLoopOptions:
 
     gains: RcmGains = field(default_factory=RcmGains)
     enabled: bool = True
-    fulcrum_source: Literal["known", "estimated"] = "known"
+    fulcrum_source: Literal["known", "estimated", "wall_force"] = "known"
     decimation: int = 10
     control_period: float = 1e-3
     window: int = 50
@@ -194,6 +205,9 @@ class RcmLoopOptions:
     tool_rate: tuple[float, float] = (0.01, 0.05)
     tool_lead: float = 0.0
     hold_offset: bool = True
+    wall_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    wall_stiffness: float = 500.0
+    smoothing_s: float = 0.0
 
     @property
     def period_s(self) -> float:
@@ -221,10 +235,13 @@ class RcmLoopOptions:
             raise TrocarError(f"tool_rate must be two finite values > 0, got {rate}")
         if not (np.isfinite(self.min_spread) and self.min_spread > 0.0):
             raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {self.min_spread}")
-        if self.fulcrum_source not in ("known", "estimated"):
+        if self.fulcrum_source not in ("known", "estimated", "wall_force"):
             raise TrocarError(
-                f"fulcrum_source must be 'known' or 'estimated', got {self.fulcrum_source}"
+                "fulcrum_source must be 'known', 'estimated' or 'wall_force', got "
+                f"{self.fulcrum_source}"
             )
+        if not (np.isfinite(self.smoothing_s) and self.smoothing_s >= 0.0):
+            raise TrocarError(f"smoothing_s must be a finite value >= 0, got {self.smoothing_s}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -295,6 +312,8 @@ class RcmLoop:
         self._X_BW = invert_pose(self.X_WB)
         self._X_TE = invert_pose(self.X_ET)
         self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=o.window)
+        self._wall = (unit(o.wall_normal, "wall_normal").reshape(3), float(o.wall_stiffness))
+        self._blend = 1.0 - float(np.exp(-self.period / o.smoothing_s)) if o.smoothing_s else 1.0
         self.reset()
 
     def reset(self) -> None:
@@ -329,6 +348,8 @@ class RcmLoop:
         axis_direction: npt.ArrayLike,
         tool_pose: npt.ArrayLike | None = None,
         q_measured: npt.ArrayLike | None = None,
+        wall_force: npt.ArrayLike | None = None,
+        measured: bool = True,
     ) -> RcmStep:
         """Advance one control tick: maybe update the PI law, then correct the reference.
 
@@ -341,13 +362,23 @@ class RcmLoop:
             tool_pose: Measured tool (tip frame) pose ``X_WT`` (4, 4) [m]; with ``q_measured``
                 it updates the tool-in-hand estimate when ``tool_bandwidth > 0``.
             q_measured: Measured joint positions of this tick (7,) [rad].
+            wall_force: Measured force of the wall on the shaft (3,) [N] in W, where the wall
+                acts (None: it does not); used by ``fulcrum_source = "wall_force"``.
+            measured: False where the tracker sees nothing (its pose is stale): the update is
+                skipped and the correction in use is held.
 
         Returns:
             The reference to track and the logged error.
         """
         q = as_float_array(q_plan, "q_plan", trailing=(7,)).reshape(7)
-        updated = self._tick % self.decimation == 0
+        updated = self._tick % self.decimation == 0 and measured
         self._tick += 1
+        if updated and self.fulcrum_source == "wall_force" and wall_force is not None:
+            self._track_wall(
+                as_float_array(axis_point, "axis_point", trailing=(3,)).reshape(3),
+                unit(axis_direction, "axis_direction").reshape(3),
+                as_float_array(wall_force, "wall_force", trailing=(3,)).reshape(3),
+            )
         if updated:
             self._update(
                 as_float_array(axis_point, "axis_point", trailing=(3,)).reshape(3),
@@ -396,6 +427,15 @@ class RcmLoop:
                 self._integral + g.ki * self.period * self._error, g.max_correction
             )
             self._u = _clamp(g.kp * self._error + self._integral, g.max_correction)
+
+    def _track_wall(self, p: FloatArray, x: FloatArray, force: FloatArray) -> None:
+        normal, stiffness = self._wall
+        along = float(x @ normal)
+        if abs(along) < 1e-6 or stiffness <= 0.0:
+            return
+        crossing = p + float((self._fulcrum - p) @ normal) / along * x
+        target = crossing + force / stiffness
+        self._fulcrum = self._fulcrum + self._blend * (target - self._fulcrum)
 
     def _update_tool(self, X_WT: FloatArray, q: FloatArray) -> None:
         X_ET = invert_pose(self.X_WB @ fk(q)) @ X_WT

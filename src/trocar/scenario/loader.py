@@ -1,7 +1,9 @@
 """Read scenario files: TOML (stdlib ``tomllib``) into a validated :class:`Scenario`.
 
 The file's tables are ``port``, ``instrument``, ``path`` (with an optional ``path.roll``),
-``motion``, ``wall`` and ``planner``, plus the top-level ``name``, ``description`` and ``seed``
+``motion``, ``wall``, ``planner``, ``rcm_loop``, ``safety`` and ``faults`` (its sub-tables
+``[faults.<name>]``, :mod:`trocar.scenario.faults`), plus the top-level ``name``,
+``description`` and ``seed``
 (see :class:`~trocar.scenario.schema.Scenario` and its parts for the keys, units and ranges).
 Every key may be left out for its default; a ``[path]`` without keys (but perhaps a
 ``[path.roll]``) is the paper's RP3b line. An
@@ -30,6 +32,8 @@ from trocar.errors import TrocarError
 from trocar.rcm.paths import PATH_TYPES, RollProfile, TipPath, path_from_description, rp3b_line
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
+from trocar.scenario.faults import parse_faults
+from trocar.scenario.safety import RcmLoopSpec, SafetySpec, parse_table
 from trocar.scenario.schema import (
     PORT_CHOICES,
     InstrumentSpec,
@@ -51,6 +55,9 @@ TOP_LEVEL_KEYS = (
     "motion",
     "wall",
     "planner",
+    "rcm_loop",
+    "safety",
+    "faults",
 )
 #: Keys of ``[port]``; all but ``name`` only for ``name = "custom"``.
 PORT_KEYS = ("name", "position", "rotation_x", "quaternion_wxyz")
@@ -182,6 +189,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
     motion = _spec(MotionSpec, top.get("motion", {}), "motion")
     wall = _spec(WallSpec, top.get("wall", {}), "wall")
     planner = _spec(PlannerSpec, top.get("planner", {}), "planner")
+    rcm_loop = parse_table(RcmLoopSpec, top.get("rcm_loop", {}), "rcm_loop")
+    safety = parse_table(SafetySpec, top.get("safety", {}), "safety")
+    faults = parse_faults(top.get("faults", {}))
     scenario_name: Any = top.get("name", name)
     description: Any = top.get("description", "")
     seed: Any = top.get("seed", 0)
@@ -197,6 +207,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
             motion=motion,
             wall=wall,
             planner=planner,
+            rcm_loop=rcm_loop,
+            safety=safety,
+            faults=faults,
         )
     except ScenarioError as error:
         if error.key == "name" and "name" not in top:

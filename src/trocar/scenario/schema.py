@@ -22,6 +22,7 @@ import numpy as np
 from trocar.rcm.paths import RollProfile, TipPath, check_path, rp3b_line
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
+from trocar.scenario.faults import FaultsSpec
 from trocar.scenario.parts import (
     DEFAULT_SHAFT_IN_FLANGE,
     DEFAULT_START_Q,
@@ -32,6 +33,7 @@ from trocar.scenario.parts import (
     WallSpec,
 )
 from trocar.scenario.port import PORT_CHOICES, PortSpec
+from trocar.scenario.safety import RcmLoopSpec, SafetySpec
 from trocar.scenario.toml_writer import dumps
 
 __all__ = [
@@ -43,6 +45,8 @@ __all__ = [
     "MotionSpec",
     "PlannerSpec",
     "PortSpec",
+    "RcmLoopSpec",
+    "SafetySpec",
     "Scenario",
     "WallSpec",
     "roll_to_dict",
@@ -92,6 +96,9 @@ class Scenario:
         motion: Speed limits, approach and dwell.
         wall: Abdominal wall model.
         planner: Pivot planner settings.
+        rcm_loop: The RCM loop's trocar point (registered or tracked).
+        safety: Limits of the safety monitor.
+        faults: The faults injected (all off by default).
 
     Two scenarios are equal when their :meth:`to_dict` are.
     """
@@ -106,6 +113,9 @@ class Scenario:
     motion: MotionSpec = field(default_factory=MotionSpec)
     wall: WallSpec = field(default_factory=WallSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
+    rcm_loop: RcmLoopSpec = field(default_factory=RcmLoopSpec)
+    safety: SafetySpec = field(default_factory=SafetySpec)
+    faults: FaultsSpec = field(default_factory=FaultsSpec)
 
     def __post_init__(self) -> None:
         """Validate the scalars, the parts' types and the path against the instrument.
@@ -134,6 +144,9 @@ class Scenario:
             "motion": MotionSpec,
             "wall": WallSpec,
             "planner": PlannerSpec,
+            "rcm_loop": RcmLoopSpec,
+            "safety": SafetySpec,
+            "faults": FaultsSpec,
         }
         for key, cls in parts.items():
             if not isinstance(getattr(self, key), cls):
@@ -193,6 +206,9 @@ class Scenario:
             "motion": plain(self.motion),
             "wall": plain(self.wall),
             "planner": plain(self.planner),
+            "rcm_loop": self.rcm_loop.to_dict(),
+            "safety": self.safety.to_dict(),
+            "faults": self.faults.to_dict(),
         }
 
     def to_toml(self) -> str:

@@ -170,6 +170,8 @@ class JointTracker:
                 axis_direction=X_WI[:3, 2],
                 tool_pose=X_WI @ self.tip,
                 q_measured=sample.q,
+                wall_force=sample.wall_force_vec if sample.wall_active else None,
+                measured=sample.tracker_ok,
             )
             ik_failed = not step.success
             q_ref = step.q

@@ -45,6 +45,11 @@ class WorldSample:
             no grasp is held, see :meth:`~trocar.sim.world.World.hold`).
         slip_rad: The same for the rotation [rad].
         tactile: The 96 touch cells [N] (``bh282.TACTILE_SENSORS`` order).
+        wall_force_vec: The abdominal wall's force on the shaft (3,) [N] in W (zero with none).
+        patient_offset: How far the patient (trocar point, wall, phantom) has moved from its rest
+            place (3,) [m] in W (zero without a fault that moves it).
+        tracker_ok: Whether the instrument tracker sees the instrument (False in a dropout; the
+            pose ``X_WI`` is then the last one it saw).
     """
 
     t: float
@@ -62,6 +67,13 @@ class WorldSample:
     slip_m: float
     slip_rad: float
     tactile: FloatArray = field(metadata={"shape": (96,), "column": False})
+    wall_force_vec: FloatArray = field(
+        default_factory=lambda: np.zeros(3), metadata={"shape": (3,), "column": False}
+    )
+    patient_offset: FloatArray = field(
+        default_factory=lambda: np.zeros(3), metadata={"shape": (3,), "column": False}
+    )
+    tracker_ok: bool = field(default=True, metadata={"column": False})
 
 
 def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:

@@ -28,6 +28,7 @@ from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import axis_angle, matrix_from_quaternion, quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
+from trocar.sim.faults import FaultInjector
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
 from trocar.sim.wall import AbdominalWall
@@ -113,6 +114,8 @@ class World:
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
         self.wall: AbdominalWall | None = None
+        #: Injected faults (:meth:`attach_faults`); None: none.
+        self.faults: FaultInjector | None = None
         #: The logs of every tick loop run on this world since its last reset, in order
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
@@ -243,6 +246,8 @@ class World:
         tau = np.asarray(tau_arm, dtype=np.float64)
         if tau.shape != (iiwa14.N_JOINTS,) or not np.all(np.isfinite(tau)):
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
+        if self.faults is not None:
+            tau = self.faults.torque(tau)
         tau_c = np.clip(tau, -self._tau_max, self._tau_max)
         clipped = bool(np.any(tau_c != tau))
         d.ctrl[self._arm_u] = tau_c
@@ -267,6 +272,12 @@ class World:
             self.wall.release(self._live())
         self.wall = wall
 
+    def attach_faults(self, faults: FaultInjector | None) -> None:
+        """Inject ``faults`` from the next :meth:`sense` and :meth:`step` on (None: remove them)."""
+        if self.faults is not None:
+            self.faults.release(self)
+        self.faults = faults
+
     def hold(self, X_HI0: npt.ArrayLike | None) -> None:
         """Set the grasp reference slip is sensed against (the instrument in the palm frame).
 
@@ -288,12 +299,17 @@ class World:
         """
         d = self._live()
         m = self.model
+        offset = np.zeros(3) if self.faults is None else self.faults.before_sense(self)
+        wall_vec = np.zeros(3)
         if self.wall is not None:
             force = self.wall.apply(d)
-            wall_force, wall_active = force.magnitude, force.active
+            wall_force, wall_active, wall_vec = force.magnitude, force.active, force.force
         else:
             mujoco.mj_kinematics(m, d)
             wall_force, wall_active = 0.0, False
+        X_WI, tracker_ok = self.tracker_pose(), True
+        if self.faults is not None:
+            X_WI, tracker_ok = self.faults.track(float(d.time), X_WI)
         sc = self.scene
         R = np.array(d.site_xmat[sc.axis_site]).reshape(3, 3)
         slip_m = slip_rad = float("nan")
@@ -309,13 +325,16 @@ class World:
             axis=R[:, 2].copy(),
             flange=np.array(d.site_xpos[sc.flange_site]),
             R_WT=R,
-            X_WI=self.tracker_pose(),
+            X_WI=X_WI,
             wall_force=wall_force,
             wall_active=wall_active,
             rim_force=self.contact_force(self._instrument, self._phantom),
             slip_m=slip_m,
             slip_rad=slip_rad,
             tactile=np.array(d.sensordata[self._tactile]),
+            wall_force_vec=wall_vec,
+            patient_offset=offset,
+            tracker_ok=tracker_ok,
         )
 
     @property
@@ -422,6 +441,7 @@ class World:
     def close(self) -> None:
         """Release the simulation data; later use raises :class:`~trocar.TrocarError`."""
         self.wall = None
+        self.faults = None
         self.data = None
 
     def __enter__(self) -> World:

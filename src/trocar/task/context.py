@@ -72,6 +72,8 @@ class PhysicsContext:
         setup: The port and tool-in-hand transform of the last task plan (set by
             ``transport`` and ``rcm_task``).
         plan: The task plan being executed (set by ``transport`` and ``rcm_task``).
+        fulcrum_estimate: The RCM loop's last estimate of the trocar point (3,) [m] in W, when
+            it tracks it (set by :func:`~trocar.task.motion.follow`; None otherwise).
     """
 
     scenario: Scenario
@@ -83,6 +85,7 @@ class PhysicsContext:
     roll: float = 0.0
     setup: PortSetup | None = None
     plan: TaskPlan | None = None
+    fulcrum_estimate: FloatArray | None = None
 
 
 __all__ = ["INSTRUMENT", "PhysicsContext", "PhysicsOptions"]

@@ -10,6 +10,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import numpy.typing as npt
 
@@ -143,7 +145,7 @@ def follow(
             X_WB=setup.X_WB,
             X_ET=setup.X_ET,
             fulcrum=setup.X_WF[:3, 3],
-            options=RcmLoopOptions(enabled=ctx.options.rcm_loop),
+            options=rcm_loop_options(ctx, setup),
         )
     tracker = JointTracker(
         reference,
@@ -152,7 +154,25 @@ def follow(
         tip=tip_frame(ctx.roll),
     )
     monitors = (LostInstrument(), *ctx.options.monitors)
-    return run_loop(world, tracker, reference.n, monitors=monitors)
+    result = run_loop(world, tracker, reference.n, monitors=monitors)
+    if loop is not None and loop.fulcrum_source != "known":
+        ctx.fulcrum_estimate = loop.fulcrum
+    return result
+
+
+def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
+    """The RCM loop's options of the run: on or off, and its trocar point (``[rcm_loop]``)."""
+    spec = ctx.scenario.rcm_loop
+    source: Literal["known", "estimated", "wall_force"] = "known"
+    if spec.estimate_fulcrum:
+        source = "wall_force" if spec.method == "wall_force" else "estimated"
+    return RcmLoopOptions(
+        enabled=ctx.options.rcm_loop,
+        fulcrum_source=source,
+        wall_normal=tuple(float(v) for v in setup.X_WF[:3, 2]),  # type: ignore[arg-type]
+        wall_stiffness=ctx.scenario.wall.stiffness,
+        smoothing_s=spec.smoothing_s,
+    )
 
 
 __all__ = [
@@ -163,5 +183,6 @@ __all__ = [
     "follow",
     "measure_tool",
     "planned_tips",
+    "rcm_loop_options",
     "tip_frame",
 ]

@@ -23,10 +23,13 @@ from trocar.scenario import Scenario
 from trocar.sim.loop import TickLog, empty_log
 from trocar.sim.world import CONTROL_PERIOD, World
 from trocar.task.context import INSTRUMENT, PhysicsContext, PhysicsOptions
+from trocar.task.faults import injector_for
 from trocar.task.phase import Phase, outcome, run_phases, skipped
 from trocar.task.phases import Pick, Place, RcmTask, ReturnHome, StartAtHome, Transport
 from trocar.task.progress import Progress, ProgressMonitor
 from trocar.task.record import Failure, PhaseOutcome, PhaseStatus, RunRecord, RunStatus
+from trocar.task.retract import retract
+from trocar.task.safety import SafetyMonitor
 
 
 def physics_phases() -> tuple[Phase[PhysicsContext], ...]:
@@ -55,12 +58,21 @@ def run_physics(
         The record: ``status`` ``success``, ``failed`` or ``aborted`` with the failure.
     """
     o = options or PhysicsOptions()
+    safety = (
+        SafetyMonitor(scenario.safety, fulcrum=fulcrum, normal=scenario.port.X_WF[:3, 2])
+        if scenario.safety.enabled
+        else None
+    )
+    injector = injector_for(scenario)
+    own = tuple(m for m in (injector, safety) if m is not None)
+    o = replace(o, monitors=(*own, *o.monitors))
     if progress is not None:
         o = replace(o, monitors=(*o.monitors, ProgressMonitor(progress)))
     wall_start = time.perf_counter()
     order = physics_phases() if phases is None else tuple(phases)
     with World(seed=scenario.seed, instrument_name=INSTRUMENT) as world:
         world.reset(np.asarray(scenario.motion.start_q, dtype=np.float64))
+        world.attach_faults(injector)
         ctx = PhysicsContext(
             scenario=scenario, options=o, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
         )
@@ -75,8 +87,18 @@ def run_physics(
                 ctx, outcomes, log, failed, fulcrum, wall_start, world.mujoco_warnings
             )
             raise
+        outcomes, log, abort = list(result.outcomes), result.log, None
+        if safety is not None and safety.trip is not None and safety.sample is not None:
+            row, abort = retract(ctx, safety.trip, safety.sample, fulcrum=fulcrum)
+            if progress is not None:
+                progress.phase_ended(row)
+            outcomes.insert(outcomes.index(result.failed) + 1 if result.failed else 0, row)
+            log = log + row.log if log.n else row.log
         warnings = world.mujoco_warnings
-    return _record(ctx, result.outcomes, result.log, result.failed, fulcrum, wall_start, warnings)
+    record = _record(ctx, outcomes, log, result.failed, fulcrum, wall_start, warnings)
+    if abort is not None:
+        record = replace(record, facts={**record.facts, "abort": abort})
+    return record
 
 
 def _record(

@@ -2,9 +2,10 @@
 
 :func:`write_run` computes the per-sample metrics from the record's log (the simulated instrument
 and the true trocar point, :func:`~trocar.results.metrics.sample_metrics`), writes
-``timeseries.csv.gz`` (the log's columns, see :func:`timeseries_columns`, then the fulcrum and the
-metrics), ``summary.json`` (the summary so far, the phase table, the statistics, and the facts of
-the phases and of the mode) and ``report.html`` with its figures.
+``timeseries.csv.gz`` (the log's columns, see :func:`timeseries_columns`, then the true trocar
+point of every tick, which moves with the patient under a fault, and the metrics),
+``summary.json`` (the summary so far, the phase table, the statistics, and the facts of the phases
+and of the mode) and ``report.html`` with its figures.
 """
 
 from __future__ import annotations
@@ -36,6 +37,15 @@ METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "mani
 CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
 
 
+def fulcrum_per_tick(record: RunRecord) -> np.ndarray:
+    """The true trocar point of every tick (n, 3) [m]: the record's, moved with the patient."""
+    log = record.log
+    fulcrum = np.broadcast_to(np.asarray(record.fulcrum, dtype=np.float64), (log.n, 3))
+    if "patient_offset" in log.arrays and log.n:
+        return np.asarray(fulcrum + np.asarray(log["patient_offset"], dtype=np.float64))
+    return np.array(fulcrum)
+
+
 def metrics_of(record: RunRecord) -> SampleMetrics:
     """Per-sample metrics of the record's log (the wall force the world applied, in physics)."""
     log, scenario = record.log, record.scenario
@@ -45,7 +55,7 @@ def metrics_of(record: RunRecord) -> SampleMetrics:
         axis=np.asarray(log["axis"], dtype=np.float64),
         R_WT=np.asarray(log["R_WT"], dtype=np.float64),
         X_WF=scenario.port.X_WF,
-        fulcrum=record.fulcrum,
+        fulcrum=fulcrum_per_tick(record),
         tip_ref=np.asarray(log["tip_ref"], dtype=np.float64),
         stiffness=scenario.wall.stiffness,
     )
@@ -67,7 +77,7 @@ def timeseries_columns(record: RunRecord, metrics: SampleMetrics) -> dict[str, n
         flat = values.reshape(values.shape[0], int(np.prod(values.shape[1:])))
         for j, column in enumerate(column_names(name, values)):
             data[column] = flat[:, j]
-    fulcrum = np.broadcast_to(record.fulcrum, (log.n, 3))
+    fulcrum = fulcrum_per_tick(record)
     for j, c in enumerate("xyz"):
         data[f"fulcrum_{c}"] = fulcrum[:, j]
     for name in METRIC_COLUMNS:
@@ -135,4 +145,11 @@ def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict
     return written
 
 
-__all__ = ["METRIC_COLUMNS", "metrics_of", "summary_of", "timeseries_columns", "write_run"]
+__all__ = [
+    "METRIC_COLUMNS",
+    "fulcrum_per_tick",
+    "metrics_of",
+    "summary_of",
+    "timeseries_columns",
+    "write_run",
+]

@@ -1,0 +1,128 @@
+"""The ``[safety]`` and ``[rcm_loop]`` tables of a scenario (SI units, validated).
+
+:class:`SafetySpec` holds the limits of the safety monitor (:mod:`trocar.task.safety`), which
+watches every tick of a physics run and, on a trip, aborts the task and retracts the instrument.
+The defaults were chosen from the measured values of the eight shipped scenarios without faults
+(seed 0), each with a margin of at least 2x over the largest value measured (the README gives the
+measurements), so that no shipped scenario trips.
+
+:class:`RcmLoopSpec` holds the RCM loop's choice of trocar point: the registered one, or a
+tracked estimate (``estimate_fulcrum = true``) for a patient that moves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Literal
+
+from trocar.scenario import fields as f
+
+#: Ways of estimating the trocar point online.
+FULCRUM_METHODS = ("wall_force", "lines")
+
+
+@dataclass(frozen=True)
+class SafetySpec:
+    """Limits of the safety monitor.
+
+    In the port (the tip past the wall plane in an RCM phase):
+
+    Attributes:
+        enabled: Whether the monitor runs (default true).
+        rcm_max: Largest RCM error, shaft line to the true trocar point [m], in (0, 0.05].
+        wall_force_max: Largest abdominal-wall force on the shaft [N], > 0.
+        rim_force_max: Largest contact force of the instrument on the port rim [N], > 0.
+        saturation_max_s: Longest run of ticks with saturated joint torques [s], > 0 (anywhere).
+        tracker_lost_max_s: Longest instrument-tracker outage [s], > 0 (anywhere).
+        joint_margin_deg: Smallest distance of every joint from its limit [deg], in [0, 10]
+            (anywhere).
+        path_max_m: Largest distance of the tip from its planned point where a tip path is
+            planned (the path's allowed region, a tube about the plan) [m], > 0.
+        retract_speed: Speed of the tip along the shaft while it is retracted after a trip
+            [m/s], in (0, 0.1].
+
+    A NaN in any sensed state or command always trips the monitor.
+    """
+
+    enabled: bool = True
+    rcm_max: float = 1e-3
+    wall_force_max: float = 2.0
+    rim_force_max: float = 20.0
+    saturation_max_s: float = 0.1
+    tracker_lost_max_s: float = 0.1
+    joint_margin_deg: float = 0.5
+    path_max_m: float = 0.01
+    retract_speed: float = 0.02
+
+    def __post_init__(self) -> None:
+        """Validate every limit (the message names ``safety.<key>``)."""
+        f.assign(self, "enabled", f.boolean(self.enabled, "safety.enabled"))
+        units = {
+            "rcm_max": "m",
+            "wall_force_max": "N",
+            "rim_force_max": "N",
+            "saturation_max_s": "s",
+            "tracker_lost_max_s": "s",
+            "path_max_m": "m",
+            "retract_speed": "m/s",
+        }
+        for name, unit in units.items():
+            value = f.real(getattr(self, name), f"safety.{name}", unit=unit, low=0.0, low_open=True)
+            f.assign(self, name, value)
+        f.within(self.rcm_max, "safety.rcm_max", unit="m", high=0.05, why="the port is 30 mm wide")
+        f.within(
+            self.retract_speed,
+            "safety.retract_speed",
+            unit="m/s",
+            high=0.1,
+            why="a retraction is slow and steady",
+        )
+        margin = f.real(
+            self.joint_margin_deg, "safety.joint_margin_deg", unit="deg", low=0.0, high=10.0
+        )
+        f.assign(self, "joint_margin_deg", margin)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[safety]`` table."""
+        return {a.name: getattr(self, a.name) for a in fields(self)}
+
+
+@dataclass(frozen=True)
+class RcmLoopSpec:
+    """The RCM loop's trocar point.
+
+    Attributes:
+        estimate_fulcrum: Whether the loop estimates the trocar point online and follows it
+            (default false: the registered port is used).
+        method: ``"wall_force"`` (the point the measured wall force pulls the shaft toward,
+            ``O_F = c + f / lambda`` at the crossing ``c`` of the shaft with the wall plane) or
+            ``"lines"`` (the least-squares point nearest the recent shaft lines; undefined while
+            the shaft does not turn).
+        smoothing_s: Time constant of the estimate's low-pass filter [s], in [0, 1].
+    """
+
+    estimate_fulcrum: bool = False
+    method: Literal["wall_force", "lines"] = "wall_force"
+    smoothing_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate (the message names ``rcm_loop.<key>``)."""
+        key = "rcm_loop.estimate_fulcrum"
+        f.assign(self, "estimate_fulcrum", f.boolean(self.estimate_fulcrum, key))
+        f.assign(self, "method", f.choice(self.method, "rcm_loop.method", FULCRUM_METHODS))
+        smoothing = f.real(self.smoothing_s, "rcm_loop.smoothing_s", unit="s", low=0.0, high=1.0)
+        f.assign(self, "smoothing_s", smoothing)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[rcm_loop]`` table."""
+        return {a.name: getattr(self, a.name) for a in fields(self)}
+
+
+def parse_table(cls: type[Any], value: object, key: str) -> Any:
+    """Build a flat spec from its table: the keys are the field names (others are refused)."""
+    table = f.table(value, key)
+    f.check_keys(table, [a.name for a in fields(cls)], key)
+    return cls(**table)
+
+
+__all__ = ["FULCRUM_METHODS", "RcmLoopSpec", "SafetySpec", "parse_table"]
