@@ -21,6 +21,7 @@ from rich.table import Table
 from rich.text import Text
 
 from trocar import __version__
+from trocar.cli.bench_faults import bench_faults
 from trocar.cli.progress import RunProgress, stage
 
 if TYPE_CHECKING:
@@ -228,6 +229,9 @@ def bench_sim(
             "-" if pivot.get("max_m") is None else f"{pivot['max_m']:.2e}",
         )
     Console().print(per_run)
+
+
+bench_app.command("faults")(bench_faults)
 
 
 @bench_app.command("plan")
