@@ -38,8 +38,13 @@ class SafetySpec:
             (anywhere).
         path_max_m: Largest distance of the tip from its planned point where a tip path is
             planned (the path's allowed region, a tube about the plan) [m], > 0.
+        port_depth_m: How deep past the wall plane the tip must be for the in-port checks [m],
+            in [0, 0.05]: the first centimetre is the entry into the cannula, where the RCM loop
+            finds a trocar point that has moved (breathing) and pulls the shaft onto it.
         retract_speed: Speed of the tip along the shaft while it is retracted after a trip
             [m/s], in (0, 0.1].
+        go_home: Whether the arm then carries the instrument home if the free-space planner
+            finds a path (default true; false: it stops where the retraction ends).
 
     A NaN in any sensed state or command always trips the monitor.
     """
@@ -52,11 +57,14 @@ class SafetySpec:
     tracker_lost_max_s: float = 0.1
     joint_margin_deg: float = 0.5
     path_max_m: float = 0.01
+    port_depth_m: float = 0.01
     retract_speed: float = 0.02
+    go_home: bool = True
 
     def __post_init__(self) -> None:
         """Validate every limit (the message names ``safety.<key>``)."""
         f.assign(self, "enabled", f.boolean(self.enabled, "safety.enabled"))
+        f.assign(self, "go_home", f.boolean(self.go_home, "safety.go_home"))
         units = {
             "rcm_max": "m",
             "wall_force_max": "N",
@@ -77,6 +85,8 @@ class SafetySpec:
             high=0.1,
             why="a retraction is slow and steady",
         )
+        depth = f.real(self.port_depth_m, "safety.port_depth_m", unit="m", low=0.0, high=0.05)
+        f.assign(self, "port_depth_m", depth)
         margin = f.real(
             self.joint_margin_deg, "safety.joint_margin_deg", unit="deg", low=0.0, high=10.0
         )

@@ -17,7 +17,7 @@ at the start of the last physics step (at most one physics step old).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -28,7 +28,6 @@ from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose
 from trocar.geometry.so3 import axis_angle, matrix_from_quaternion, quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
-from trocar.sim.faults import FaultInjector
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
 from trocar.sim.wall import AbdominalWall
@@ -64,6 +63,26 @@ class TrackerNoise:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise TrocarError(f"tracker {name} must be a finite value >= 0, got {value}")
+
+
+class Faults(Protocol):
+    """Hooks of injected faults (:class:`trocar.sim.faults.FaultInjector`)."""
+
+    def before_sense(self, world: World) -> FloatArray:
+        """Act before a sense (move the patient, push); the patient's offset (3,) [m]."""
+        ...
+
+    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool]:
+        """The tracker's pose of the true ``X_true`` at ``t`` [s], and whether it sees."""
+        ...
+
+    def torque(self, tau: FloatArray) -> FloatArray:
+        """The torques ``tau`` (7,) [N m] as disturbed."""
+        ...
+
+    def release(self, world: World) -> None:
+        """Undo what the faults changed in the world."""
+        ...
 
 
 class World:
@@ -115,7 +134,7 @@ class World:
         self._palm = int(m.body(bh282.PALM_BODY).id)
         self.wall: AbdominalWall | None = None
         #: Injected faults (:meth:`attach_faults`); None: none.
-        self.faults: FaultInjector | None = None
+        self.faults: Faults | None = None
         #: The logs of every tick loop run on this world since its last reset, in order
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
@@ -272,7 +291,7 @@ class World:
             self.wall.release(self._live())
         self.wall = wall
 
-    def attach_faults(self, faults: FaultInjector | None) -> None:
+    def attach_faults(self, faults: Faults | None) -> None:
         """Inject ``faults`` from the next :meth:`sense` and :meth:`step` on (None: remove them)."""
         if self.faults is not None:
             self.faults.release(self)

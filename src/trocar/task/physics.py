@@ -89,11 +89,14 @@ def run_physics(
             raise
         outcomes, log, abort = list(result.outcomes), result.log, None
         if safety is not None and safety.trip is not None and safety.sample is not None:
-            row, abort = retract(ctx, safety.trip, safety.sample, fulcrum=fulcrum)
-            if progress is not None:
-                progress.phase_ended(row)
-            outcomes.insert(outcomes.index(result.failed) + 1 if result.failed else 0, row)
-            log = log + row.log if log.n else row.log
+            rows, abort = retract(ctx, safety.trip, safety.sample, fulcrum=fulcrum)
+            at = outcomes.index(result.failed) + 1 if result.failed else len(outcomes)
+            for row in (r for r in rows if r is not None):
+                if progress is not None:
+                    progress.phase_ended(row)
+                outcomes.insert(at, row)
+                at += 1
+                log = log + row.log if log.n else row.log
         warnings = world.mujoco_warnings
     record = _record(ctx, outcomes, log, result.failed, fulcrum, wall_start, warnings)
     if abort is not None:

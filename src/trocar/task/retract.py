@@ -16,7 +16,11 @@
    the wall on the shaft, ``lambda`` the wall stiffness, ``tau`` = :data:`YIELD_TAU_S`): since the
    wall pulls the shaft toward the true trocar point with ``f = lambda (O_F - crossing)``, the
    pivot follows a patient who moves and the wall force decays instead of building up;
-3. the arm then stays where it is (the task stops there).
+3. then, if ``safety.go_home`` and the tip is out, the arm carries the instrument home on a
+   collision-free path of the free-space planner (:func:`~trocar.task.freespace.go_to`, the
+   ``safety_home`` row); where the planner finds none, or the tip is not out, it stays where it
+   is (the task stops there). The ``abort`` block's ``after`` says which (``home``,
+   ``stopped``).
 
 Each tick's reference is the analytic IK of the tool pose (the arm angle and configuration of the
 trip), tracked by computed torque with the instrument as payload. A
@@ -27,24 +31,28 @@ of the retraction and stops it on a NaN.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import invert_pose, make_pose
 from trocar.kinematics import arm_angle, fk, ik_configuration
+from trocar.planning.trajectory import still
 from trocar.rcm.metrics import rcm_error
 from trocar.sim.loop import Command, run_loop
 from trocar.sim.sample import WorldSample
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import PhysicsContext
+from trocar.task.freespace import go_to
 from trocar.task.motion import arm_controller, tip_frame
 from trocar.task.phase import outcome
 from trocar.task.record import PhaseOutcome
-from trocar.task.safety import Trip, tip_depth, true_fulcrum
+from trocar.task.safety import SAFETY, Trip, tip_depth, true_fulcrum
 
-#: The row of the run record.
+#: The rows of the run record.
 RETRACTION = "safety_retraction"
+HOME = "safety_home"
 #: Time held still before the retraction [s].
 HOLD_S = 0.1
 #: How far outside the pivot point the tip ends [m].
@@ -181,8 +189,10 @@ class RetractionWatch:
 
 def retract(
     ctx: PhysicsContext, trip: Trip, sample: WorldSample, *, fulcrum: FloatArray
-) -> tuple[PhaseOutcome, dict[str, object]]:
-    """Run the retraction after ``trip`` (tripping ``sample``); its row and the ``abort`` block.
+) -> tuple[tuple[PhaseOutcome, PhaseOutcome | None], dict[str, object]]:
+    """Run the retraction after ``trip`` (on ``sample``), then maybe go home.
+
+    Returns its rows (the retraction, the move home if there was one) and the ``abort`` block.
 
     Args:
         ctx: The run's context (its world, measured tool in hand, roll, RCM loop estimate).
@@ -197,7 +207,7 @@ def retract(
         ctx, sample, estimate=estimate, speed=ctx.scenario.safety.retract_speed
     )
     watch = RetractionWatch(np.asarray(fulcrum), normal)
-    monitors = (watch, *(m for m in ctx.options.monitors if m.name != "safety"))
+    monitors = (watch, *(m for m in ctx.options.monitors if m.name != SAFETY))
     result = run_loop(ctx.world, controller, controller.ticks, monitors=monitors)
     out = tip_depth(np.asarray(fulcrum), normal, ctx.world.sense()) < 0.0
     status = "success" if result.stop is None and out else "failed"
@@ -207,6 +217,10 @@ def retract(
         else (result.stop.reason if result.stop is not None else "the tip is still in the port")
     )
     row = outcome(RETRACTION, result.log, status=status, reason=reason)  # type: ignore[arg-type]
+    after, home_row = "stopped", None
+    if out and status == "success" and ctx.scenario.safety.go_home:
+        home_row = go_home(ctx)
+        after = "home" if home_row.ok else "stopped"
     block: dict[str, object] = {
         "phase": trip.phase,
         "time_s": trip.time_s,
@@ -220,9 +234,28 @@ def retract(
         "retraction_e_rcm_max_m": watch.e_rcm_max,
         "retraction_wall_force_max_n": watch.wall_force_max,
         "tip_out": bool(out),
-        "after": "stopped",
+        "after": after,
+        "home_reason": None if home_row is None or home_row.ok else home_row.reason,
     }
-    return row, block
+    return (row, home_row), block
+
+
+def go_home(ctx: PhysicsContext) -> PhaseOutcome:
+    """Carry the instrument home on a planned free-space path (the ``safety_home`` row)."""
+    home = np.asarray(ctx.scenario.motion.start_q, dtype=np.float64)
+    options = ctx.options
+    ctx.options = replace(options, monitors=tuple(m for m in options.monitors if m.name != SAFETY))
+    try:
+        went = go_to(ctx, HOME, home, held=True, where="home", then=[still(HOME, home, SETTLE_S)])
+    finally:
+        ctx.options = options
+    return outcome(
+        HOME,
+        went.log,
+        status=went.status,
+        reason=went.reason,
+        planning_time_s=went.move.plan.planning_time_s,
+    )
 
 
 __all__ = ["RETRACTION", "RetractionController", "RetractionWatch", "depth_profile", "retract"]

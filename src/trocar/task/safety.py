@@ -9,10 +9,11 @@ of these, checked in this order:
 - ``joint_margin_deg``: a joint closer than the margin to its limit;
 - ``saturation_max_s``: the controller saturated the torques for longer than the limit;
 - ``tracker_lost_max_s``: the instrument tracker has seen nothing for longer than the limit;
-- in the port only (the last command's phase is an RCM phase and the tip lies past the wall
-  plane): ``rcm_max`` (the shaft line's distance from the true trocar point, which moves with
-  the patient), ``wall_force_max``, ``rim_force_max``, and ``path_max_m`` (the tip's distance
-  from its planned point, the tube about the plan the tip may not leave).
+- in the port only (the last command's phase is an RCM phase and the tip lies at least
+  ``port_depth_m`` past the wall plane): ``rcm_max`` (the shaft line's distance from the true
+  trocar point, which moves with the patient), ``wall_force_max``, ``rim_force_max``, and
+  ``path_max_m`` (the tip's distance from its planned point, the tube about the plan the tip may
+  not leave).
 
 The monitor judges the simulated truth (the trocar point where the patient is, the forces the
 simulation applies), so a trip says what really happened to the patient.
@@ -128,7 +129,7 @@ class SafetyMonitor:
         return (
             previous is not None
             and previous.phase in RCM_PHASES
-            and tip_depth(self.fulcrum, self.normal, sample) > 0.0
+            and tip_depth(self.fulcrum, self.normal, sample) > self.spec.port_depth_m
         )
 
     def _first(

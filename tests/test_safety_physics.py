@@ -1,0 +1,144 @@
+"""A safety abort in physics, its run directory, and the determinism of runs with faults.
+
+The abort: rp3b with a 2 cm pivot, and the patient moving 4 mm sideways 0.3 s into the pivot
+(``[faults.fulcrum_shift]``). Without fulcrum tracking the shaft falls behind the trocar point,
+the RCM error passes 1 mm (measured: it trips at 1.01 mm, 0.51 N), the run holds and retracts
+along the shaft with the pivot point yielding to the wall force, and the tip comes out with the
+wall force below its 2 N limit (measured: at most 0.68 N while the patient goes on moving).
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from trocar.cli.app import RUN_STATUS_EXIT
+from trocar.scenario import scenario_from_text
+from trocar.sim import SceneModel
+from trocar.task import run_scenario
+from trocar.task.phases import Pick, StartAtHome
+from trocar.task.physics import run_physics
+from trocar.task.run import true_fulcrum
+from trocar.task.writer import metrics_of, summary_of
+
+pytestmark = pytest.mark.filterwarnings("error")
+
+SHIFT = """
+name = "shift"
+[path]
+kind = "line"
+p1 = [0.0, 0.0, -0.1]
+p2 = [0.0, 0.02, -0.1]
+[motion]
+dwell = 0.2
+[faults.fulcrum_shift]
+time_s = 0.3
+offset_m = [0.0, 0.004, 0.0]
+"""
+
+
+def read(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
+        header = f.readline().strip().split(",")
+        rows = [line.strip().split(",") for line in f]
+    columns: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        values = [r[j] for r in rows]
+        columns[name] = np.array(values) if name == "phase" else np.array(values, dtype=np.float64)
+    return summary, columns
+
+
+@pytest.fixture(scope="module")
+def aborted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any], Any]:
+    out = tmp_path_factory.mktemp("abort") / "shift"
+    run_scenario(scenario_from_text(SHIFT), mode="physics", out=out)
+    summary, ts = read(out)
+    return out, summary, ts
+
+
+def test_a_moved_patient_trips_the_rcm_limit_and_the_run_aborts(aborted) -> None:  # type: ignore[no-untyped-def]
+    out, summary, _ = aborted
+    assert {p.name for p in out.iterdir()} >= {
+        "scenario.toml",
+        "summary.json",
+        "timeseries.csv.gz",
+        "report.html",
+    }
+    assert summary["status"] == "aborted"
+    assert RUN_STATUS_EXIT["aborted"] == 3
+    assert summary["failure"]["phase"] == "pivot"
+    abort = summary["abort"]
+    assert abort["monitor"] == "rcm_max"
+    assert abort["phase"] == "pivot"
+    assert abort["value"] > abort["limit"] == 1e-3
+    assert abort["e_rcm_m"] == abort["value"]
+    # The wall is a linear spring: lambda e_s >= lambda e_rcm at the trip.
+    assert abort["wall_force_n"] >= 500.0 * abort["e_rcm_m"] * (1 - 1e-6)
+
+
+def test_the_retraction_brings_the_tip_out_with_the_wall_force_bounded(aborted) -> None:  # type: ignore[no-untyped-def]
+    _, summary, ts = aborted
+    abort = summary["abort"]
+    assert abort["retraction_status"] == "success"
+    assert abort["tip_out"] is True
+    assert abort["retraction_wall_force_max_n"] < 2.0  # safety.wall_force_max
+    rows = [r["name"] for r in summary["phases"]]
+    assert rows.index("safety_retraction") == rows.index("pivot") + 5  # after the skipped rows
+    retracting = ts["phase"] == "safety_retraction"
+    assert retracting.any()
+    assert np.max(ts["wall_force"][retracting]) == pytest.approx(
+        abort["retraction_wall_force_max_n"], rel=1e-12
+    )
+    # The retraction moves the tip back along the shaft: 0.1 m deep, then 2 cm out.
+    tip = np.stack([ts[f"tip_{c}"][retracting] for c in "xyz"], axis=1)
+    assert np.linalg.norm(tip[-1] - tip[0]) == pytest.approx(0.12, abs=0.005)
+
+
+def test_the_time_series_logs_the_moving_trocar_point(aborted) -> None:  # type: ignore[no-untyped-def]
+    _, _, ts = aborted
+    fulcrum = true_fulcrum(SceneModel(), scenario_from_text(SHIFT))
+    assert ts["fulcrum_y"][0] == fulcrum[1]
+    assert ts["fulcrum_y"][-1] == pytest.approx(fulcrum[1] + 0.004, abs=1e-12)
+    assert np.all(np.diff(ts["fulcrum_y"]) >= 0.0)
+
+
+def test_the_same_seed_with_faults_gives_a_bit_identical_run() -> None:
+    """Two truncated runs (home and pick) with tracker, torque noise and an impulse."""
+    text = """
+name = "det"
+seed = 5
+[faults.tracker]
+position_std_m = 0.00025
+rate_hz = 60.0
+latency_s = 0.02
+[faults.torque_noise]
+std_nm = 0.2
+[faults.impulse]
+phase = "pick"
+time_s = 1.0
+force_n = [0.0, 2.0, 0.0]
+"""
+    scenario = scenario_from_text(text)
+    fulcrum = true_fulcrum(SceneModel(), scenario)
+    records = [
+        run_physics(scenario, phases=(StartAtHome(), Pick()), fulcrum=fulcrum) for _ in range(2)
+    ]
+    a, b = (r.log for r in records)
+    assert a.n == b.n > 1000
+    for name in a.arrays:
+        assert np.array_equal(a[name], b[name]), name
+    summaries = [summary_of(r, metrics_of(r)) for r in records]
+    for key in ("rcm", "manipulability", "tip_error_max_m", "joint_speed_max_fraction"):
+        assert summaries[0][key] == summaries[1][key]
+    clean = run_physics(
+        scenario_from_text('name = "det"\nseed = 5'),
+        phases=(StartAtHome(), Pick()),
+        fulcrum=fulcrum,
+    )
+    assert not np.array_equal(clean.log["tau"], a["tau"])  # the faults did act
