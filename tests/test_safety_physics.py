@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from trocar.cli.app import RUN_STATUS_EXIT
+from trocar.robots import instrument
 from trocar.scenario import scenario_from_text
 from trocar.sim import SceneModel
 from trocar.task import run_scenario
@@ -142,3 +143,10 @@ force_n = [0.0, 2.0, 0.0]
         fulcrum=fulcrum,
     )
     assert not np.array_equal(clean.log["tau"], a["tau"])  # the faults did act
+    # The tracked tip carries the tracker's noise (0.25 mm per axis at 60 Hz, 20 ms late), the
+    # clean tracker none, also while the hand holds the instrument.
+    for log, low, high in ((a, 2e-4, 5e-3), (clean.log, 0.0, 1e-9)):
+        X = np.asarray(log["X_WI"])
+        tracked = np.einsum("nij,j->ni", X[:, :3, :3], instrument.P_IT) + X[:, :3, 3]
+        off = np.linalg.norm(tracked - np.asarray(log["tip"]), axis=1)
+        assert low <= np.median(off) <= high

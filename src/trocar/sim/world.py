@@ -326,9 +326,9 @@ class World:
         else:
             mujoco.mj_kinematics(m, d)
             wall_force, wall_active = 0.0, False
-        X_WI, tracker_ok = self.tracker_pose(), True
+        tracked, tracker_ok = self.tracker_pose(), True
         if self.faults is not None:
-            X_WI, tracker_ok = self.faults.track(float(d.time), X_WI)
+            tracked, tracker_ok = self.faults.track(float(d.time), tracked)
         sc = self.scene
         R = np.array(d.site_xmat[sc.axis_site]).reshape(3, 3)
         slip_m = slip_rad = float("nan")
@@ -344,7 +344,7 @@ class World:
             axis=R[:, 2].copy(),
             flange=np.array(d.site_xpos[sc.flange_site]),
             R_WT=R,
-            X_WI=X_WI,
+            X_WI=tracked,
             wall_force=wall_force,
             wall_active=wall_active,
             rim_force=self.contact_force(self._instrument, self._phantom),
