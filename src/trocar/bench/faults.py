@@ -243,11 +243,14 @@ def run_faults_benchmark(
     seed: int = 0,
     processes: int = 2,
     shipped: bool = True,
+    headline: bool = True,
     base: str = SCENARIO,
     on_run: Callable[[Mapping[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark and return its JSON object (see the module docstring)."""
     jobs = fault_jobs(types=types, sizes=sizes, seeds=seeds, seed=seed, base=base)
+    if not headline:
+        jobs = [j for j in jobs if j["size"] in sizes]
     if shipped:
         jobs += [
             {"type": "none", "size": "shipped", "seed": 0, "tables": {}, "base": name}
@@ -264,7 +267,7 @@ def run_faults_benchmark(
     matrix = [r for r in rows if r["size"] in sizes and r["type"] != "none"]
     by_type = {t: _aggregate([r for r in matrix if r["type"] == t]) for t in types}
 
-    def headline(size: str, key: str) -> float | None:
+    def pick(size: str, key: str) -> float | None:
         found = [r for r in rows if r["size"] == size]
         return found[0].get(key) if found else None
 
@@ -279,13 +282,13 @@ def run_faults_benchmark(
         "nan_runs_total": sum(t["nan_runs"] for t in by_type.values()),
         "false_trips": sum(r["status"] == "aborted" for r in false) if shipped else None,
         "shipped_runs": len(false),
-        "breathing_rcm_mean_m": headline("breathing_tracked", "pivoting_rcm_mean_m"),
-        "breathing_rcm_max_m": headline("breathing_tracked", "pivoting_rcm_max_m"),
-        "breathing_status": headline("breathing_tracked", "status"),
-        "breathing_rcm_mean_m_no_tracking": headline("breathing_untracked", "pivoting_rcm_mean_m"),
-        "tracker_rcm_mean_m": headline("tracker_headline", "pivoting_rcm_mean_m"),
-        "tracker_rcm_max_m": headline("tracker_headline", "pivoting_rcm_max_m"),
-        "tracker_status": headline("tracker_headline", "status"),
+        "breathing_rcm_mean_m": pick("breathing_tracked", "pivoting_rcm_mean_m"),
+        "breathing_rcm_max_m": pick("breathing_tracked", "pivoting_rcm_max_m"),
+        "breathing_status": pick("breathing_tracked", "status"),
+        "breathing_rcm_mean_m_no_tracking": pick("breathing_untracked", "pivoting_rcm_mean_m"),
+        "tracker_rcm_mean_m": pick("tracker_headline", "pivoting_rcm_mean_m"),
+        "tracker_rcm_max_m": pick("tracker_headline", "pivoting_rcm_max_m"),
+        "tracker_status": pick("tracker_headline", "status"),
         "types": by_type,
         "per_run": rows,
     }

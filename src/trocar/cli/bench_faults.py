@@ -29,6 +29,13 @@ def bench_faults(
             "--shipped/--no-shipped", help="Also run the 8 shipped scenarios without faults."
         ),
     ] = True,
+    headline: Annotated[
+        bool,
+        typer.Option(
+            "--headline/--no-headline",
+            help="Also run the breathing (with and without tracking) and tracker headline runs.",
+        ),
+    ] = True,
     processes: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 2,
     seed: Annotated[int, typer.Option(help="First seed.")] = 0,
     as_json: Annotated[
