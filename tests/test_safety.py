@@ -233,3 +233,29 @@ def test_the_retraction_profile_reaches_its_end_within_its_speed() -> None:
     assert s[-1] == pytest.approx(-0.02, abs=1e-12)
     assert np.max(np.abs(np.diff(s))) / 1e-3 <= 0.02 + 1e-9
     assert np.all(np.diff(s) <= 1e-15)
+
+
+def test_the_faults_benchmark_classifies_each_outcome() -> None:
+    from trocar.bench.faults import CASES, classify
+
+    scenario = scenario_from_text('name = "x"')
+    job = {"type": "impulse", "size": "large", "seed": 0, "tables": CASES["impulse"]["large"]}
+    n = 100
+    phase = np.array(["transport"] * 20 + ["pivot"] * 60 + ["still"] * 20)
+    ts = {"phase": phase, "t": np.arange(n) * 0.01, "e_rcm": np.full(n, 1e-6)}
+    ts |= {"wall_force": np.full(n, 0.01), "tip_x": np.zeros(n), "tip_y": np.zeros(n)}
+    ts |= {"tip_z": np.zeros(n), **{f"q{j}": np.zeros(n) for j in range(1, 8)}}
+    ok = classify({"status": "success"}, ts, scenario, job)
+    assert ok["outcome"] == "survived"
+    assert ok["max_rcm_error_m"] == 1e-6
+    late = dict(ts, e_rcm=np.where(ts["t"] > 0.75, 2e-3, 1e-6))  # after the fault at 0.2 + 0.5 s
+    assert classify({"status": "success"}, late, scenario, job)["outcome"] == "unsafe"
+    early = dict(ts, e_rcm=np.where(ts["t"] < 0.65, 2e-3, 1e-6) * (phase != "transport"))
+    assert classify({"status": "success"}, early, scenario, job)["max_rcm_error_m"] == 1e-6
+    abort = {"retraction_status": "success", "tip_out": True, "retraction_wall_force_max_n": 0.7}
+    safe = classify({"status": "aborted", "abort": abort}, ts, scenario, job)
+    assert safe["outcome"] == "aborted_safely"
+    hard = {**abort, "retraction_wall_force_max_n": 2.5}
+    assert classify({"status": "aborted", "abort": hard}, ts, scenario, job)["outcome"] == "unsafe"
+    nan = dict(ts, q3=np.where(ts["t"] > 0.5, np.nan, 0.0))
+    assert classify({"status": "success"}, nan, scenario, job)["outcome"] == "nan"
