@@ -15,7 +15,8 @@
    ``c <- c + (T / tau) P f / lambda`` every tick (``P = I - d d^T``, ``f`` the measured force of
    the wall on the shaft, ``lambda`` the wall stiffness, ``tau`` = :data:`YIELD_TAU_S`): since the
    wall pulls the shaft toward the true trocar point with ``f = lambda (O_F - crossing)``, the
-   pivot follows a patient who moves and the wall force decays instead of building up;
+   pivot follows a patient who moves and the wall force decays instead of building up. A trip
+   outside the port (no RCM phase, or the tip not past the wall plane) only holds;
 3. then, if ``safety.go_home`` and the tip is out, the arm carries the instrument home on a
    collision-free path of the free-space planner (:func:`~trocar.task.freespace.go_to`, the
    ``safety_home`` row); where the planner finds none, or the tip is not out, it stays where it
@@ -40,6 +41,7 @@ from trocar.geometry.se3 import invert_pose, make_pose
 from trocar.kinematics import arm_angle, fk, ik_configuration
 from trocar.planning.trajectory import still
 from trocar.rcm.metrics import rcm_error
+from trocar.results.metrics import RCM_PHASES
 from trocar.sim.loop import Command, run_loop
 from trocar.sim.sample import WorldSample
 from trocar.sim.world import CONTROL_PERIOD
@@ -97,7 +99,13 @@ class RetractionController:
     """Hold, then move the tip out along the measured shaft (see the module docstring)."""
 
     def __init__(
-        self, ctx: PhysicsContext, sample: WorldSample, *, estimate: FloatArray, speed: float
+        self,
+        ctx: PhysicsContext,
+        sample: WorldSample,
+        *,
+        estimate: FloatArray,
+        speed: float,
+        in_port: bool = True,
     ) -> None:
         """Measure the tool at the trip and set up the profile."""
         self.X_WB = np.asarray(ctx.world.scene.X_WB)
@@ -110,7 +118,8 @@ class RetractionController:
         tip = X_WT[:3, 3]
         self.c = tip + float((estimate - tip) @ self.d) * self.d
         self.s0 = float((tip - self.c) @ self.d)
-        self.s1 = min(self.s0, -CLEARANCE_M)
+        # Outside the port (a trip in free space) the arm only holds.
+        self.s1 = min(self.s0, -CLEARANCE_M) if in_port else self.s0
         self.speed = speed
         self.stiffness = ctx.scenario.wall.stiffness
         self.psi = float(arm_angle(q0))
@@ -203,8 +212,9 @@ def retract(
     X_WF = ctx.scenario.port.X_WF if ctx.setup is None else ctx.setup.X_WF
     normal = np.asarray(X_WF[:3, 2])
     estimate = np.asarray(X_WF[:3, 3]) if ctx.fulcrum_estimate is None else ctx.fulcrum_estimate
+    in_port = trip.phase in RCM_PHASES and tip_depth(np.asarray(fulcrum), normal, sample) > 0.0
     controller = RetractionController(
-        ctx, sample, estimate=estimate, speed=ctx.scenario.safety.retract_speed
+        ctx, sample, estimate=estimate, speed=ctx.scenario.safety.retract_speed, in_port=in_port
     )
     watch = RetractionWatch(np.asarray(fulcrum), normal)
     monitors = (watch, *(m for m in ctx.options.monitors if m.name != SAFETY))
