@@ -109,14 +109,26 @@ class RcmLoopSpec:
             ``"lines"`` (the least-squares point nearest the recent shaft lines; undefined while
             the shaft does not turn).
         smoothing_s: Time constant of the estimate's low-pass filter [s], in [0, 1].
+        ki: Integral gain of the loop's PI law on the measured RCM error [1/s], in [0, 100].
+        tool_bandwidth: Bandwidth of the loop's estimate of the tool in the hand from the
+            tracker [rad/s], in [0, 50]. The defaults (10/s, 8 rad/s) are the measured best
+            with a perfect tracker; a noisy tracker needs less of both (its noise passes through
+            both filters).
     """
 
     estimate_fulcrum: bool = False
     method: Literal["wall_force", "lines"] = "wall_force"
     smoothing_s: float = 0.0
+    ki: float = 10.0
+    tool_bandwidth: float = 8.0
 
     def __post_init__(self) -> None:
         """Validate (the message names ``rcm_loop.<key>``)."""
+        f.assign(self, "ki", f.real(self.ki, "rcm_loop.ki", unit="1/s", low=0.0, high=100.0))
+        bandwidth = f.real(
+            self.tool_bandwidth, "rcm_loop.tool_bandwidth", unit="rad/s", low=0.0, high=50.0
+        )
+        f.assign(self, "tool_bandwidth", bandwidth)
         key = "rcm_loop.estimate_fulcrum"
         f.assign(self, "estimate_fulcrum", f.boolean(self.estimate_fulcrum, key))
         f.assign(self, "method", f.choice(self.method, "rcm_loop.method", FULCRUM_METHODS))

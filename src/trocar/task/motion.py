@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.control.computed_torque import ComputedTorqueController
-from trocar.control.rcm_loop import RcmLoop, RcmLoopOptions
+from trocar.control.rcm_loop import RcmGains, RcmLoop, RcmLoopOptions
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import invert_pose, translation
 from trocar.geometry.so3 import rot_z
@@ -167,6 +167,8 @@ def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
     if spec.estimate_fulcrum:
         source = "wall_force" if spec.method == "wall_force" else "estimated"
     return RcmLoopOptions(
+        gains=RcmGains(ki=spec.ki),
+        tool_bandwidth=spec.tool_bandwidth,
         enabled=ctx.options.rcm_loop,
         fulcrum_source=source,
         wall_normal=tuple(float(v) for v in setup.X_WF[:3, 2]),  # type: ignore[arg-type]
