@@ -133,7 +133,8 @@ force_n = [0.0, 2.0, 0.0]
     a, b = (r.log for r in records)
     assert a.n == b.n > 1000
     for name in a.arrays:
-        assert np.array_equal(a[name], b[name]), name
+        floats = a[name].dtype.kind == "f"
+        assert np.array_equal(a[name], b[name], equal_nan=floats), name
     summaries = [summary_of(r, metrics_of(r)) for r in records]
     for key in ("rcm", "manipulability", "tip_error_max_m", "joint_speed_max_fraction"):
         assert summaries[0][key] == summaries[1][key]

@@ -82,6 +82,7 @@ def bench_faults(
         seed=seed,
         processes=processes,
         shipped=shipped,
+        headline=headline,
         on_run=one,
     )
     if as_json:
