@@ -26,7 +26,8 @@
 Each tick's reference is the analytic IK of the tool pose (the arm angle and configuration of the
 trip), tracked by computed torque with the instrument as payload. A
 :class:`RetractionWatch` records the largest RCM error (to the true trocar point) and wall force
-of the retraction and stops it on a NaN.
+of the retraction and stops it on a NaN; it stops as well when the instrument has left the hand
+(a push too strong for the grasp), and the retraction has then failed.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from trocar.sim.sample import WorldSample
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
-from trocar.task.motion import arm_controller, tip_frame
+from trocar.task.motion import LostInstrument, arm_controller, tip_frame
 from trocar.task.phase import outcome
 from trocar.task.record import PhaseOutcome
 from trocar.task.safety import SAFETY, Trip, tip_depth, true_fulcrum
@@ -217,7 +218,8 @@ def retract(
         ctx, sample, estimate=estimate, speed=ctx.scenario.safety.retract_speed, in_port=in_port
     )
     watch = RetractionWatch(np.asarray(fulcrum), normal)
-    monitors = (watch, *(m for m in ctx.options.monitors if m.name != SAFETY))
+    others = (m for m in ctx.options.monitors if m.name != SAFETY)
+    monitors = (watch, LostInstrument(), *others)
     result = run_loop(ctx.world, controller, controller.ticks, monitors=monitors)
     out = tip_depth(np.asarray(fulcrum), normal, ctx.world.sense()) < 0.0
     status = "success" if result.stop is None and out else "failed"
