@@ -43,7 +43,7 @@ from trocar.kinematics import arm_angle, fk, ik_configuration
 from trocar.planning.trajectory import still
 from trocar.rcm.metrics import rcm_error
 from trocar.results.metrics import RCM_PHASES
-from trocar.sim.loop import Command, run_loop
+from trocar.sim.loop import Command, Monitor, run_loop
 from trocar.sim.sample import WorldSample
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.context import PhysicsContext
@@ -218,8 +218,8 @@ def retract(
         ctx, sample, estimate=estimate, speed=ctx.scenario.safety.retract_speed, in_port=in_port
     )
     watch = RetractionWatch(np.asarray(fulcrum), normal)
-    others = (m for m in ctx.options.monitors if m.name != SAFETY)
-    monitors = (watch, LostInstrument(), *others)
+    others = tuple(m for m in ctx.options.monitors if m.name != SAFETY)
+    monitors: tuple[Monitor, ...] = (watch, LostInstrument(), *others)
     result = run_loop(ctx.world, controller, controller.ticks, monitors=monitors)
     out = tip_depth(np.asarray(fulcrum), normal, ctx.world.sense()) < 0.0
     status = "success" if result.stop is None and out else "failed"
