@@ -154,13 +154,17 @@ def test_the_tracker_samples_at_its_rate_and_delivers_after_its_latency() -> Non
     assert np.all(t - stamps >= 0.03 - 1e-9)
     assert np.all(t - stamps <= 0.03 + 0.02 + 1e-9)
     assert set(np.round(np.diff(np.unique(stamps)), 6)) == {0.02}
+    for k in range(200, 300):  # the age is the time since the delivered pose was measured
+        X, ok, age = f.track(k * 1e-3, pose(k * 1e-3))
+        assert ok
+        assert age == pytest.approx(k * 1e-3 - X[0, 3], abs=1e-12)
 
 
 def test_a_dropout_holds_the_last_pose_and_says_the_tracker_is_lost() -> None:
     f = FaultInjector(seed=1, dropout=Window("pivot", 0.01, 0.005))
     f.check(0, sample(t=0.001), command("pivot"))  # the pivot started at t = 0
     out = [f.track(k * 1e-3, pose(k * 1e-3)) for k in range(1, 20)]
-    lost = [k + 1 for k, (_, ok) in enumerate(out) if not ok]
+    lost = [k + 1 for k, (_, ok, _) in enumerate(out) if not ok]
     assert lost == [10, 11, 12, 13, 14]
     assert [out[k - 1][0][0, 3] for k in lost] == [pytest.approx(0.009)] * 5
 

@@ -7,12 +7,14 @@ by a :class:`~trocar.control.computed_torque.ComputedTorqueController` whose dyn
 reference marks a tick as RCM-constrained, an :class:`~trocar.control.rcm_loop.RcmLoop` corrects the
 joint reference first, from the tracker's instrument pose and the measured joints (paper Fig. 9);
 the loop restarts (:meth:`~trocar.control.rcm_loop.RcmLoop.reset`) at the first tick of every run
-of constrained ticks.
+of constrained ticks. A delayed tracker pose is paired with the joints measured at its time stamp
+(``tracker_age_s``), so that the tool-in-hand estimate compares poses of one instant.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,6 +30,9 @@ from trocar.planning.trajectory import SampledTrajectory
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.loop import Command
 from trocar.sim.sample import WorldSample
+
+#: Joint samples kept to pair a delayed tracker pose with the joints of its time (0.5 s).
+HISTORY_TICKS = 500
 
 
 @dataclass(frozen=True)
@@ -149,6 +154,15 @@ class JointTracker:
         self._constrained = active if rcm is not None else np.zeros_like(active)
         self._psi = arm_angle(reference.q) if self._constrained.any() else np.zeros(reference.n)
         self._looping = False
+        self._history: deque[tuple[float, FloatArray]] = deque(maxlen=HISTORY_TICKS)
+
+    def _q_at(self, sample: WorldSample) -> FloatArray:
+        """The measured joints at the time the tracker measured ``sample.X_WI`` (its stamp)."""
+        self._history.append((sample.t, sample.q))
+        if sample.tracker_age_s <= 0.0:
+            return sample.q
+        stamp = sample.t - sample.tracker_age_s
+        return min(self._history, key=lambda row: abs(row[0] - stamp))[1]
 
     def command(self, k: int, sample: WorldSample) -> Command:
         """Track row ``k`` of the reference (see the module docstring)."""
@@ -169,7 +183,7 @@ class JointTracker:
                 axis_point=X_WI[:3, 3],
                 axis_direction=X_WI[:3, 2],
                 tool_pose=X_WI @ self.tip,
-                q_measured=sample.q,
+                q_measured=self._q_at(sample),
                 wall_force=sample.wall_force_vec if sample.wall_active else None,
                 measured=sample.tracker_ok,
             )

@@ -111,6 +111,7 @@ class FaultInjector:
         self._queue: deque[tuple[float, FloatArray]] = deque()
         self._next_sample = 0.0
         self._delivered: FloatArray | None = None
+        self._stamp = 0.0
         self._rest: dict[str, FloatArray] = {}
         self._wall_id: int | None = None
 
@@ -168,21 +169,24 @@ class FaultInjector:
             data.xfrc_applied[model.body(body).id, :3] = force
         return offset
 
-    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool]:
-        """The tracker's pose at time ``t`` [s] of the true pose ``X_true`` and whether it sees."""
+    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool, float]:
+        """The tracker's pose at ``t`` [s] of the true ``X_true``, whether it sees, its age [s].
+
+        The age is how long before ``t`` the delivered pose was measured (its time stamp).
+        """
         tracker = self.tracker or TrackerModel()
         if t + 1e-9 >= self._next_sample:
             self._queue.append((t, self._noisy(X_true, tracker)))
             self._next_sample = max(self._next_sample + 1.0 / tracker.rate_hz, t)
         due = t - tracker.latency_s + 1e-9
         while self._queue and self._queue[0][0] <= due:
-            _, pose = self._queue.popleft()
+            stamp, pose = self._queue.popleft()
             if not self.in_window(self.dropout, t):
-                self._delivered = pose
+                self._delivered, self._stamp = pose, stamp
         lost = self.in_window(self.dropout, t)
         if self._delivered is None:
-            self._delivered = X_true.copy()
-        return self._delivered.copy(), not lost
+            self._delivered, self._stamp = X_true.copy(), t
+        return self._delivered.copy(), not lost, t - self._stamp
 
     def _noisy(self, X: FloatArray, tracker: TrackerModel) -> FloatArray:
         out = X.copy()

@@ -50,6 +50,8 @@ class WorldSample:
             place (3,) [m] in W (zero without a fault that moves it).
         tracker_ok: Whether the instrument tracker sees the instrument (False in a dropout; the
             pose ``X_WI`` is then the last one it saw).
+        tracker_age_s: How long before ``t`` the tracker measured ``X_WI`` (its time stamp) [s]
+            (0 for a perfect tracker; its latency and sampling otherwise).
     """
 
     t: float
@@ -74,6 +76,7 @@ class WorldSample:
         default_factory=lambda: np.zeros(3), metadata={"shape": (3,), "column": False}
     )
     tracker_ok: bool = field(default=True, metadata={"column": False})
+    tracker_age_s: float = field(default=0.0, metadata={"column": False})
 
 
 def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:

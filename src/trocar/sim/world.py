@@ -72,8 +72,8 @@ class Faults(Protocol):
         """Act before a sense (move the patient, push); the patient's offset (3,) [m]."""
         ...
 
-    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool]:
-        """The tracker's pose of the true ``X_true`` at ``t`` [s], and whether it sees."""
+    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool, float]:
+        """The tracker's pose of the true ``X_true`` at ``t`` [s], whether it sees, its age [s]."""
         ...
 
     def torque(self, tau: FloatArray) -> FloatArray:
@@ -326,9 +326,9 @@ class World:
         else:
             mujoco.mj_kinematics(m, d)
             wall_force, wall_active = 0.0, False
-        tracked, tracker_ok = self.tracker_pose(), True
+        tracked, tracker_ok, tracker_age = self.tracker_pose(), True, 0.0
         if self.faults is not None:
-            tracked, tracker_ok = self.faults.track(float(d.time), tracked)
+            tracked, tracker_ok, tracker_age = self.faults.track(float(d.time), tracked)
         sc = self.scene
         R = np.array(d.site_xmat[sc.axis_site]).reshape(3, 3)
         slip_m = slip_rad = float("nan")
@@ -354,6 +354,7 @@ class World:
             wall_force_vec=wall_vec,
             patient_offset=offset,
             tracker_ok=tracker_ok,
+            tracker_age_s=tracker_age,
         )
 
     @property
