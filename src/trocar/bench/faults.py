@@ -20,7 +20,8 @@ A run is classified from its ``summary.json`` and time series:
 ``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``), and the RCM error
 while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking (``breathing_rcm_*``) and
 without (``..._no_tracking``, the safety monitor off so that the run goes on), and with a tracker
-of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``).
+of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``, the RCM loop slowed to
+:data:`TRACKER_LOOP` for it; the tracker rows of ``types`` run the default loop).
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ TRACKER = {
     "rate_hz": 60.0,
     "latency_s": 0.02,
 }
+#: The RCM loop configured for that tracker: its noise passes through the loop's integral and its
+#: tool-in-hand estimate, so both are slowed from the defaults (10/s, 8 rad/s).
+TRACKER_LOOP = {"ki": 1.0, "tool_bandwidth": 1.0}
 #: Fault tables by type and size (the ``[faults.<type>]`` table of the run, plus extra tables).
 CASES: dict[str, dict[str, dict[str, Any]]] = {
     "tracker": {
@@ -219,7 +223,7 @@ def fault_jobs(
             "rcm_loop": {"estimate_fulcrum": True},
         },
         "breathing_untracked": {"faults": {"breathing": BREATHING}, "safety": {"enabled": False}},
-        "tracker_headline": {"faults": {"tracker": TRACKER}},
+        "tracker_headline": {"faults": {"tracker": TRACKER}, "rcm_loop": TRACKER_LOOP},
     }
     kinds = {"breathing_tracked": "breathing", "breathing_untracked": "breathing"}
     for name, tables in headline.items():
