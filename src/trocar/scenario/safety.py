@@ -5,8 +5,8 @@ watches every tick of a physics run and, on a trip, aborts the task and retracts
 The defaults are the limits a surgical robot keeps (1 mm of RCM error, 2 N on the abdominal wall,
 4x the wall force of a 1 mm error at the default stiffness) and lie orders of magnitude above the
 largest values the shipped scenarios reach without faults (measured, seed 0: RCM error at most
-5 um in the port, wall force 2.6 mN, no rim contact, no saturated tick, every joint at least 23
-deg from its limit, the tip within 12 um of its plan; the README has the table), so that no
+5 um in the port, wall force 2.6 mN, no rim contact, no saturated tick, every joint at least
+5.7 deg from its limit, the tip within 12 um of its plan; the README has the table), so that no
 shipped scenario trips.
 
 :class:`RcmLoopSpec` holds the RCM loop's choice of trocar point: the registered one, or a
