@@ -23,6 +23,7 @@ from rich.text import Text
 
 from trocar import __version__
 from trocar.cli import view as view_cli
+from trocar.cli.bench_faults import bench_faults
 from trocar.cli.bench_profile import bench_profile
 from trocar.cli.perceive import register as register_perceive
 from trocar.cli.progress import RunProgress, stage
@@ -237,6 +238,9 @@ def bench_sim(
             "-" if pivot.get("max_m") is None else f"{pivot['max_m']:.2e}",
         )
     Console().print(per_run)
+
+
+bench_app.command("faults")(bench_faults)
 
 
 @bench_app.command("plan")

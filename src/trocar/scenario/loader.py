@@ -1,8 +1,10 @@
 """Read scenario files: TOML (stdlib ``tomllib``) into a validated :class:`Scenario`.
 
 The file's tables are ``port``, ``instrument``, ``path`` (with an optional ``path.roll``),
-``motion``, ``wall``, ``planner``, ``pick``, ``table`` (with ``[[table.instruments]]``) and
-``camera`` (:mod:`trocar.scenario.table`), plus the top-level ``name``, ``description`` and ``seed``
+``motion``, ``wall``, ``planner``, ``pick``, ``table`` (with ``[[table.instruments]]``),
+``camera`` (:mod:`trocar.scenario.table`), ``rcm_loop``, ``safety`` and ``faults`` (its
+sub-tables ``[faults.<name>]``, :mod:`trocar.scenario.faults`), plus the top-level ``name``,
+``description`` and ``seed``
 (see :class:`~trocar.scenario.schema.Scenario` and its parts for the keys, units and ranges).
 Every key may be left out for its default; a ``[path]`` without keys (but perhaps a
 ``[path.roll]``) is the paper's RP3b line. An
@@ -31,7 +33,9 @@ from trocar.errors import TrocarError
 from trocar.rcm.paths import PATH_TYPES, RollProfile, TipPath, path_from_description, rp3b_line
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
+from trocar.scenario.faults import parse_faults
 from trocar.scenario.port import PORT_SOURCES
+from trocar.scenario.safety import RcmLoopSpec, SafetySpec, parse_table
 from trocar.scenario.schema import (
     PORT_CHOICES,
     InstrumentSpec,
@@ -57,6 +61,9 @@ TOP_LEVEL_KEYS = (
     "pick",
     "table",
     "camera",
+    "rcm_loop",
+    "safety",
+    "faults",
 )
 #: Keys of ``[port]``; ``position``, ``rotation_x`` and ``quaternion_wxyz`` only for
 #: ``name = "custom"``; ``source`` (``"known"`` or ``"vision"``) for any port.
@@ -197,6 +204,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
     pick = _spec(PickSpec, top.get("pick", {}), "pick")
     table = table_from_dict(top.get("table", {}))
     camera = _spec(CameraSpec, top.get("camera", {}), "camera")
+    rcm_loop = parse_table(RcmLoopSpec, top.get("rcm_loop", {}), "rcm_loop")
+    safety = parse_table(SafetySpec, top.get("safety", {}), "safety")
+    faults = parse_faults(top.get("faults", {}))
     scenario_name: Any = top.get("name", name)
     description: Any = top.get("description", "")
     seed: Any = top.get("seed", 0)
@@ -215,6 +225,9 @@ def parse_scenario(data: Mapping[str, object], *, name: str = "scenario") -> Sce
             pick=pick,
             table=table,
             camera=camera,
+            rcm_loop=rcm_loop,
+            safety=safety,
+            faults=faults,
         )
     except ScenarioError as error:
         if error.key == "name" and "name" not in top:

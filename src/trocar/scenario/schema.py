@@ -22,6 +22,7 @@ import numpy as np
 from trocar.rcm.paths import RollProfile, TipPath, check_path, rp3b_line
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
+from trocar.scenario.faults import FaultsSpec
 from trocar.scenario.parts import (
     DEFAULT_SHAFT_IN_FLANGE,
     DEFAULT_START_Q,
@@ -32,6 +33,7 @@ from trocar.scenario.parts import (
     WallSpec,
 )
 from trocar.scenario.port import PORT_CHOICES, PortSpec
+from trocar.scenario.safety import RcmLoopSpec, SafetySpec
 from trocar.scenario.table import CameraSpec, PickSpec, TableSpec
 from trocar.scenario.toml_writer import dumps
 
@@ -46,6 +48,8 @@ __all__ = [
     "PickSpec",
     "PlannerSpec",
     "PortSpec",
+    "RcmLoopSpec",
+    "SafetySpec",
     "Scenario",
     "TableSpec",
     "WallSpec",
@@ -99,6 +103,9 @@ class Scenario:
         pick: The instrument the task picks.
         table: Where the instruments lie on the tool table (:mod:`trocar.scenario.table`).
         camera: The stereo images' size and the scene's light scale.
+        rcm_loop: The RCM loop's trocar point (registered or tracked).
+        safety: Limits of the safety monitor.
+        faults: The faults injected (all off by default).
 
     Two scenarios are equal when their :meth:`to_dict` are.
     """
@@ -116,6 +123,9 @@ class Scenario:
     pick: PickSpec = field(default_factory=PickSpec)
     table: TableSpec = field(default_factory=TableSpec)
     camera: CameraSpec = field(default_factory=CameraSpec)
+    rcm_loop: RcmLoopSpec = field(default_factory=RcmLoopSpec)
+    safety: SafetySpec = field(default_factory=SafetySpec)
+    faults: FaultsSpec = field(default_factory=FaultsSpec)
 
     def __post_init__(self) -> None:
         """Validate the scalars, the parts' types and the path against the instrument.
@@ -147,6 +157,9 @@ class Scenario:
             "pick": PickSpec,
             "table": TableSpec,
             "camera": CameraSpec,
+            "rcm_loop": RcmLoopSpec,
+            "safety": SafetySpec,
+            "faults": FaultsSpec,
         }
         for key, cls in parts.items():
             if not isinstance(getattr(self, key), cls):
@@ -209,6 +222,9 @@ class Scenario:
             "pick": plain(self.pick),
             "table": self.table.to_dict(),
             "camera": plain(self.camera),
+            "rcm_loop": self.rcm_loop.to_dict(),
+            "safety": self.safety.to_dict(),
+            "faults": self.faults.to_dict(),
         }
 
     def to_toml(self) -> str:

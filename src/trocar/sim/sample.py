@@ -56,6 +56,13 @@ class WorldSample:
             noise; columns
             ``instrument_qpos1..28`` (instrument k's seven values at ``7 (k - 1) + 1..7``) at
             100 Hz.
+        wall_force_vec: The abdominal wall's force on the shaft (3,) [N] in W (zero with none).
+        patient_offset: How far the patient (trocar point, wall, phantom) has moved from its rest
+            place (3,) [m] in W (zero without a fault that moves it).
+        tracker_ok: Whether the instrument tracker sees the instrument (False in a dropout; the
+            pose ``X_WI`` is then the last one it saw).
+        tracker_age_s: How long before ``t`` the tracker measured ``X_WI`` (its time stamp) [s]
+            (0 for a perfect tracker; its latency and sampling otherwise).
     """
 
     t: float
@@ -77,6 +84,14 @@ class WorldSample:
         default_factory=lambda: np.full((4, 7), np.nan),
         metadata={"shape": (4, 7), "every": REPLAY_EVERY},
     )
+    wall_force_vec: FloatArray = field(
+        default_factory=lambda: np.zeros(3), metadata={"shape": (3,), "column": False}
+    )
+    patient_offset: FloatArray = field(
+        default_factory=lambda: np.zeros(3), metadata={"shape": (3,), "column": False}
+    )
+    tracker_ok: bool = field(default=True, metadata={"column": False})
+    tracker_age_s: float = field(default=0.0, metadata={"column": False})
 
 
 def slip(X_HI0: FloatArray, X_HI: FloatArray) -> tuple[float, float]:

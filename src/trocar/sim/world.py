@@ -17,7 +17,7 @@ at the start of the last physics step (at most one physics step old).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -63,6 +63,26 @@ class TrackerNoise:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise TrocarError(f"tracker {name} must be a finite value >= 0, got {value}")
+
+
+class Faults(Protocol):
+    """Hooks of injected faults (:class:`trocar.sim.faults.FaultInjector`)."""
+
+    def before_sense(self, world: World) -> FloatArray:
+        """Act before a sense (move the patient, push); the patient's offset (3,) [m]."""
+        ...
+
+    def track(self, t: float, X_true: FloatArray) -> tuple[FloatArray, bool, float]:
+        """The tracker's pose of the true ``X_true`` at ``t`` [s], whether it sees, its age [s]."""
+        ...
+
+    def torque(self, tau: FloatArray) -> FloatArray:
+        """The torques ``tau`` (7,) [N m] as disturbed."""
+        ...
+
+    def release(self, world: World) -> None:
+        """Undo what the faults changed in the world."""
+        ...
 
 
 class World:
@@ -126,6 +146,8 @@ class World:
         )
         self._elliptic = m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         self.wall: AbdominalWall | None = None
+        #: Injected faults (:meth:`attach_faults`); None: none.
+        self.faults: Faults | None = None
         #: The logs of every tick loop run on this world since its last reset, in order
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
@@ -257,6 +279,8 @@ class World:
         tau = np.asarray(tau_arm, dtype=np.float64)
         if tau.shape != (iiwa14.N_JOINTS,) or not np.isfinite(tau).all():
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
+        if self.faults is not None:
+            tau = self.faults.torque(tau)
         tau_c = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
         clipped = bool((tau_c != tau).any())
         v.ctrl[v.arm_u] = tau_c
@@ -281,6 +305,12 @@ class World:
             self.wall.release(self._live())
         self.wall = wall
 
+    def attach_faults(self, faults: Faults | None) -> None:
+        """Inject ``faults`` from the next :meth:`sense` and :meth:`step` on (None: remove them)."""
+        if self.faults is not None:
+            self.faults.release(self)
+        self.faults = faults
+
     def hold(self, X_HI0: npt.ArrayLike | None) -> None:
         """Set the grasp reference slip is sensed against (the instrument in the palm frame).
 
@@ -301,13 +331,18 @@ class World:
         Contact forces and touch cells are those of the last step.
         """
         d = self._live()
+        offset = np.zeros(3) if self.faults is None else self.faults.before_sense(self)
+        wall_vec = np.zeros(3)
         if self.wall is not None:
             force = self.wall.apply(d)
-            wall_force, wall_active = force.magnitude, force.active
+            wall_force, wall_active, wall_vec = force.magnitude, force.active, force.force
         else:
             mujoco.mj_kinematics(self.model, d)
             wall_force, wall_active = 0.0, False
         v = self._views if self._views.data is d else self._refresh(d)
+        tracked, tracker_ok, tracker_age = self.tracker_pose(), True, 0.0
+        if self.faults is not None:
+            tracked, tracker_ok, tracker_age = self.faults.track(float(d.time), tracked)
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
@@ -325,7 +360,7 @@ class World:
             axis=R[:, 2].copy(),
             flange=v.site_xpos[sc.flange_site].copy(),
             R_WT=R,
-            X_WI=self.tracker_pose(),
+            X_WI=tracked,
             wall_force=wall_force,
             wall_active=wall_active,
             rim_force=self._rim_force(d),
@@ -333,6 +368,10 @@ class World:
             slip_rad=slip_rad,
             tactile=v.sensordata[v.tactile].copy(),
             instrument_qpos=d.qpos[self._instruments_q].reshape(-1, 7),
+            wall_force_vec=wall_vec,
+            patient_offset=offset,
+            tracker_ok=tracker_ok,
+            tracker_age_s=tracker_age,
         )
 
     def _refresh(self, d: mujoco.MjData) -> _Views:
@@ -468,6 +507,7 @@ class World:
     def close(self) -> None:
         """Release the simulation data; later use raises :class:`~trocar.TrocarError`."""
         self.wall = None
+        self.faults = None
         self.data = None
 
     def __enter__(self) -> World:

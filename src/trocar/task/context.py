@@ -84,6 +84,8 @@ class PhysicsContext:
         images: Images (H, W, 3) uint8 for the report, by name (set by the vision pick).
         X_WF: The port frame the task is planned with (4, 4) (set by ``register_port`` when
             ``[port] source = "vision"``; None: the scenario's ``port.X_WF``).
+        fulcrum_estimate: The RCM loop's last estimate of the trocar point (3,) [m] in W, when
+            it tracks it (set by :func:`~trocar.task.motion.follow`; None otherwise).
     """
 
     scenario: Scenario
@@ -97,6 +99,7 @@ class PhysicsContext:
     plan: TaskPlan | None = None
     images: dict[str, npt.NDArray[np.uint8]] = field(default_factory=dict)
     X_WF: FloatArray | None = None
+    fulcrum_estimate: FloatArray | None = None
 
 
 __all__ = ["INSTRUMENT", "PhysicsContext", "PhysicsOptions"]

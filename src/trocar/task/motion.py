@@ -10,11 +10,13 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import numpy.typing as npt
 
 from trocar.control.computed_torque import ComputedTorqueController
-from trocar.control.rcm_loop import RcmLoop, RcmLoopOptions
+from trocar.control.rcm_loop import RcmGains, RcmLoop, RcmLoopOptions
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.se3 import invert_pose, translation
 from trocar.geometry.so3 import rot_z
@@ -145,7 +147,7 @@ def follow(
             X_WB=setup.X_WB,
             X_ET=setup.X_ET,
             fulcrum=setup.X_WF[:3, 3],
-            options=RcmLoopOptions(enabled=ctx.options.rcm_loop),
+            options=rcm_loop_options(ctx, setup),
         )
     tracker = JointTracker(
         reference,
@@ -154,7 +156,27 @@ def follow(
         tip=tip_frame(ctx.roll),
     )
     monitors = (LostInstrument(), *ctx.options.monitors)
-    return run_loop(world, tracker, reference.n, monitors=monitors)
+    result = run_loop(world, tracker, reference.n, monitors=monitors)
+    if loop is not None and loop.fulcrum_source != "known":
+        ctx.fulcrum_estimate = loop.fulcrum
+    return result
+
+
+def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
+    """The RCM loop's options of the run: on or off, and its trocar point (``[rcm_loop]``)."""
+    spec = ctx.scenario.rcm_loop
+    source: Literal["known", "estimated", "wall_force"] = "known"
+    if spec.estimate_fulcrum:
+        source = "wall_force" if spec.method == "wall_force" else "estimated"
+    return RcmLoopOptions(
+        gains=RcmGains(ki=spec.ki),
+        tool_bandwidth=spec.tool_bandwidth,
+        enabled=ctx.options.rcm_loop,
+        fulcrum_source=source,
+        wall_normal=tuple(float(v) for v in setup.X_WF[:3, 2]),  # type: ignore[arg-type]
+        wall_stiffness=ctx.scenario.wall.stiffness,
+        smoothing_s=spec.smoothing_s,
+    )
 
 
 __all__ = [
@@ -165,5 +187,6 @@ __all__ = [
     "follow",
     "measure_tool",
     "planned_tips",
+    "rcm_loop_options",
     "tip_frame",
 ]
