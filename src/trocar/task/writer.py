@@ -42,10 +42,24 @@ METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "mani
 CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
 #: Fields whose columns keep float64 (bit-identical to the log): the time, the joint state and the
 #: RCM geometry (tip, axis, fulcrum, error), where float32 would round at the RCM error's scale
-#: (0.1 um at 1 m), and the replay state (finger joints, instrument poses; logged on every 10th
-#: row only, so exact replays cost little). Every other column is float32 in the file.
+#: (0.1 um at 1 m), the columns the summary's safety figures come from (wall force, slip), so
+#: that they are recomputed from the file bit for bit, and the replay state (finger joints,
+#: instrument poses; logged on every 10th row only, so exact replays cost little). Every other
+#: column is float32 in the file.
 EXACT_FIELDS = frozenset(
-    {"t", "q", "tip", "axis", "fulcrum", "e_rcm", "hand_qpos", "instrument_qpos"}
+    {
+        "t",
+        "q",
+        "tip",
+        "axis",
+        "fulcrum",
+        "e_rcm",
+        "wall_force",
+        "slip_m",
+        "slip_rad",
+        "hand_qpos",
+        "instrument_qpos",
+    }
 )
 
 
