@@ -9,7 +9,6 @@ wall force below its 2 N limit (measured: at most 0.68 N while the patient goes 
 
 from __future__ import annotations
 
-import gzip
 import json
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import numpy as np
 import pytest
 
 from trocar.cli.app import RUN_STATUS_EXIT
+from trocar.results.series import TIMESERIES, read_timeseries
 from trocar.robots import instrument
 from trocar.scenario import scenario_from_text
 from trocar.sim import SceneModel
@@ -45,13 +45,10 @@ offset_m = [0.0, 0.004, 0.0]
 
 def read(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     summary = json.loads((run_dir / "summary.json").read_text())
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as f:
-        header = f.readline().strip().split(",")
-        rows = [line.strip().split(",") for line in f]
-    columns: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        values = [r[j] for r in rows]
-        columns[name] = np.array(values) if name == "phase" else np.array(values, dtype=np.float64)
+    series, notes = read_timeseries(run_dir)
+    assert series is not None, notes
+    columns = {name: series[name] for name in series.columns}
+    columns["phase"] = series.phase
     return summary, columns
 
 
@@ -68,7 +65,7 @@ def test_a_moved_patient_trips_the_rcm_limit_and_the_run_aborts(aborted) -> None
     assert {p.name for p in out.iterdir()} >= {
         "scenario.toml",
         "summary.json",
-        "timeseries.csv.gz",
+        TIMESERIES,
         "report.html",
     }
     assert summary["status"] == "aborted"

@@ -17,7 +17,7 @@ from trocar.results.series import TIMESERIES, read_timeseries
 from trocar.scenario import load_scenario, resolve_scenario
 from trocar.task import run_scenario
 from trocar.task.run import RunResult
-from trocar.task.writer import EXACT_FIELDS, field_of, metrics_of, timeseries_columns
+from trocar.task.writer import is_exact, metrics_of, timeseries_columns
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def test_the_parquet_round_trip_equals_the_in_memory_log(kinematic_run: RunResul
         if name == "phase":
             continue
         stored = np.asarray(values, dtype=np.float64)
-        if field_of(name) in EXACT_FIELDS:
+        if is_exact(name):
             exact += 1
             assert np.array_equal(ts[name], stored, equal_nan=True), name  # bit for bit
         else:

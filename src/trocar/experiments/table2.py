@@ -16,23 +16,13 @@ from typing import Any
 
 from trocar.experiments.spec import RunSpec, StudySpec
 from trocar.experiments.stats import Row, spread
+from trocar.planning.pivot_task import TASK_PHASES
 
 #: The free-space planners compared.
 PLANNERS = ("rrtconnect", "rrtstar")
-#: Phase rows of a dry run (a phase that occurs twice gets ``_2``), in order.
-PHASES = (
-    "home",
-    "pick",
-    "transport",
-    "approach",
-    "insertion",
-    "pivot",
-    "still",
-    "pivot_reverse",
-    "still_2",
-    "retraction",
-    "place",
-    "home_2",
+#: Phase rows of a dry run, in order: a phase that occurs a second time gets ``_2``.
+PHASES = tuple(
+    name if name not in TASK_PHASES[:k] else f"{name}_2" for k, name in enumerate(TASK_PHASES)
 )
 #: Who plans each phase.
 FREE_SPACE = frozenset({"home", "pick", "transport", "place", "home_2"})

@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.geometry.so3 import axis_angle
 
 
 def make_pose(R: npt.ArrayLike, p: npt.ArrayLike) -> FloatArray:
@@ -31,3 +32,22 @@ def translation(p: npt.ArrayLike) -> FloatArray:
     """Pure translations by ``p`` (..., 3) [m]."""
     p = np.asarray(p, dtype=np.float64)
     return make_pose(np.broadcast_to(np.eye(3), (*p.shape[:-1], 3, 3)), p)
+
+
+def perturb_pose(
+    X: FloatArray, rng: np.random.Generator, position_std: float, rotation_std: float
+) -> FloatArray:
+    """Add Gaussian noise to one pose ``X`` (4, 4) in place and return it.
+
+    First a position offset of ``position_std`` [m] per axis, then a left-multiplied rotation
+    ``exp([w]x)`` with ``w ~ N(0, rotation_std^2 I)`` [rad]. A zero deviation draws nothing from
+    ``rng``.
+    """
+    if position_std > 0.0:
+        X[:3, 3] += rng.normal(0.0, position_std, 3)
+    if rotation_std > 0.0:
+        w = rng.normal(0.0, rotation_std, 3)
+        angle = float(np.linalg.norm(w))
+        if angle > 0.0:
+            X[:3, :3] = axis_angle(w / angle, angle) @ X[:3, :3]
+    return X

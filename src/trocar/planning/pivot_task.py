@@ -31,7 +31,10 @@ from trocar.rcm.motion import ToolMotion
 from trocar.rcm.paths import Line, RollProfile
 from trocar.rcm.pivot import JointPath, PivotOptions, PivotSolution, PortSetup, solve_motion
 
+#: The phases of the port task, in order.
 PHASES = ("approach", "insertion", "pivot", "still", "pivot_reverse", "still", "retraction")
+#: The phases of the whole task, in order (the port task between the free-space phases).
+TASK_PHASES = ("home", "pick", "transport", *PHASES, "place", "home")
 PhaseStatus = Literal["success", "failed", "skipped"]
 
 # Lead-in lines shorter than this [m] are skipped (the path starts on the port axis).

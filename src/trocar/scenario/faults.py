@@ -28,22 +28,12 @@ from typing import Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray, frozen
+from trocar.planning.pivot_task import TASK_PHASES
 from trocar.scenario import fields as f
 from trocar.scenario.errors import ScenarioError
 
-#: Phases a fault's ``phase`` may name.
-FAULT_PHASES = (
-    "pick",
-    "transport",
-    "approach",
-    "insertion",
-    "pivot",
-    "still",
-    "pivot_reverse",
-    "retraction",
-    "place",
-    "home",
-)
+#: Phases a fault's ``phase`` may name: every phase of the task, once.
+FAULT_PHASES = tuple(dict.fromkeys(TASK_PHASES))
 #: Longest fault time or duration [s].
 MAX_TIME_S = 3600.0
 

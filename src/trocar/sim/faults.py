@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
-from trocar.geometry.so3 import axis_angle
+from trocar.geometry.se3 import perturb_pose
 
 if TYPE_CHECKING:
     from trocar.sim.loop import Command
@@ -189,15 +189,7 @@ class FaultInjector:
         return self._delivered.copy(), not lost, t - self._stamp
 
     def _noisy(self, X: FloatArray, tracker: TrackerModel) -> FloatArray:
-        out = X.copy()
-        if tracker.position_std > 0.0:
-            out[:3, 3] += self._tracker_rng.normal(0.0, tracker.position_std, 3)
-        if tracker.rotation_std > 0.0:
-            w = self._tracker_rng.normal(0.0, tracker.rotation_std, 3)
-            angle = float(np.linalg.norm(w))
-            if angle > 0.0:
-                out[:3, :3] = axis_angle(w / angle, angle) @ out[:3, :3]
-        return out
+        return perturb_pose(X.copy(), self._tracker_rng, tracker.position_std, tracker.rotation_std)
 
     def torque(self, tau: FloatArray) -> FloatArray:
         """``tau`` with the joint-torque noise added (7,) [N m]."""

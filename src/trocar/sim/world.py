@@ -26,7 +26,8 @@ import numpy.typing as npt
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
 from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array, index_span
-from trocar.geometry.so3 import axis_angle, quaternion_from_matrix
+from trocar.geometry.se3 import perturb_pose
+from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
@@ -489,14 +490,7 @@ class World:
         X[:3, :3] = single.rotation_of_quaternion(qpos[a + 3 : a + 7])
         X[:3, 3] = qpos[a : a + 3]
         noise = self.tracker_noise
-        if noise.position_std > 0.0:
-            X[:3, 3] += self._rng.normal(0.0, noise.position_std, 3)
-        if noise.rotation_std > 0.0:
-            w = self._rng.normal(0.0, noise.rotation_std, 3)
-            angle = float(np.linalg.norm(w))
-            if angle > 0.0:
-                X[:3, :3] = axis_angle(w / angle, angle) @ X[:3, :3]
-        return X
+        return perturb_pose(X, self._rng, noise.position_std, noise.rotation_std)
 
     @property
     def mujoco_warnings(self) -> int:

@@ -41,11 +41,11 @@ METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "mani
 #: Phases whose tip follows a Cartesian plan (the tip error is reported over these).
 CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
 #: Fields whose columns keep float64 (bit-identical to the log): the time, the joint state and the
-#: RCM geometry (tip, axis, fulcrum, error), where float32 would round at the RCM error's scale
-#: (0.1 um at 1 m), the columns the summary's safety figures come from (wall force, slip), so
-#: that they are recomputed from the file bit for bit, and the replay state (finger joints,
-#: instrument poses; logged on every 10th row only, so exact replays cost little). Every other
-#: column is float32 in the file.
+#: RCM geometry (tip, axis, fulcrum, the error and its components), where float32 would round at
+#: the RCM error's scale (0.1 um at 1 m), the columns the summary's safety figures come from
+#: (wall force, slip), so that they are recomputed from the file bit for bit, and the replay
+#: state (finger joints, instrument poses; logged on every 10th row only, so exact replays cost
+#: little). Every other column is float32 in the file.
 EXACT_FIELDS = frozenset(
     {
         "t",
@@ -54,6 +54,9 @@ EXACT_FIELDS = frozenset(
         "axis",
         "fulcrum",
         "e_rcm",
+        "e_y",
+        "e_z",
+        "e_s",
         "wall_force",
         "slip_m",
         "slip_rad",
@@ -61,6 +64,11 @@ EXACT_FIELDS = frozenset(
         "instrument_qpos",
     }
 )
+
+
+def is_exact(column: str) -> bool:
+    """Whether a time-series column is stored as float64 (its field, or itself, is exact)."""
+    return column in EXACT_FIELDS or field_of(column) in EXACT_FIELDS
 
 
 def field_of(column: str) -> str:
@@ -171,7 +179,7 @@ def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict
     """
     metrics = metrics_of(record)
     data = timeseries_columns(record, metrics)
-    exact = [name for name in data if field_of(name) in EXACT_FIELDS]
+    exact = [name for name in data if is_exact(name)]
     write_timeseries(run_dir / TIMESERIES, data, exact=exact)
     written = {**summary, **summary_of(record, metrics), "columns": list(data)}
     write_json(run_dir / "summary.json", written)
@@ -185,6 +193,7 @@ __all__ = [
     "METRIC_COLUMNS",
     "field_of",
     "fulcrum_per_tick",
+    "is_exact",
     "metrics_of",
     "summary_of",
     "timeseries_columns",
