@@ -10,7 +10,7 @@ import pytest
 from trocar.errors import TrocarError
 from trocar.kinematics import fk
 from trocar.rcm.metrics import rcm_error
-from trocar.scenario import load_scenario, resolve_scenario
+from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
 from trocar.teleop import TeleopOptions, TeleopSession, TipCommander, pivot_ik
 from trocar.viewer.replay import load_replay
 
@@ -171,3 +171,39 @@ def test_finishing_retracts_and_writes_a_run_the_viewer_replays(
     assert log.instrument_qpos is not None
     out = (log.tip[-1] - session.fulcrum) @ np.asarray(session.scenario.port.X_WF)[:3, 2]
     assert out > 0.0  # the tip is back above the port plane
+
+
+TIGHT = """
+name = "teleop-tight"
+[safety]
+rcm_max = 2e-7
+"""
+
+
+def test_a_safety_trip_stops_the_session_and_finish_retracts_as_an_abort(tmp_path: Path) -> None:
+
+    s = TeleopSession(scenario_from_text(TIGHT))
+    assert s.start(), [(o.name, o.status, o.reason) for o in s.outcomes]
+    assert s.safety is not None
+    s.command_tip([0.003, 0.0, 0.0])  # moving the tip bends the shaft off the port by ~1 um
+    s.run(3.0)
+    trip = s.safety.trip
+    assert trip is not None, "the 0.2 um limit must trip while the tip moves"
+    assert trip.monitor == "rcm_max"
+    assert trip.value > trip.limit == 2e-7
+    assert s.stop_reason
+    with pytest.raises(TrocarError, match="stopped"):
+        s.run(0.1)
+    run_dir, summary = s.finish(tmp_path / "tight")
+    assert summary["status"] == "aborted"
+    assert summary["abort"]["monitor"] == "rcm_max"
+    rows = {row["name"]: row for row in summary["phases"]}
+    assert rows["pivot"]["status"] == "aborted"
+    assert rows["safety_retraction"]["status"] == "success"
+    assert summary["abort"]["retraction_wall_force_max_n"] < 2.0
+    assert summary["abort"]["tip_out"] is True
+    retraction = rows["safety_retraction"]
+    log = load_replay(run_dir)
+    end = int(np.searchsorted(log.t, retraction["start_s"] + retraction["duration_s"])) - 1
+    out = (log.tip[end] - s.fulcrum) @ np.asarray(s.scenario.port.X_WF)[:3, 2]
+    assert out > 0.0  # the tip is out of the port when the retraction ends

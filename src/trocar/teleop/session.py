@@ -6,7 +6,11 @@ loop). The surgeon, or code, then moves the master (:meth:`~TeleopSession.move_m
 :meth:`~TeleopSession.nudge`, :meth:`~TeleopSession.set_clutch`), and :meth:`~TeleopSession.run`
 advances the physics: every 1 ms tick the tip target of the :class:`TipCommander` (scaled, within
 the body's limits, tremor-filtered) is solved by the exact pivot IK and tracked under the RCM loop
-(:class:`~trocar.teleop.controller.TeleopController`), with the run's monitors watching.
+(:class:`~trocar.teleop.controller.TeleopController`), with the run's monitors and the safety
+monitor of ``[safety]`` (:class:`~trocar.task.safety.SafetyMonitor`) watching every tick. A
+safety trip stops the session; :meth:`~TeleopSession.finish` then runs the safety retraction
+(hold, out along the measured shaft with the pivot point yielding to the wall force) and the
+summary says ``aborted`` with the ``abort`` block, as ``trocar run`` does.
 :meth:`~TeleopSession.finish` pulls the instrument out along its shaft and writes the session as
 a run directory (the teleoperated ticks are the ``pivot`` phase, noted as teleoperated) that
 ``trocar view`` replays and ``trocar video`` renders.
@@ -35,9 +39,11 @@ from trocar.task.motion import LostInstrument
 from trocar.task.phase import loop_status, outcome, run_phases
 from trocar.task.phases import Pick, StartAtHome, Transport
 from trocar.task.physics import physics_facts
-from trocar.task.record import PhaseOutcome, RunRecord
+from trocar.task.record import Failure, PhaseOutcome, RunRecord
+from trocar.task.retract import retract
 from trocar.task.run import true_fulcrum
 from trocar.task.rundir import create_run_dir, write_atomic, write_json
+from trocar.task.safety import SafetyMonitor
 from trocar.task.writer import write_run
 from trocar.teleop.commander import TeleopOptions, TipCommander
 from trocar.teleop.controller import TeleopController
@@ -77,6 +83,7 @@ class TeleopSession:
         self.sample: WorldSample | None = None
         self.stop_reason = ""
         self._fulcrum: FloatArray | None = None
+        self.safety: SafetyMonitor | None = None
         self._started = time.perf_counter()
 
     def start(self, monitors: tuple[Monitor, ...] = ()) -> bool:
@@ -103,6 +110,8 @@ class TeleopSession:
         )
         self.world, self.ctx = world, ctx
         self._fulcrum = true_fulcrum(world.scene, s)
+        if s.safety.enabled:
+            self.safety = SafetyMonitor(s.safety, fulcrum=self._fulcrum, normal=s.port.X_WF[:3, 2])
         entry = Entry()
         result = run_phases((StartAtHome(), Pick(), Transport(), entry), ctx)
         self.outcomes = list(result.outcomes)
@@ -169,7 +178,8 @@ class TeleopSession:
         """
         world, controller, _ = self._live()
         ticks = max(1, round(seconds / CONTROL_PERIOD))
-        monitors = (LostInstrument(), *self.physics.monitors)
+        safety = () if self.safety is None else (self.safety,)
+        monitors = (LostInstrument(), *safety, *self.physics.monitors)
         result = run_loop(world, controller, ticks, monitors=monitors)
         self.logs.append(result.log)
         if result.stop is not None:
@@ -192,11 +202,24 @@ class TeleopSession:
         if self.world is None or self.ctx is None:
             raise TeleopError("the session has not started")
         teleop_log = _joined(self.logs[1:])
+        trip = None if self.safety is None else self.safety.trip
         self.outcomes.append(
-            outcome("pivot", teleop_log, note="teleoperated", facts={"teleop": self._facts()})
+            outcome(
+                "pivot",
+                teleop_log,
+                note="teleoperated",
+                facts={"teleop": self._facts()},
+                status="aborted" if trip is not None else "success",
+                reason="" if trip is None else trip.reason,
+            )
         )
-        retraction = empty_log()
-        if self.controller is not None and not self.stop_reason:
+        retraction, abort = empty_log(), None
+        if self.safety is not None and trip is not None and self.safety.sample is not None:
+            rows, abort = retract(self.ctx, trip, self.safety.sample, fulcrum=self.fulcrum)
+            for row in (r for r in rows if r is not None):
+                self.outcomes.append(row)
+                retraction = retraction + row.log if retraction.n else row.log
+        elif self.controller is not None and not self.stop_reason:
             duration = self.controller.retract(
                 self.scenario.motion.approach_height, self.options.retract_speed
             )
@@ -211,9 +234,13 @@ class TeleopSession:
         failed = next((o for o in self.outcomes if o.status != "success"), None)
         facts = physics_facts(log, self.outcomes, self.ctx)
         facts.update(mujoco_warnings=self.world.mujoco_warnings, teleop=self._facts())
+        if abort is not None:
+            facts["abort"] = abort
+        status = "aborted" if abort is not None else "success" if failed is None else "failed"
         record = RunRecord(
             scenario=self.scenario, mode="physics",
-            status="success" if failed is None else "failed", failure=None,
+            status=status,
+            failure=None if trip is None else Failure(phase="pivot", reason=trip.reason),
             phases=tuple(self.outcomes), log=log,
             fulcrum=self.fulcrum,
             wall_time_s=time.perf_counter() - self._started, facts=facts,

@@ -1,0 +1,5 @@
+"""``python -m trocar``: the ``trocar`` command."""
+
+from trocar.cli.app import main
+
+main()
