@@ -15,8 +15,8 @@ from trocar.errors import ShapeError
 from trocar.geometry import se3, single, so3
 from trocar.rcm.frames import swing, unit
 from trocar.rcm.metrics import rcm_error_vector, wall_contact
-from trocar.robots import asset_path, iiwa14, scene
-from trocar.sim.dynamics_model import PAYLOAD_BODY, ArmDynamicsModel
+from trocar.robots import iiwa14
+from trocar.sim.dynamics_model import PAYLOAD_BODY, ArmDynamicsModel, controller_spec
 
 N = 2000
 
@@ -132,16 +132,7 @@ def test_the_wall_applies_the_force_of_wall_contact() -> None:
 
 def _full_controller_model() -> tuple[mujoco.MjModel, mujoco.MjData]:
     """The controller's model as it was built before it was trimmed to the arm."""
-    spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
-    for name in scene.INSTRUMENT_NAMES:
-        spec.delete(spec.body(name))
-    flange = spec.site(iiwa14.FLANGE_SITE)
-    payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
-    payload.explicitinertial = True
-    payload.mass = 0.0
-    payload.inertia = [0.0, 0.0, 0.0]
-    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-    model = spec.compile()
+    model = controller_spec(trimmed=False).compile()
     return model, mujoco.MjData(model)
 
 

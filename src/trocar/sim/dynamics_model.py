@@ -51,21 +51,31 @@ def _keep_only_the_arm(spec: mujoco.MjSpec) -> None:
         spec.delete(element)
 
 
+def controller_spec(trimmed: bool = True) -> mujoco.MjSpec:
+    """The controller's model as a spec: the scene minus the instruments, plus the payload body.
+
+    Args:
+        trimmed: Leave out everything the arm does not carry (see :func:`_keep_only_the_arm`).
+    """
+    spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
+    for name in scene.INSTRUMENT_NAMES:
+        spec.delete(spec.body(name))
+    flange = spec.site(iiwa14.FLANGE_SITE)
+    payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
+    payload.explicitinertial = True
+    payload.mass = 0.0
+    payload.inertia = [0.0, 0.0, 0.0]
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    if trimmed:
+        _keep_only_the_arm(spec)
+    return spec
+
+
 @functools.cache
 def _compiled() -> mujoco.MjModel:
-    """The controller's model, compiled from the scene asset (scene minus instruments, payload)."""
+    """The controller's model, compiled once per process (:func:`controller_spec`)."""
     try:
-        spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
-        for name in scene.INSTRUMENT_NAMES:
-            spec.delete(spec.body(name))
-        flange = spec.site(iiwa14.FLANGE_SITE)
-        payload = flange.parent.add_body(name=PAYLOAD_BODY, pos=flange.pos, quat=flange.quat)
-        payload.explicitinertial = True
-        payload.mass = 0.0
-        payload.inertia = [0.0, 0.0, 0.0]
-        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-        _keep_only_the_arm(spec)
-        model: mujoco.MjModel = spec.compile()
+        model: mujoco.MjModel = controller_spec().compile()
     except (ValueError, KeyError) as error:
         raise ModelError(f"the controller's dynamics model does not compile: {error}") from error
     return model

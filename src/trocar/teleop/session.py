@@ -19,6 +19,7 @@ a run directory (the teleoperated ticks are the ``pivot`` phase, noted as teleop
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -96,13 +97,7 @@ class TeleopSession:
             Whether it succeeded (the surgeon can take over); else :attr:`outcomes` say why.
         """
         s = self.scenario
-        self.physics = PhysicsOptions(
-            rcm_loop=self.physics.rcm_loop,
-            grasp_pose_error=self.physics.grasp_pose_error,
-            grasp_jitter_m=self.physics.grasp_jitter_m,
-            monitors=(*self.physics.monitors, *monitors),
-            free_space=self.physics.free_space,
-        )
+        self.physics = replace(self.physics, monitors=(*self.physics.monitors, *monitors))
         world = World(seed=s.seed, instrument_name=INSTRUMENT)
         world.reset(np.asarray(s.motion.start_q, dtype=np.float64))
         ctx = PhysicsContext(
