@@ -128,7 +128,9 @@ def _series(run_dir: Path) -> dict[str, np.ndarray]:
 def _run_one(job: Mapping[str, Any]) -> dict[str, Any]:
     """One physics run of a job ``{type, size, seed, tables, base}``: its classified row."""
     scenario = _scenario_with(job["base"], job["tables"], job["seed"], "faults")
-    options = PhysicsOptions(grasp_jitter_m=GRASP_JITTER_M)
+    # The seeded grasp offset applies to the ground-truth pick (as in bench sim); the vision pick
+    # would ignore it and every seed would pick the same way.
+    options = PhysicsOptions(grasp_jitter_m=GRASP_JITTER_M, perception="ground-truth")
     with tempfile.TemporaryDirectory(prefix="trocar-bench-faults-") as tmp:
         run_dir = Path(tmp) / "run"
         with contextlib.suppress(Exception):
