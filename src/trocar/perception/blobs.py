@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.perception.colour import CODES
+from trocar.perception.colour import BLUE, CODES, HueClass, to_hsv
 
 BoolImage = npt.NDArray[np.bool_]
 #: Bounding box (x, y, width, height) [px].
@@ -26,6 +26,36 @@ MIN_HANDLE_AREA = 150
 #: Down-scaling of the image for finding blobs and the handles' morphology (the shaft lines and
 #: the band centres use full resolution).
 COARSE = 4
+
+
+#: Saturation floor of the coarse search for the instruments' region: a down-scaled pixel that
+#: mixes an instrument's edge with the table is paler than the instrument.
+ROI_MIN_SATURATION = 40
+#: Margin of the region around what the coarse search finds [px] (a multiple of COARSE).
+ROI_MARGIN = 8 * COARSE
+
+
+def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
+    """The box (x, y, w, h) [px] that holds every instrument's pixels, or None if none is seen.
+
+    The image is down-scaled by :data:`COARSE` (area average) and the pixels of the blue and code
+    hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept; their bounding box,
+    grown by :data:`ROI_MARGIN` and aligned to the coarse grid (so that the blob steps see the
+    same coarse pixels as on the whole image), clipped to the image.
+    """
+    h, w = image.shape[:2]
+    small = to_hsv(cv2.resize(image, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA))
+    found = np.zeros(small.shape[:2], dtype=bool)
+    for cls in (BLUE, *CODES.values()):
+        loose = HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
+        found |= loose.mask(small)
+    if not found.any():
+        return None
+    x, y, bw, bh = bounds(found)
+    x0, y0 = max(0, x * COARSE - ROI_MARGIN), max(0, y * COARSE - ROI_MARGIN)
+    x1 = min(w, (x + bw) * COARSE + ROI_MARGIN)
+    y1 = min(h, (y + bh) * COARSE + ROI_MARGIN)
+    return x0, y0, x1 - x0, y1 - y0
 
 
 def bounds(mask: BoolImage) -> tuple[int, int, int, int]:
@@ -161,5 +191,6 @@ __all__ = [
     "grown_box",
     "handle_blobs",
     "pixels_of",
+    "region_of_interest",
     "split_blob",
 ]

@@ -66,11 +66,16 @@ CODES = {name: HueClass(_hue(rgba), 10.0, 120, 60) for name, rgba in instrument.
 GREEN = HueClass(62.0, 14.0, 80, 40)
 
 
-def to_hsv(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
-    """HSV (OpenCV units) of an RGB image (H, W, 3) uint8."""
+def check_rgb(image: npt.NDArray[np.uint8]) -> None:
+    """Raise ValueError unless ``image`` is an RGB image (H, W, 3) uint8."""
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ValueError(f"image must be RGB uint8 (H, W, 3), got {image.dtype} {image.shape}")
+
+
+def to_hsv(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """HSV (OpenCV units) of an RGB image (H, W, 3) uint8."""
+    check_rgb(image)
     return np.asarray(cv2.cvtColor(image, cv2.COLOR_RGB2HSV))
 
 
-__all__ = ["BLUE", "CODES", "GREEN", "HueClass", "to_hsv"]
+__all__ = ["BLUE", "CODES", "GREEN", "HueClass", "check_rgb", "to_hsv"]

@@ -18,7 +18,8 @@ code band (:mod:`trocar.perception.colour`). In one image:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -33,9 +34,11 @@ from trocar.perception.blobs import (
     grown_box,
     handle_blobs,
     pixels_of,
+    region_of_interest,
 )
-from trocar.perception.colour import BLUE, to_hsv
-from trocar.perception.subpixel import chroma, edge_centre_points
+from trocar.perception.colour import BLUE, check_rgb, to_hsv
+from trocar.perception.stereo import fit_line
+from trocar.perception.subpixel import edge_centre_points
 
 BoolImage = npt.NDArray[np.bool_]
 #: Code band width over shaft diameter in the model (0.08 m / 0.01 m).
@@ -50,8 +53,11 @@ class Detection2D:
 
     Attributes:
         name: The instrument its code band names, or None (no code band seen).
-        mask: Its pixels (H, W): handle (code band included) and shaft.
-        handle_mask: The handle's pixels (H, W) (code band included).
+        box: The box (x, y, w, h) [px] in the image that holds all its pixels.
+        box_mask: Its pixels inside ``box`` (h, w): handle (code band included) and shaft
+            (:attr:`mask` is the same in the whole image).
+        box_handle_mask: The handle's pixels inside ``box`` (h, w) (code band included).
+        image_shape: The image's (H, W).
         contour: Its outer contour (N, 2) [px] (x, y).
         centroid_px: Centre of mass of the mask (2,) [px].
         angle_rad: Direction of the shaft from the handle toward the tip in pixel coordinates
@@ -68,8 +74,10 @@ class Detection2D:
     """
 
     name: str | None
-    mask: BoolImage
-    handle_mask: BoolImage
+    box: Box
+    box_mask: BoolImage
+    box_handle_mask: BoolImage
+    image_shape: tuple[int, int]
     contour: npt.NDArray[np.int64]
     centroid_px: FloatArray
     angle_rad: float
@@ -82,13 +90,21 @@ class Detection2D:
     centre_points_px: FloatArray
     shaft_width_px: float
 
+    def _whole(self, part: BoolImage) -> BoolImage:
+        x, y, w, h = self.box
+        whole = np.zeros(self.image_shape, dtype=bool)
+        whole[y : y + h, x : x + w] = part
+        return whole
 
-def fit_line(points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Total least-squares line of points (n, 2): (mean point, unit direction)."""
-    P = np.asarray(points, dtype=float)
-    mean = P.mean(axis=0)
-    _, vectors = np.linalg.eigh(np.cov((P - mean).T))
-    return mean, np.asarray(vectors[:, -1])
+    @cached_property
+    def mask(self) -> BoolImage:
+        """Its pixels in the whole image (H, W): handle (code band included) and shaft."""
+        return self._whole(self.box_mask)
+
+    @cached_property
+    def handle_mask(self) -> BoolImage:
+        """The handle's pixels in the whole image (H, W) (code band included)."""
+        return self._whole(self.box_handle_mask)
 
 
 def _fit_shaft(
@@ -153,10 +169,45 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
 
     Returns:
         One :class:`Detection2D` per instrument whose handle is seen.
+
+    The work runs inside the region that holds the instruments
+    (:func:`trocar.perception.blobs.region_of_interest`, found on the down-scaled image); the
+    results are in the whole image's pixels.
     """
+    check_rgb(image)
+    roi = region_of_interest(image)
+    if roi is None:
+        return ()
+    x0, y0, w, h = roi
+    crop = np.ascontiguousarray(image[y0 : y0 + h, x0 : x0 + w])
+    shape = (image.shape[0], image.shape[1])
+    found = [_shifted(d, x0, y0, shape) for d in _detect(crop, seed)]
+    found.sort(key=lambda d: (d.name is None, d.name or "", *d.handle_px))
+    return tuple(found)
+
+
+def _shifted(d: Detection2D, x0: int, y0: int, shape: tuple[int, int]) -> Detection2D:
+    """A detection in a crop at (x0, y0), in the pixels of the whole image of ``shape``."""
+    offset = np.array([x0, y0])
+    x, y, w, h = d.box
+    return replace(
+        d,
+        box=(x + x0, y + y0, w, h),
+        image_shape=shape,
+        contour=d.contour + offset,
+        centroid_px=d.centroid_px + offset,
+        code_px=d.code_px + offset,
+        handle_px=d.handle_px + offset,
+        shaft_point=d.shaft_point + offset,
+        shaft_pixels=d.shaft_pixels + offset,
+        centre_points_px=d.centre_points_px + offset,
+    )
+
+
+def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
+    """The detections of :func:`detect_instruments` in (a crop of) an image, in its pixels."""
     hsv = to_hsv(image)
     blue = BLUE.mask(hsv)
-    chroma_image = chroma(image)
     bands = code_bands(hsv)
     body = blue.copy()
     for band_mask, (x, y, bw, bh) in bands.values():
@@ -184,12 +235,9 @@ def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[
         reach = CODE_OVER_SHAFT * shaft_width / 2
         inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
         inliers = _widen(shaft_px, inliers, shaft_width)
-        found = _detection(
-            name, (handle, hbox), shaft_px[inliers], band, shaft_width, blue, chroma_image
-        )
+        found = _detection(name, (handle, hbox), shaft_px[inliers], band, shaft_width, blue, image)
         detections.append(found)
-    detections.sort(key=lambda d: (d.name is None, d.name or "", *d.handle_px))
-    return tuple(detections)
+    return detections
 
 
 def _detection(
@@ -199,42 +247,57 @@ def _detection(
     band: tuple[BoolImage, Box] | None,
     shaft_width: float,
     blue: BoolImage,
-    chroma_image: npt.NDArray[np.int16],
+    image: npt.NDArray[np.uint8],
 ) -> Detection2D:
     handle, hbox = handle_blob
-    mask = handle.copy()
     handle_px = centroid(handle, hbox)
+    gap = np.zeros((0, 2), dtype=np.int64)
     if len(shaft) >= 2:
-        mask[shaft[:, 1], shaft[:, 0]] = True
         point, direction = fit_line(shaft)
         if (point - handle_px) @ direction < 0.0:
             direction = -direction
         # The blue between the handle and the shaft's first fitted pixels joins them.
-        box = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), mask.shape)
-        y0, x0 = box[0].start, box[1].start
-        gy, gx = np.nonzero(blue[box])
+        grown = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), blue.shape)
+        y0, x0 = grown[0].start, grown[1].start
+        gy, gx = np.nonzero(blue[grown])
         gap = np.column_stack([gx + x0, gy + y0])
         normal = np.array([-direction[1], direction[0]])
-        near = np.abs((gap - point) @ normal) <= shaft_width / 2 + 1.0
-        mask[gap[near, 1], gap[near, 0]] = True
+        gap = gap[np.abs((gap - point) @ normal) <= shaft_width / 2 + 1.0]
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
+    # The box of the handle and the shaft (the contour and the centre of mass are taken there)
+    # and the box of all the mask's pixels (the gap's too).
     x, y, w, h = hbox
     if len(shaft):
         x1 = max(x + w, int(shaft[:, 0].max()) + 1)
         y1 = max(y + h, int(shaft[:, 1].max()) + 1)
         x, y = min(x, int(shaft[:, 0].min())), min(y, int(shaft[:, 1].min()))
         w, h = x1 - x, y1 - y
+    ax, ay, ax1, ay1 = x, y, x + w, y + h
+    if len(gap):
+        ax, ay = min(ax, int(gap[:, 0].min())), min(ay, int(gap[:, 1].min()))
+        ax1, ay1 = max(ax1, int(gap[:, 0].max()) + 1), max(ay1, int(gap[:, 1].max()) + 1)
+    all_box = (ax, ay, ax1 - ax, ay1 - ay)
+    cut = np.s_[all_box[1] : all_box[1] + all_box[3], all_box[0] : all_box[0] + all_box[2]]
+    box_handle = handle[cut].copy()
+    mask = box_handle.copy()
+    for pixels in (shaft, gap):
+        if len(pixels):
+            mask[pixels[:, 1] - all_box[1], pixels[:, 0] - all_box[0]] = True
+    inner = np.s_[y - all_box[1] : y - all_box[1] + h, x - all_box[0] : x - all_box[0] + w]
     contours, _ = cv2.findContours(
-        mask[y : y + h, x : x + w].astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
+        mask[inner].astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
     )
     contour = max(contours, key=len).reshape(-1, 2).astype(np.int64) + np.array([x, y])
+    m = cv2.moments(mask[inner].astype(np.uint8), binaryImage=True)
     return Detection2D(
         name=name,
-        mask=mask,
-        handle_mask=handle,
+        box=all_box,
+        box_mask=mask,
+        box_handle_mask=box_handle,
+        image_shape=(blue.shape[0], blue.shape[1]),
         contour=contour,
-        centroid_px=centroid(mask, (x, y, w, h)),
+        centroid_px=np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]]),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
         code_px=centroid(*band) if band is not None else np.array([np.nan, np.nan]),
         code_area_px=float(band[0][grown_box(band[1], 0, band[0].shape)].sum()) if band else 0.0,
@@ -242,7 +305,7 @@ def _detection(
         shaft_point=point,
         shaft_dir=direction,
         shaft_pixels=shaft,
-        centre_points_px=edge_centre_points(chroma_image, shaft, direction)
+        centre_points_px=edge_centre_points(image, shaft, direction)
         if len(shaft) >= 2
         else np.zeros((0, 2)),
         shaft_width_px=shaft_width,

@@ -63,6 +63,20 @@ def centre_points(
     return np.column_stack([sx[keep] / count[keep], sy[keep] / count[keep]])
 
 
+def fit_line(points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Total least-squares line of points (n, 2), n >= 2: (mean point, unit direction).
+
+    The direction is the principal axis of the points' 2x2 scatter, in closed form: at angle
+    ``atan2(2 s_xy, s_xx - s_yy) / 2``.
+    """
+    P = np.asarray(points, dtype=float)
+    mean = P.mean(axis=0)
+    d = P - mean
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return mean, np.array([np.cos(angle), np.sin(angle)])
+
+
 def robust_line_2d(points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Line through image points (n, 2) robust to outliers: (point, unit direction, inliers).
 
@@ -71,9 +85,7 @@ def robust_line_2d(points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArr
     """
     keep = np.ones(len(points), dtype=bool)
     for _ in range(LINE_ROUNDS + 1):
-        mean = points[keep].mean(axis=0)
-        _, vectors = np.linalg.eigh(np.cov((points[keep] - mean).T))
-        direction = vectors[:, -1]
+        mean, direction = fit_line(points[keep])
         distance = np.abs((points - mean) @ np.array([-direction[1], direction[0]]))
         cut = max(OUTLIER_MADS * 1.4826 * float(np.median(distance[keep])), 0.5)
         new = distance <= cut
@@ -146,4 +158,11 @@ def fit_line_3d(points: npt.ArrayLike) -> Line3D:
     )
 
 
-__all__ = ["Line3D", "centre_points", "fit_line_3d", "robust_line_2d", "triangulate_centre_lines"]
+__all__ = [
+    "Line3D",
+    "centre_points",
+    "fit_line",
+    "fit_line_3d",
+    "robust_line_2d",
+    "triangulate_centre_lines",
+]

@@ -19,18 +19,20 @@ from trocar.geometry.arrays import FloatArray
 
 
 def chroma(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.int16]:
-    """Blue chroma ``B - max(R, G)`` (H, W) of an RGB image."""
+    """Blue chroma ``B - max(R, G)`` (...) of RGB values (..., 3): an image or gathered pixels."""
     rgb = image.astype(np.int16)
     return np.asarray(rgb[..., 2] - np.maximum(rgb[..., 0], rgb[..., 1]))
 
 
 def edge_centre_points(
-    c: npt.NDArray[np.int16], pixels: npt.NDArray[np.int64], direction: FloatArray
+    image: npt.NDArray[np.uint8], pixels: npt.NDArray[np.int64], direction: FloatArray
 ) -> FloatArray:
     """Sub-pixel centre points (n, 2) [px] of a strip's pixels (m, 2), one per row or column.
 
+    The chroma is computed only at the few pixels each edge reads (no whole-image pass).
+
     Args:
-        c: Blue chroma image (:func:`chroma`).
+        image: The RGB image (H, W, 3) uint8.
         pixels: The strip's pixels (x, y).
         direction: The strip's unit direction in the image.
 
@@ -44,7 +46,7 @@ def edge_centre_points(
     steep = abs(direction[1]) >= abs(direction[0])
     # Work in (along, across) = (row, column) for a steep strip, (column, row) otherwise.
     along, across = (pixels[:, 1], pixels[:, 0]) if steep else (pixels[:, 0], pixels[:, 1])
-    img = c if steep else c.T
+    img = image if steep else image.transpose(1, 0, 2)
     order = np.lexsort((across, along))
     along, across = along[order], across[order]
     starts = np.flatnonzero(np.r_[True, along[1:] != along[:-1]])
@@ -60,17 +62,19 @@ def edge_centre_points(
     rows, lo, hi = rows[ok], lo[ok], hi[ok]
     if len(rows) == 0:
         return np.zeros((0, 2))
-    v = img.astype(float)
+    # The chroma of the six pixels each row reads: lo - 2 .. lo + 1 and hi - 1 .. hi + 2.
+    offsets = np.array([-2, -1, 0, 1])
+    v_lo = chroma(img[rows[:, None], lo[:, None] + offsets]).astype(float)
+    v_hi = chroma(img[rows[:, None], hi[:, None] - offsets]).astype(float)
 
-    def coverage(
-        i: npt.NDArray[np.int64], inside: npt.NDArray[np.int64], out: npt.NDArray[np.int64]
-    ) -> FloatArray:
-        c_in, c_out = v[rows, inside], v[rows, out]
+    def coverage(v: FloatArray, i: int) -> FloatArray:
+        c_in, c_out = v[:, 3], v[:, 0]
         span = np.where(np.abs(c_in - c_out) < 1.0, np.nan, c_in - c_out)
-        return np.asarray(np.clip((v[rows, i] - c_out) / span, 0.0, 1.0))
+        return np.asarray(np.clip((v[:, i] - c_out) / span, 0.0, 1.0))
 
-    left = lo + 0.5 - coverage(lo, lo + 1, lo - 2) - coverage(lo - 1, lo + 1, lo - 2)
-    right = hi - 0.5 + coverage(hi, hi - 1, hi + 2) + coverage(hi + 1, hi - 1, hi + 2)
+    # Column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]).
+    left = lo + 0.5 - coverage(v_lo, 2) - coverage(v_lo, 1)
+    right = hi - 0.5 + coverage(v_hi, 2) + coverage(v_hi, 1)
     mid = (left + right) / 2.0
     keep = np.isfinite(mid)
     points = np.column_stack([mid, rows]) if steep else np.column_stack([rows, mid])
