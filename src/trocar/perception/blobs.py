@@ -44,7 +44,11 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     same coarse pixels as on the whole image), clipped to the image.
     """
     h, w = image.shape[:2]
-    small = to_hsv(cv2.resize(image, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA))
+    small = to_hsv(
+        np.asarray(
+            cv2.resize(image, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA), np.uint8
+        )
+    )
     found = np.zeros(small.shape[:2], dtype=bool)
     for cls in (BLUE, *CODES.values()):
         loose = HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
