@@ -90,7 +90,8 @@ def test_the_servo_converges_and_the_estimates_are_close(picked: RunRecord) -> N
         assert errors["position_m"] < 3e-3
         assert errors["axis_rad"] < np.deg2rad(2.0)
     assert p["grasp_offset"]["position_m"] < 3e-3
-    assert p["frames_used"] == 1 + ibvs["frames"]
+    # The scan, the servo's frames and the full-size pair of the pre-grasp view.
+    assert p["frames_used"] == 2 + ibvs["frames"]
 
 
 def test_the_run_directory_shows_the_perception(picked: RunRecord, tmp_path: Path) -> None:

@@ -17,7 +17,8 @@ whole run. Vectors are in the world frame. Random draws come from the scenario's
   instrument at its centre of mass.
 - ``[faults.torque_noise]`` ``std_nm``: Gaussian noise on every joint torque, every tick.
 - ``[faults.camera_dropout]`` ``time_s``, ``duration_s``: the cameras see nothing (for the vision
-  pick; the physics task without perception accepts and ignores it).
+  pick; the physics task without perception accepts and ignores it). Its ``phase`` defaults to
+  ``"pick"``, the phase that uses the cameras.
 """
 
 from __future__ import annotations
@@ -226,6 +227,8 @@ def parse_faults(value: object) -> FaultsSpec:
         f.check_keys(sub, names, key)
         if cls is WindowFault:
             sub["key"] = key
+        if name == "camera_dropout":  # the cameras serve the pick: its window counts from it
+            sub.setdefault("phase", "pick")
         specs[name] = cls(**sub)
     return FaultsSpec(**specs)
 

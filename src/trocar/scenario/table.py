@@ -7,8 +7,8 @@ along -y) [deg]; an instrument not listed keeps the scene's place. ``[table] jit
 ``jitter_yaw_deg`` [deg] add a seeded uniform offset to every instrument (x and y each within
 +-jitter_xy, yaw within +-jitter_yaw_deg); a draw that puts an instrument off the table or on
 another is drawn again (the same seed gives the same placement). ``[camera]`` sets the scene's
-light scale (``light_scale``, a factor on every light) and the stereo images' ``width`` and
-``height`` [px].
+light scale (``light_scale``, a factor on every light), the stereo images' ``width`` and
+``height`` [px] and ``servo_scale``, the size of the visual servo's frames as a fraction of them.
 
 An instrument's footprint on the table is its handle (0.10 x 0.15 m) and its shaft (0.01 x
 0.415 m) as rectangles in the table plane; it must lie inside the table top, and no two
@@ -230,11 +230,14 @@ class CameraSpec:
             for 0.6 to 1.4).
         width: Image width [px], int in [64, 4096].
         height: Image height [px], int in [48, 4096].
+        servo_scale: Size of the visual servo's frames as a fraction of ``width`` x ``height``,
+            in [0.25, 1] (the scan and the final pose estimate use the full size).
     """
 
     light_scale: float = 1.0
     width: int = 1280
     height: int = 720
+    servo_scale: float = 0.5
 
     def __post_init__(self) -> None:
         """Validate the ranges."""
@@ -243,6 +246,8 @@ class CameraSpec:
         f.assign(self, "light_scale", scale)
         f.assign(self, "width", f.integer(self.width, "camera.width", low=64, high=4096))
         f.assign(self, "height", f.integer(self.height, "camera.height", low=48, high=4096))
+        servo = f.real(self.servo_scale, "camera.servo_scale", unit="", low=0.25, high=1.0)
+        f.assign(self, "servo_scale", servo)
 
 
 def table_from_dict(value: object) -> TableSpec:

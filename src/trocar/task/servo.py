@@ -10,7 +10,8 @@ twist becomes joint rates through the flange Jacobian
 (:func:`~trocar.control.ibvs.camera_to_joint_rates`), held until the next image; the joint
 reference integrates them tick by tick and a computed-torque controller tracks it.
 
-The servo converges when the largest pixel error of a frame is at most ``tolerance_px``; it is
+The servo converges when the largest pixel error of a frame is at most ``tolerance_px`` (in
+pixels of the full-size image when the servo's frames are rendered smaller, ``pixel_scale``); it is
 lost when the features are missing or not finite in ``patience`` frames in a row (no NaN
 reaches the torque controller: meanwhile the reference stops where it is).
 :class:`ServoMonitor` ends the tick loop on either.
@@ -57,7 +58,7 @@ FeatureSource = Callable[[StereoPair], Features | None]
 
 @dataclass(frozen=True, slots=True)
 class ServoFrame:
-    """One servo frame: its time [s], largest pixel error [px] (NaN: lost) and points [px]."""
+    """One servo frame: time [s], largest error [full-size px] (NaN: lost), points [servo px]."""
 
     t: float
     error_px: float
@@ -82,6 +83,12 @@ class VisualServo:
         view_axis: Wanted optical axis in the world (3,) (unit).
         patience: Consecutive frames without usable features before the servo is lost (the arm
             holds still meanwhile).
+        pixel_scale: Size of one pixel of the servo's images in pixels of the full-size image
+            (the renderer may draw the servo's frames smaller): the frames' errors and
+            ``tolerance_px`` are in full-size pixels.
+        sees: Whether the cameras deliver an image at a simulated time [s] (None: always). A
+            frame without an image is not rendered; the arm holds still (counted in
+            ``dropped``, not as a miss).
     """
 
     world: World
@@ -96,6 +103,9 @@ class VisualServo:
     k_tilt: float = 4.0
     view_axis: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
     patience: int = 3
+    pixel_scale: float = 1.0
+    sees: Callable[[float], bool] | None = None
+    dropped: int = 0
     frames: list[ServoFrame] = field(default_factory=list)
     state: Literal["running", "converged", "lost"] = "running"
     first: StereoPair | None = None
@@ -113,7 +123,11 @@ class VisualServo:
             self.controller.reset()
             self.law.reset()
         if k % self.period_ticks == 0 and self.state == "running":
-            self._qd_ref = self._frame(sample)
+            if self.sees is None or self.sees(sample.t):
+                self._qd_ref = self._frame(sample)
+            else:
+                self.dropped += 1
+                self._qd_ref = np.zeros(7)
         self._q_ref = self._q_ref + self._qd_ref * CONTROL_PERIOD
         out = self.controller.update(sample.q, sample.qd, self._q_ref, self._qd_ref, np.zeros(7))
         return Command(
@@ -147,7 +161,7 @@ class VisualServo:
                 self.state = "lost"
             return np.zeros(7)
         self._missed = 0
-        error = pixel_error(seen.uv, self.goal_uv)
+        error = pixel_error(seen.uv, self.goal_uv) * self.pixel_scale
         self.frames.append(ServoFrame(pair.t, error, np.array(seen.uv)))
         if error <= self.tolerance_px:
             self.state = "converged"

@@ -13,11 +13,13 @@
    by the detector every frame with stereo depth (:class:`~trocar.task.vision.DetectorFeatures`),
    drives them to where they appear from the pre-grasp view
    (:func:`~trocar.task.vision.goal_corners`),
-   within :data:`SERVO_TIMEOUT_S`; otherwise ``servo_not_converged``.
+   within :data:`SERVO_TIMEOUT_S`; otherwise ``servo_not_converged``. The servo's frames are
+   rendered at ``[camera] servo_scale`` of the full size (its tolerance stays in full-size
+   pixels).
 4. **Grasp.** The pose is estimated again in the pre-grasp view, near and top-down: the rigid fit
    (:func:`~trocar.task.vision.corner_pose`) of the handle's top face to its four corners
-   triangulated from the last servo frame; the grasp is planned from this estimate, a short
-   move reaches its pregrasp and
+   triangulated from a full-size stereo pair rendered when the servo has converged; the grasp
+   is planned from this estimate, a short move reaches its pregrasp and
    :func:`~trocar.sim.grasp.execute_grasp` descends, closes under tactile force control and
    lifts; the tool-in-hand transform is measured after it
    (:func:`~trocar.task.motion.measure_tool`).
@@ -37,19 +39,29 @@ import numpy as np
 
 from trocar.control.ibvs import IbvsGains, IbvsLaw
 from trocar.perception.pose import perceive_pair
-from trocar.planning.grasp import GraspGeometry, plan_top_down_grasp
+from trocar.planning.grasp import plan_top_down_grasp
 from trocar.planning.scan import table_scan
 from trocar.planning.trajectory import still
 from trocar.sim.grasp import execute_grasp
 from trocar.sim.loop import TickLog, empty_log, run_loop
 from trocar.sim.render import Renderer, StereoPair
 from trocar.sim.world import CONTROL_PERIOD
+from trocar.task.camera_fault import CameraOutage, await_image, camera_outage
 from trocar.task.context import PhysicsContext
 from trocar.task.freespace import go_to
 from trocar.task.motion import arm_controller, measure_tool
 from trocar.task.perception_facts import estimate_facts, grasp_offset, overlay, servo_facts
 from trocar.task.phase import outcome
 from trocar.task.phases.pick import PICK_SETTLE_S, PICK_SPEED_FRACTION, grasp_facts, relabelled
+from trocar.task.phases.vision_settings import (
+    APPROACH_RISE_M,
+    SERVO_GAINS,
+    SERVO_TIMEOUT_S,
+    SERVO_VIEW_RISE_M,
+    above,
+    perception_reason,
+    servo_size,
+)
 from trocar.task.record import PhaseOutcome, PhaseStatus
 from trocar.task.servo import ServoMonitor, VisualServo
 from trocar.task.vision import (
@@ -61,16 +73,6 @@ from trocar.task.vision import (
     model_corners,
     shaft_of,
 )
-
-#: Height of the servo's goal view above the pregrasp [m]: from the pregrasp itself the handle's
-#: back edge is 15 px from the image border, a few millimetres of scan error put it outside.
-SERVO_VIEW_RISE_M = 0.05
-#: Height of the servo's start above its goal view [m].
-APPROACH_RISE_M = 0.10
-#: Simulated time the servo may take before it is declared not converged [s].
-SERVO_TIMEOUT_S = 6.0
-#: The IBVS gains of the pick.
-SERVO_GAINS = IbvsGains(kp=4.0, ki=0.0, kd=0.0, v_max=0.25, w_max=1.0)
 
 
 @dataclass(frozen=True)
@@ -91,7 +93,11 @@ class VisionPick:
         """Run the phase; sets ``ctx.grasp``, ``ctx.X_EI`` and ``ctx.images``."""
         world, camera = ctx.world, ctx.scenario.camera
         with Renderer(world.model, camera.width, camera.height) as renderer:
-            return _Run(self, ctx, renderer).run()
+            w, h = servo_size(camera.width, camera.height, camera.servo_scale)
+            if (w, h) == (camera.width, camera.height):
+                return _Run(self, ctx, renderer, renderer).run()
+            with Renderer(world.model, w, h) as small:
+                return _Run(self, ctx, renderer, small).run()
 
 
 @dataclass
@@ -99,8 +105,10 @@ class _Run:
     phase: VisionPick
     ctx: PhysicsContext
     renderer: Renderer
+    servo_renderer: Renderer
     log: TickLog = field(default_factory=empty_log)
     planning: float = 0.0
+    outage: CameraOutage | None = None
 
     @property
     def name(self) -> str:
@@ -112,7 +120,13 @@ class _Run:
         facts: dict[str, Any] = {"free_space": {}}
         perception: dict[str, Any] = {"mode": "vision", "instrument": target, "frames_used": 0}
         facts["perception"] = perception
+        outage = camera_outage(ctx.scenario, world.time)
+        if outage is not None:
+            perception["camera_dropout"] = {"start_s": outage.start_s, "end_s": outage.end_s}
+        self.outage = outage
         if (failed := self._move(table_scan().q, "the scan pose", facts, "pick_scan")) is not None:
+            return failed
+        if (failed := self._await("the scan", facts)) is not None:
             return failed
         scan = self._pair()
         perception["frames_used"] += 1
@@ -125,9 +139,9 @@ class _Run:
             return self._fail(why, f"{target} {why.replace('_', ' ')} from the scan pose", facts)
         perception["scan"] = estimate_facts(estimate, truth)
         start = time.perf_counter()
-        plan = plan_top_down_grasp(estimate.X_WI, geometry=_above(SERVO_VIEW_RISE_M), like=world.q)
+        plan = plan_top_down_grasp(estimate.X_WI, geometry=above(SERVO_VIEW_RISE_M), like=world.q)
         high = plan_top_down_grasp(
-            estimate.X_WI, geometry=_above(SERVO_VIEW_RISE_M + APPROACH_RISE_M), like=world.q
+            estimate.X_WI, geometry=above(SERVO_VIEW_RISE_M + APPROACH_RISE_M), like=world.q
         )
         self.planning += time.perf_counter() - start
         if not (plan.success and high.success):
@@ -145,13 +159,22 @@ class _Run:
         if servo.state != "converged":
             error = servo.final_error_px
             why = f"IBVS {servo.state} after {servo.time_s:.2f} s (error {error:.1f} px)"
+            if servo.dropped:
+                why += f"; {servo.dropped} frames without a camera image"
             return self._fail("servo_not_converged", why, facts)
+        if (failed := self._await("the pre-grasp view", facts)) is not None:
+            return failed
         features = servo.features
         assert isinstance(features, DetectorFeatures)
-        assert servo.last is not None
+        # The pose is estimated on a full-size pair of the pre-grasp view.
+        final = self._pair() if self.servo_renderer is not self.renderer else servo.last
+        assert final is not None
+        perception["frames_used"] += int(final is not servo.last)
+        if final is not servo.last and features(final) is None:
+            features.last_points = None
         if features.last_points is None:
             return self._fail("not_detected", f"{target} lost in the pre-grasp view", facts)
-        corners_I = model_corners(servo.last.left_camera, levelled(estimate.X_WI))
+        corners_I = model_corners(final.left_camera, levelled(estimate.X_WI))
         # Seen near, the shaft tells the handle's front from its back: it overrides the scan.
         perception["shaft_reversed_at_pregrasp"] = features.shaft_reversed()
         if features.shaft_reversed():
@@ -176,6 +199,18 @@ class _Run:
             return outcome(self.name, self.log, planning_time_s=self.planning, facts=facts)
         status: PhaseStatus = "aborted" if grasp.stop is not None else "failed"
         return self._fail(status, f"grasp failed: {grasp.reason}", facts)
+
+    def _await(self, where: str, facts: dict[str, Any]) -> PhaseOutcome | None:
+        """Wait for a camera image (``[faults.camera_dropout]``); a failure when none comes."""
+        waited = await_image(self.ctx, self.name, self.outage)
+        if waited.log is not None:
+            self.log = self.log + waited.log
+            dropout = facts["perception"]["camera_dropout"]
+            dropout["waited_s"] = dropout.get("waited_s", 0.0) + waited.waited_s
+        if waited.seeing:
+            return None
+        why = f"no camera image at {where} within {waited.waited_s:.2f} s"
+        return self._fail("camera_dropout", why, facts)
 
     def _pair(self) -> StereoPair:
         data = self.ctx.world.data
@@ -213,12 +248,14 @@ class _Run:
         world = self.ctx.world
         data = world.data
         assert data is not None
-        camera = self.renderer.camera(data, "stereo_left")
+        camera = self.servo_renderer.camera(data, "stereo_left")
         goal_view = goal_camera(camera, world.q, q_goal, world.scene.X_WB)
         goal = goal_corners(goal_view, levelled(X_WI))
         servo = VisualServo(
             world=world,
-            renderer=self.renderer,
+            renderer=self.servo_renderer,
+            pixel_scale=self.renderer.width / self.servo_renderer.width,
+            sees=None if self.outage is None else self.outage.sees,
             features=DetectorFeatures(world.scene.instrument_name, direction=shaft_of(goal)),
             goal_uv=goal,
             controller=arm_controller(None),
@@ -245,22 +282,6 @@ class _Run:
             planning_time_s=self.planning,
             facts=facts,
         )
-
-
-def _above(rise: float) -> GraspGeometry:
-    """The grasp geometry with its pregrasp ``rise`` [m] higher."""
-    g = GraspGeometry()
-    return GraspGeometry(pregrasp_height=g.pregrasp_height + rise)
-
-
-def perception_reason(estimates: dict[str, Any]) -> str:
-    """Why the named instrument has no estimate.
-
-    ``not_identified`` when an instrument without a readable code is in view (it may be the one),
-    else ``not_detected``.
-    """
-    unread = any(getattr(e, "reason", "") == "not_identified" for e in estimates.values())
-    return "not_identified" if unread else "not_detected"
 
 
 __all__ = [
