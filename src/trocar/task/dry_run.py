@@ -3,10 +3,12 @@
 :func:`dry_run` plans, in the order of :func:`~trocar.task.physics.physics_phases` and without a
 :class:`~trocar.sim.world.World`:
 
-- **pick**: the top-down grasp of :data:`~trocar.task.context.INSTRUMENT` from its scene pose
-  ``X_WI`` (:data:`trocar.robots.scene.X_WI`, no tracker error) on the elbow side of the start pose,
-  and the free-space move home -> pregrasp at :data:`~trocar.task.phases.pick.PICK_SPEED_FRACTION`
-  of the joint speed limits;
+- **pick**: the top-down grasp of the scenario's ``[pick] instrument`` from its pose ``X_WI``
+  where ``[table]`` puts it (:func:`trocar.scenario.table.instrument_poses`, the commanded pose:
+  no physics settles it and no camera sees it; without ``[table]`` placements the scene's
+  :data:`trocar.robots.scene.X_WI`) on the elbow side of the start pose, and the free-space move
+  home -> pregrasp at :data:`~trocar.task.phases.pick.PICK_SPEED_FRACTION` of the joint speed
+  limits;
 - **transport**: the port task (:func:`~trocar.task.plans.plan_task`) from the lift pose with the
   nominal tool-in-hand transform of that grasp, ``X_EI = (X_WB fk(q_grasp))^-1 X_WI`` (the
   instrument's body in the flange frame when the hand closes on it where it lies), trying the rolls
@@ -22,7 +24,7 @@ Free-space moves are planned by :func:`~trocar.planning.freespace.plan_free` wit
 the physics run's moves (seed ``scenario.seed`` plus
 :data:`~trocar.task.freespace.MOVE_SEEDS` of the phase, the scenario's joint limits, the levers
 of :mod:`trocar.task.freespace`) against a :class:`~trocar.sim.collision.CollisionChecker` with the
-instruments at their scene poses, the hand open and, while held, the instrument attached at
+instruments at those poses, the hand open and, while held, the instrument attached at
 ``X_EI``. The dense re-check of each timed path runs at :data:`DRY_RUN_RECHECK_STEP_M` instead of
 the physics run's 1 mm (measured on rp3b, 2 cores: the dry run takes 1.6 s with 1 mm and 0.57 s
 with 5 mm, the kernels' 0.2 s warm-up included). With the planner's re-check floor of half the
@@ -51,9 +53,9 @@ from trocar.planning.pivot_task import TaskPlan, phase_segments
 from trocar.planning.trajectory import Segment, joint_move
 from trocar.robots import bh282, iiwa14, scene
 from trocar.scenario import Scenario
+from trocar.scenario.table import instrument_poses
 from trocar.sim.collision import CollisionChecker
 from trocar.sim.grasp import MOVE_SETTLE_S, GraspOptions
-from trocar.task.context import INSTRUMENT
 from trocar.task.dry_result import ROWS, DryRunResult, Rows, RowStatus
 from trocar.task.freespace import CHECK_DISTANCE_M, FreeMove, plan_free_move
 from trocar.task.phases.home import HOME_SETTLE_S
@@ -67,12 +69,25 @@ from trocar.task.rundir import plain
 DRY_RUN_RECHECK_STEP_M = 0.005
 
 
-def _checker(scenario_clearance: float, X_EI: FloatArray | None) -> CollisionChecker:
-    """The scene at rest: instruments at their scene poses, hand open, ``X_EI`` held if given."""
+def table_poses(scenario: Scenario) -> dict[str, FloatArray]:
+    """Every instrument's pose X_WI (4, 4) [m] as ``[table]`` puts it (the scene's without it)."""
+    table = scenario.table
+    if table.instruments or table.jitter_xy > 0.0 or table.jitter_yaw_deg > 0.0:
+        return instrument_poses(table, scenario.seed)
+    return {name: np.asarray(X) for name, X in zip(scene.INSTRUMENT_NAMES, scene.X_WI, strict=True)}
+
+
+def _checker(
+    scenario_clearance: float,
+    poses: dict[str, FloatArray],
+    held: tuple[str, FloatArray] | None = None,
+) -> CollisionChecker:
+    """The scene at rest: instruments at ``poses``, hand open, ``held`` (name, X_EI) if given."""
     distmax = max(CHECK_DISTANCE_M, 2.0 * scenario_clearance)
-    if X_EI is None:
-        return CollisionChecker(distmax=distmax)
-    return CollisionChecker(held=INSTRUMENT, X_EI=X_EI, distmax=distmax)
+    if held is None:
+        return CollisionChecker(instrument_poses=poses, distmax=distmax)
+    name, X_EI = held
+    return CollisionChecker(held=name, X_EI=X_EI, instrument_poses=poses, distmax=distmax)
 
 
 def _slow_move(q0: FloatArray, q1: FloatArray, fraction: float) -> float:
@@ -134,7 +149,9 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
     """Plan the phases in order into ``rows`` and ``facts``; stop at the first failure."""
     clock = time.perf_counter
     home = np.asarray(scenario.motion.start_q, dtype=np.float64)
-    X_WI = np.asarray(scene.X_WI[scene.INSTRUMENT_NAMES.index(INSTRUMENT)])
+    target = scenario.pick.instrument
+    poses = table_poses(scenario)
+    X_WI = poses[target]
     X_WB = np.asarray(scene.X_WB)
     manipulability_facts: dict[str, float] = {}
     facts["manipulability"] = manipulability_facts
@@ -144,6 +161,8 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
     start = clock()
     grasp = plan_top_down_grasp(X_WI, like=home)
     planning = clock() - start
+    q_grasp = grasp.q[1] if grasp.success else None
+    facts["pick"] = {"instrument": target, "X_WI": X_WI, "q_grasp": q_grasp}
     facts["grasp"] = {
         "success": grasp.success,
         "reason": grasp.reason,
@@ -156,7 +175,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
             "pick", "failed", reason=f"grasp planning: {grasp.reason}", planning_time_s=planning
         )
         return
-    empty = _checker(base.clearance, None)
+    empty = _checker(base.clearance, poses)
     to_pregrasp = plan_free_move(
         scenario,
         base,
@@ -191,7 +210,7 @@ def _plan(scenario: Scenario, base: FreeSpaceOptions, rows: Rows, facts: dict[st
         reason = f"the task cannot be planned with the nominal grasp: {plan.reason}"
         rows.add("transport", "failed", reason=reason, planning_time_s=planning)
         return
-    held = _checker(base.clearance, X_EI)
+    held = _checker(base.clearance, poses, (target, X_EI))
     approach = plan.trajectory.segments[0].q_end
     manipulability_facts["approach_start"] = float(manipulability(approach))
     transport = plan_free_move(scenario, base, "transport", lift, approach, held, held=True)
@@ -258,4 +277,4 @@ def _moved(
     return move.segment, planning
 
 
-__all__ = ["DRY_RUN_RECHECK_STEP_M", "ROWS", "DryRunResult", "dry_run"]
+__all__ = ["DRY_RUN_RECHECK_STEP_M", "ROWS", "DryRunResult", "dry_run", "table_poses"]
