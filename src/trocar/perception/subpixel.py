@@ -1,13 +1,20 @@
 """Sub-pixel centre line of a thin strip (a shaft) from the anti-aliased edges of its image.
 
 The renderer's multisampling blends an edge pixel's colour with the background's in proportion to
-the part of the pixel the object covers. With c the blue chroma ``B - max(R, G)`` (linear in the
-blend), a pixel's coverage is ``alpha = (c - c_out) / (c_in - c_out)`` between the local
-background (two pixels outside the strip) and the strip's own colour next to that edge (one
-pixel inside), so the shading across the cylinder does not bias it. Along each image row (for a
-strip steeper than 45 deg; columns otherwise) the strip's mask runs from pixel ``i0`` to ``i1``;
-the left edge lies at ``i0 + 0.5 - alpha(i0) - alpha(i0 - 1)`` and the right one at
-``i1 - 0.5 + alpha(i1) + alpha(i1 + 1)``; the centre point is their midpoint.
+the part of the pixel the object covers: ``p = alpha c_in + (1 - alpha) c_out``. The coverage
+``alpha`` is the projection of the pixel's colour (R, G, B) on the segment from the local
+background ``c_out`` (two pixels outside the strip) to the strip's own colour next to that edge
+``c_in`` (one pixel inside): ``alpha = (p - c_out) . (c_in - c_out) / |c_in - c_out|^2``. All
+three channels count, weighted by their contrast: against the table the red and green channels
+dominate, and those barely change with the cylinder's shading or its specular highlight (unlike
+the blue channel, which clips in bright light), so the shading does not bias the edges.
+Along each image row (for a strip steeper than 45 deg; columns otherwise) the strip's mask runs
+from pixel ``i0`` to ``i1``; the left edge lies at ``i0 + 0.5 - alpha(i0) - alpha(i0 - 1)`` and
+the right one at ``i1 - 0.5 + alpha(i1) + alpha(i1 + 1)``; the centre point is their midpoint.
+
+The multisampling quantises the coverage of an edge that runs along a pixel axis (4 samples: in
+quarters of a pixel), and then every row has the same error: a shaft within a degree of an image
+axis is located less well than a slanted one (``trocar bench vision`` reports it).
 """
 
 from __future__ import annotations
@@ -18,18 +25,12 @@ import numpy.typing as npt
 from trocar.geometry.arrays import FloatArray
 
 
-def chroma(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.int16]:
-    """Blue chroma ``B - max(R, G)`` (...) of RGB values (..., 3): an image or gathered pixels."""
-    rgb = image.astype(np.int16)
-    return np.asarray(rgb[..., 2] - np.maximum(rgb[..., 0], rgb[..., 1]))
-
-
 def edge_centre_points(
     image: npt.NDArray[np.uint8], pixels: npt.NDArray[np.int64], direction: FloatArray
 ) -> FloatArray:
     """Sub-pixel centre points (n, 2) [px] of a strip's pixels (m, 2), one per row or column.
 
-    The chroma is computed only at the few pixels each edge reads (no whole-image pass).
+    Only the few pixels each edge reads are looked at (no whole-image pass).
 
     Args:
         image: The RGB image (H, W, 3) uint8.
@@ -62,17 +63,20 @@ def edge_centre_points(
     rows, lo, hi = rows[ok], lo[ok], hi[ok]
     if len(rows) == 0:
         return np.zeros((0, 2))
-    # The chroma of the six pixels each row reads: lo - 2 .. lo + 1 and hi - 1 .. hi + 2.
+    # The colours of the eight pixels each row reads: lo - 2 .. lo + 1 and hi - 1 .. hi + 2;
+    # column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]).
     offsets = np.array([-2, -1, 0, 1])
-    v_lo = chroma(img[rows[:, None], lo[:, None] + offsets]).astype(float)
-    v_hi = chroma(img[rows[:, None], hi[:, None] - offsets]).astype(float)
+    v_lo = img[rows[:, None], lo[:, None] + offsets].astype(float)
+    v_hi = img[rows[:, None], hi[:, None] - offsets].astype(float)
 
     def coverage(v: FloatArray, i: int) -> FloatArray:
         c_in, c_out = v[:, 3], v[:, 0]
-        span = np.where(np.abs(c_in - c_out) < 1.0, np.nan, c_in - c_out)
-        return np.asarray(np.clip((v[:, i] - c_out) / span, 0.0, 1.0))
+        span = c_in - c_out
+        norm = (span * span).sum(axis=1)
+        # No contrast between the strip and its background (< 10 levels): no edge to read.
+        norm = np.where(norm < 100.0, np.nan, norm)
+        return np.asarray(np.clip(((v[:, i] - c_out) * span).sum(axis=1) / norm, 0.0, 1.0))
 
-    # Column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]).
     left = lo + 0.5 - coverage(v_lo, 2) - coverage(v_lo, 1)
     right = hi - 0.5 + coverage(v_hi, 2) + coverage(v_hi, 1)
     mid = (left + right) / 2.0
@@ -86,4 +90,4 @@ def edge_centre_points(
     return np.asarray(points[keep], dtype=float)
 
 
-__all__ = ["chroma", "edge_centre_points"]
+__all__ = ["edge_centre_points"]
