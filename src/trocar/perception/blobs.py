@@ -143,7 +143,6 @@ def handle_blobs(
     small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
-    big = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST)
     names = sorted(bands)
     handles: list[tuple[str | None, BoolImage, Box]] = []
     for k in range(1, n):
@@ -156,7 +155,11 @@ def handle_blobs(
         bw, bh = min(x0 + bw + COARSE, w) - x, min(y0 + bh + COARSE, h) - y
         blob = np.zeros(body.shape, dtype=bool)
         box = np.s_[y : y + bh, x : x + bw]
-        labels_box = big[box]
+        # The coarse labels under the box's full-resolution pixels (pixel (i, j) lies in the
+        # coarse pixel (i // COARSE, j // COARSE)).
+        rows = np.minimum(np.arange(y, y + bh) // COARSE, labels.shape[0] - 1)
+        cols = np.minimum(np.arange(x, x + bw) // COARSE, labels.shape[1] - 1)
+        labels_box = labels[rows[:, None], cols[None, :]]
         near = cv2.dilate((labels_box == k).astype(np.uint8), disc(2 * COARSE + 1)) > 0
         blob[box] = near & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
         inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]

@@ -46,11 +46,13 @@ class HueClass:
             ranges.append((lo + 180.0, 179.0))
         if hi > 179.0:
             ranges.append((0.0, hi - 180.0))
-        out = np.zeros(hsv.shape[:2], dtype=np.uint8)
+        out: npt.NDArray[np.uint8] | None = None
         for a, b in ranges:
             low = np.array([np.ceil(a), self.min_saturation, self.min_value], dtype=np.uint8)
             high = np.array([np.floor(b), 255, 255], dtype=np.uint8)
-            out = np.bitwise_or(out, np.asarray(cv2.inRange(hsv, low, high), dtype=np.uint8))
+            found = np.asarray(cv2.inRange(hsv, low, high), dtype=np.uint8)
+            out = found if out is None else np.bitwise_or(out, found)
+        assert out is not None
         return np.asarray(out > 0)
 
 
