@@ -14,7 +14,7 @@ import pytest
 from trocar.errors import ShapeError
 from trocar.geometry import se3, single, so3
 from trocar.rcm.frames import swing, unit
-from trocar.rcm.metrics import rcm_error_vector, wall_contact
+from trocar.rcm.metrics import rcm_error, rcm_error_vector, wall_contact
 from trocar.robots import iiwa14
 from trocar.sim.dynamics_model import PAYLOAD_BODY, ArmDynamicsModel, controller_spec
 
@@ -51,6 +51,11 @@ def test_single_pose_helpers_equal_the_batched_ones_bit_for_bit() -> None:
             X[k, :3, :3], Y[k, :3, :3]
         )
         assert _same(single.rotation_of_quaternion(q), so3.matrix_from_quaternion(q))
+        qpos = np.concatenate([v, q])
+        assert _same(single.pose_of_qpos(qpos), se3.make_pose(so3.matrix_from_quaternion(q), v))
+        assert single.rcm_error(w, v, X[k, :3, 2] * 1.3) == float(
+            rcm_error(w, v, X[k, :3, 2] * 1.3)
+        )
         assert _same(single.cross(v, w), np.cross(v, w))
         assert _same(single.skew(v), so3.skew(v))
         assert single.norm(v) == float(np.linalg.norm(v))

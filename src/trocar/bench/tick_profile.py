@@ -36,7 +36,7 @@ from collections import defaultdict
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -44,6 +44,7 @@ from trocar.bench.ik import machine_info
 from trocar.kinematics import warm_up
 from trocar.scenario import Scenario, load_scenario, resolve_scenario
 from trocar.sim import SceneModel
+from trocar.task.context import PhysicsOptions
 from trocar.task.physics import run_physics
 from trocar.task.record import RunRecord
 from trocar.task.run import true_fulcrum
@@ -69,6 +70,7 @@ PARTS: dict[str, tuple[str, str]] = {
     "dynamics_bias": ("trocar.sim.dynamics_model", "ArmDynamicsModel.bias"),
     "dynamics_hand": ("trocar.sim.dynamics_model", "ArmDynamicsModel.set_hand_qpos"),
     "monitors": ("trocar.task.motion", "LostInstrument.check"),
+    "safety_monitor": ("trocar.task.safety", "SafetyMonitor.check"),
     "monitor_settled": ("trocar.sim.grasp", "_Settled.check"),
 }
 
@@ -150,13 +152,13 @@ def _timer_overhead_s() -> float:
 
 
 def _physics(
-    scenario: Scenario, fulcrum: np.ndarray, parts: tuple[str, ...]
+    scenario: Scenario, fulcrum: np.ndarray, parts: tuple[str, ...], options: PhysicsOptions
 ) -> tuple[RunRecord, float, _Timers]:
     """A physics run with ``parts`` timed: its record, CPU time [s] and timers."""
     timers = _Timers()
     with _instrumented(timers, parts):
         cpu = time.process_time()
-        record = run_physics(scenario, fulcrum=fulcrum)
+        record = run_physics(scenario, options=options, fulcrum=fulcrum)
         cpu = time.process_time() - cpu
     return record, cpu, timers
 
@@ -172,12 +174,18 @@ def _same(x: np.ndarray, y: np.ndarray) -> bool:
     return bool(np.array_equal(x, y, equal_nan=x.dtype.kind == "f"))
 
 
-def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
+def run_profile(
+    scenario: str = "rp3b",
+    *,
+    cprofile: int = 0,
+    perception: Literal["vision", "ground-truth"] = "vision",
+) -> dict[str, Any]:
     """Profile the physics run of ``scenario`` (see the module docstring).
 
     Args:
         scenario: A scenario file or shipped name.
         cprofile: Functions to list from a third run under cProfile (0: no such run).
+        perception: How the pick finds the instrument (``PhysicsOptions.perception``).
 
     Returns:
         A JSON-serialisable dict: ``real_time_factor`` (CPU) and ``real_time_factor_wall``,
@@ -188,10 +196,11 @@ def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
         ``timer_overhead_us``, ``cprofile_top`` (with ``cprofile``) and ``machine``.
     """
     spec = load_scenario(resolve_scenario(scenario))
+    options = PhysicsOptions(perception=perception)
     warm_up()
     fulcrum = true_fulcrum(SceneModel(), spec)
     wall = time.perf_counter()
-    plain, plain_cpu, outer = _physics(spec, fulcrum, ("tick_loop",))
+    plain, plain_cpu, outer = _physics(spec, fulcrum, ("tick_loop",), options)
     plain_wall = time.perf_counter() - wall
     loop_cpu = outer.own["tick_loop"]
     with tempfile.TemporaryDirectory(prefix="trocar-bench-profile-") as tmp:
@@ -200,7 +209,7 @@ def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
         cpu, wall = time.process_time(), time.perf_counter()
         summary = write_run(run_dir, plain, {"scenario": spec.name, "mode": "physics"})
         write_cpu, write_wall = time.process_time() - cpu, time.perf_counter() - wall
-    timed, timed_cpu, timers = _physics(spec, fulcrum, tuple(PARTS))
+    timed, timed_cpu, timers = _physics(spec, fulcrum, tuple(PARTS), options)
     ticks = plain.log.n
     loops = sum(timers.own[name] for name in PARTS)
     parts = {name: timers.own[name] for name in PARTS}
@@ -213,6 +222,7 @@ def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
     pivot = summary.get("rcm", {}).get("pivoting", {})
     result: dict[str, Any] = {
         "scenario": spec.name,
+        "perception": perception,
         "status": plain.status,
         "ticks": ticks,
         "simulated_time_s": simulated,
@@ -242,15 +252,17 @@ def run_profile(scenario: str = "rp3b", *, cprofile: int = 0) -> dict[str, Any]:
         "machine": machine_info(),
     }
     if cprofile > 0:
-        result["cprofile_top"] = _cprofile(spec, fulcrum, cprofile)
+        result["cprofile_top"] = _cprofile(spec, fulcrum, cprofile, options)
     return result
 
 
-def _cprofile(spec: Scenario, fulcrum: np.ndarray, top: int) -> list[dict[str, Any]]:
+def _cprofile(
+    spec: Scenario, fulcrum: np.ndarray, top: int, options: PhysicsOptions
+) -> list[dict[str, Any]]:
     """The ``top`` functions by own CPU time in a run under cProfile."""
     profiler = cProfile.Profile(time.process_time)
     profiler.enable()
-    run_physics(spec, fulcrum=fulcrum)
+    run_physics(spec, options=options, fulcrum=fulcrum)
     profiler.disable()
     stats = pstats.Stats(profiler)
     rows: list[dict[str, Any]] = []

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import typer
 from rich.console import Console
@@ -11,6 +11,9 @@ from rich.markup import escape
 from rich.table import Table
 
 from trocar.cli.progress import stage
+
+#: How the physics pick finds the instrument.
+Perception = Literal["vision", "ground-truth"]
 
 
 def bench_profile(
@@ -21,6 +24,10 @@ def bench_profile(
         int,
         typer.Option(min=0, help="Also run under cProfile and list this many functions."),
     ] = 0,
+    perception: Annotated[
+        Perception,
+        typer.Option(help="How the pick finds the instrument (as trocar run --perception)."),
+    ] = "vision",
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
@@ -39,7 +46,7 @@ def bench_profile(
     console = None if quiet else Console(stderr=True)
     runs = "three" if cprofile else "two"
     with stage(console, f"bench profile: {runs} physics runs of {scenario}"):
-        result = run_profile(scenario, cprofile=cprofile)
+        result = run_profile(scenario, cprofile=cprofile, perception=perception)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return

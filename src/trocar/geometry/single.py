@@ -65,16 +65,34 @@ def rotation_distance(R_a: FloatArray, R_b: FloatArray) -> float:
     return float(np.arctan2(math.sqrt((w0 * w0 + w1 * w1) + w2 * w2) / 2.0, cos))
 
 
+def _rotation_rows(q: FloatArray) -> list[list[float]]:
+    """The rows of the rotation of one quaternion ``(w, x, y, z)`` (4,), normalised."""
+    w, x, y, z = (q / norm(q)).tolist()
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+
+
 def rotation_of_quaternion(q: FloatArray) -> FloatArray:
     """``so3.matrix_from_quaternion(q)`` of one quaternion ``(w, x, y, z)`` (4,), normalised."""
-    w, x, y, z = (q / norm(q)).tolist()
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return np.array(_rotation_rows(q))
+
+
+def pose_of_qpos(qpos: FloatArray) -> FloatArray:
+    """The pose (4, 4) of one free joint's ``qpos`` (7,): position, then quaternion ``wxyz``.
+
+    The same bits as ``make_pose(matrix_from_quaternion(qpos[3:]), qpos[:3])``.
+    """
+    rows = _rotation_rows(qpos[3:7])
+    x, y, z = qpos[:3].tolist()
+    return np.array([[*rows[0], x], [*rows[1], y], [*rows[2], z], [0.0, 0.0, 0.0, 1.0]])
+
+
+def rcm_error(O_F: FloatArray, p: FloatArray, x_hat: FloatArray) -> float:
+    """``rcm.metrics.rcm_error(O_F, p, x_hat)`` of one shaft: ``|(O_F - p) x x_hat / |x_hat||``."""
+    return norm_last(cross(O_F - p, x_hat / norm_last(x_hat)))
 
 
 def skew(v: FloatArray) -> FloatArray:
@@ -101,6 +119,8 @@ __all__ = [
     "norm",
     "norm_last",
     "pose",
+    "pose_of_qpos",
+    "rcm_error",
     "rotation_distance",
     "rotation_of_quaternion",
     "skew",

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 
 import mujoco
 import numpy as np
@@ -115,7 +116,8 @@ class ArmDynamicsModel:
     def set_hand_qpos(self, q_hand: npt.ArrayLike) -> None:
         """Lock the hand joints at ``q_hand`` (``bh282.JOINT_NAMES`` order) [rad]."""
         value = np.asarray(q_hand, dtype=np.float64)
-        if value.shape != (len(bh282.JOINT_NAMES),) or not np.isfinite(value).all():
+        # A sum is finite only if every term is (one that overflows is checked term by term).
+        if value.shape != (len(bh282.JOINT_NAMES),) or not math.isfinite(value.sum()):
             value = as_float_array(q_hand, "q_hand", trailing=(len(bh282.JOINT_NAMES),))
         self._qpos[self._hand_qs] = value
 

@@ -204,7 +204,7 @@ def run_loop(
             previous = command
     finally:
         # Also on an exception or an interrupt: the ticks that ran are kept in the world's
-        # journal (an interrupt inside rows.add leaves that tick half logged: it is dropped).
+        # journal (a row is one list append: a tick is logged whole or not at all).
         n = rows.n
         log = TickLog(
             arrays=rows.arrays(),
@@ -232,55 +232,40 @@ _command_values = operator.attrgetter(*(name for name in COMMAND_FIELDS if name 
 
 
 class _Rows:
-    """The per-tick log of one loop: a preallocated array per field, filled row by row.
+    """The per-tick log of one loop: each tick's sample, command and applied torques, kept as is.
 
-    Each field's array is made at the first tick, with that tick's value's shape and dtype (as
-    ``numpy.asarray`` gives it); string fields (the phase) are kept in a list. :attr:`n` counts
-    the rows written completely.
+    A tick costs one list append (the sample and the command are frozen and own their arrays);
+    :meth:`arrays` stacks each field once at the end of the loop, with the dtype ``numpy.array``
+    gives the values (float64 for floats and float arrays, bool for flags; the phase as a string
+    array). :attr:`n` counts the rows written completely.
     """
 
     def __init__(self, ticks: int) -> None:
         self.ticks = ticks
-        self.n = 0
-        self._arrays: dict[str, npt.NDArray[Any]] = {}
-        self._strings: dict[str, list[str]] = {}
-        self._targets: list[npt.NDArray[Any] | list[str]] = []
+        self._rows: list[tuple[object, ...]] = []
 
-    def _allocate(self, values: tuple[object, ...]) -> None:
-        for name, value in zip(_ROW_FIELDS, values, strict=True):
-            if isinstance(value, str):
-                self._strings[name] = []
-                self._targets.append(self._strings[name])
-                continue
-            first = np.asarray(value)
-            self._arrays[name] = np.empty((self.ticks, *first.shape), dtype=first.dtype)
-            self._targets.append(self._arrays[name])
+    @property
+    def n(self) -> int:
+        """Number of rows written."""
+        return len(self._rows)
 
     def add(self, k: int, sample: WorldSample, command: Command, tau: FloatArray) -> None:
         """Write row ``k``: the sample's fields, the command's, and the torques as applied."""
-        values = (*_sample_values(sample), tau, *_command_values(command))
-        if not self._targets:
-            self._allocate(values)
-        for target, value in zip(self._targets, values, strict=True):
-            if isinstance(target, list):
-                target.append(value)
-            else:
-                target[k] = value
-        self.n = k + 1
+        self._rows.append((*_sample_values(sample), tau, *_command_values(command)))
 
     def arrays(self) -> dict[str, npt.NDArray[np.generic]]:
         """The rows written, as arrays in field order (shaped (0, ...) when there are none)."""
-        n = self.n
-        if n == 0 or not self._targets:
+        if not self._rows:
             empty = {**empty_arrays(WorldSample), **empty_arrays(Command)}
             return {name: empty[name] for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS)}
+        columns = dict(zip(_ROW_FIELDS, zip(*self._rows, strict=True), strict=True))
         out: dict[str, npt.NDArray[np.generic]] = {}
         for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS):
-            if name in self._strings:
-                out[name] = np.asarray(self._strings[name][:n], dtype=np.str_)
+            values = columns[name]
+            if isinstance(values[0], str):
+                out[name] = np.asarray(values, dtype=np.str_)
             else:
-                array = self._arrays[name]
-                out[name] = array[:n].copy() if n < self.ticks else array
+                out[name] = np.array(values)
         return out
 
 

@@ -65,7 +65,7 @@ class WallForce:
     @property
     def magnitude(self) -> float:
         """``|f|`` [N] (``lambda e_s`` while active, else 0)."""
-        return float(np.linalg.norm(self.force))
+        return single.norm(self.force)
 
 
 class AbdominalWall:

@@ -486,9 +486,7 @@ class World:
         a = self._instrument_q[key]
         d = self._live()
         qpos = (self._views if self._views.data is d else self._refresh(d)).qpos
-        X = np.eye(4)
-        X[:3, :3] = single.rotation_of_quaternion(qpos[a + 3 : a + 7])
-        X[:3, 3] = qpos[a : a + 3]
+        X = single.pose_of_qpos(qpos[a : a + 7])
         noise = self.tracker_noise
         return perturb_pose(X, self._rng, noise.position_std, noise.rotation_std)
 
