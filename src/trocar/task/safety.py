@@ -21,10 +21,12 @@ simulation applies), so a trip says what really happened to the patient.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
 from trocar.rcm.metrics import rcm_error
 from trocar.results.metrics import RCM_PHASES
@@ -151,15 +153,15 @@ class SafetyMonitor:
             return "tracker_lost_max_s", self._lost * CONTROL_PERIOD, s.tracker_lost_max_s
         if previous is None or not self._in_port(sample, previous):
             return None
-        e = float(rcm_error(true_fulcrum(self.fulcrum, sample), sample.tip, sample.axis))
+        e = single.rcm_error(true_fulcrum(self.fulcrum, sample), sample.tip, sample.axis)
         if e > s.rcm_max:
             return "rcm_max", e, s.rcm_max
         if sample.wall_force > s.wall_force_max:
             return "wall_force_max", sample.wall_force, s.wall_force_max
         if sample.rim_force > s.rim_force_max:
             return "rim_force_max", sample.rim_force, s.rim_force_max
-        if np.all(np.isfinite(previous.tip_ref)):
-            off = float(np.linalg.norm(sample.tip - previous.tip_ref))
+        if np.isfinite(previous.tip_ref).all():
+            off = single.norm(sample.tip - previous.tip_ref)
             if off > s.path_max_m:
                 return "path_max_m", off, s.path_max_m
         return None
@@ -167,12 +169,17 @@ class SafetyMonitor:
 
 def _finite(sample: WorldSample, previous: Command | None) -> bool:
     values = [sample.q, sample.qd, sample.tip, sample.axis, sample.X_WI, sample.wall_force_vec]
-    if not all(bool(np.all(np.isfinite(v))) for v in values):
-        return False
-    if not (np.isfinite(sample.wall_force) and np.isfinite(sample.rim_force)):
-        return False
-    return previous is None or bool(
-        np.all(np.isfinite(previous.tau)) and np.all(np.isfinite(previous.q_ref))
+    if previous is not None:
+        values += [previous.tau, previous.q_ref]
+    flat = np.concatenate([v.ravel() for v in values])
+    # A sum is finite only if every term is (a finite sum that overflows is checked term by
+    # term): one reduction instead of a check per array, every tick.
+    if math.isfinite(float(flat.sum()) + sample.wall_force + sample.rim_force):
+        return True
+    return bool(
+        np.isfinite(flat).all()
+        and math.isfinite(sample.wall_force)
+        and math.isfinite(sample.rim_force)
     )
 
 
