@@ -256,3 +256,38 @@ def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed
     rim = np.array(watch.rim)
     assert _same(rim[:, 0], rim[:, 1])
     assert rim[:, 0].max() > 0.01
+
+
+def test_joining_logs_at_once_equals_adding_them_one_by_one() -> None:
+    from trocar.sim.loop import TickLog, empty_log, join_logs
+
+    rng = np.random.default_rng(5)
+
+    def log(n: int, start: float) -> TickLog:
+        return TickLog(
+            arrays={
+                "t": start + np.arange(n) * 1e-3,
+                "q": rng.normal(size=(n, 7)),
+                "phase": np.array(["pivot"] * n),
+            },
+            wall_s=float(rng.uniform()),
+            tick_s=rng.uniform(size=n),
+            saturated_ticks=int(rng.integers(5)),
+            ik_failures=int(rng.integers(5)),
+            warnings=int(rng.integers(5)),
+        )
+
+    a, b, c = log(4, 0.0), log(3, 0.004), log(5, 0.007)
+    added, joined = (a + b) + c, join_logs([a, empty_log(), b, c])
+    assert set(joined.arrays) == set(added.arrays)
+    for name in added.arrays:
+        assert np.array_equal(joined[name], added[name]), name
+    assert _same(joined.tick_s, added.tick_s)
+    assert (joined.wall_s, joined.saturated_ticks, joined.ik_failures, joined.warnings) == (
+        added.wall_s,
+        added.saturated_ticks,
+        added.ik_failures,
+        added.warnings,
+    )
+    assert join_logs([a]) is a
+    assert join_logs([]).n == 0

@@ -24,6 +24,7 @@ import numpy.typing as npt
 from trocar.control.computed_torque import ComputedTorqueController
 from trocar.control.rcm_loop import RcmLoop
 from trocar.errors import ShapeError
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
 from trocar.kinematics import arm_angle
 from trocar.planning.trajectory import SampledTrajectory
@@ -191,7 +192,7 @@ class JointTracker:
             )
             ik_failed = not step.success
             q_ref = step.q
-            correction = float(np.linalg.norm(step.correction))
+            correction = single.norm(step.correction)
         else:
             self._looping = False
         hand = r.hand[k] if self.hand is None else self.hand(sample)

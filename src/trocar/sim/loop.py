@@ -218,6 +218,26 @@ def run_loop(
     return LoopResult(log=log, stop=stop)
 
 
+def join_logs(logs: Sequence[TickLog]) -> TickLog:
+    """The logs one after the other, as ``logs[0] + logs[1] + ...`` (one copy of each array).
+
+    Joining many logs with ``+`` copies the rows joined so far at every step; this copies each
+    row once. Logs of no ticks are left out; no logs at all give :func:`empty_log`.
+    """
+    kept = [log for log in logs if log.n]
+    if len(kept) <= 1:
+        return kept[0] if kept else empty_log()
+    first = kept[0]
+    return TickLog(
+        arrays={k: np.concatenate([log.arrays[k] for log in kept]) for k in first.arrays},
+        wall_s=sum(log.wall_s for log in kept),
+        tick_s=np.concatenate([log.tick_s for log in kept]),
+        saturated_ticks=sum(log.saturated_ticks for log in kept),
+        ik_failures=sum(log.ik_failures for log in kept),
+        warnings=sum(log.warnings for log in kept),
+    )
+
+
 def empty_log() -> TickLog:
     """A log of no ticks, with the array of every logged field shaped (0, ...)."""
     every = {**empty_arrays(WorldSample), **empty_arrays(Command)}
@@ -281,5 +301,6 @@ __all__ = [
     "Stop",
     "TickLog",
     "empty_log",
+    "join_logs",
     "run_loop",
 ]

@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
 
-from trocar.sim.loop import LoopResult, TickLog, empty_log
+from trocar.sim.loop import LoopResult, TickLog, empty_log, join_logs
 from trocar.sim.world import CONTROL_PERIOD
 from trocar.task.record import PhaseOutcome, PhaseStatus
 
@@ -93,10 +93,7 @@ def run_phases(
             why = f"not run: {part.name} {result.status}: {part.reason}"
             outcomes += skipped(phases[index + 1 :], why)
             break
-    log = empty_log()
-    for result in outcomes:
-        if result.log.n:
-            log = log + result.log if log.n else result.log
+    log = join_logs([result.log for result in outcomes])
     return PhasesResult(outcomes=tuple(outcomes), log=log, failed=failed)
 
 
