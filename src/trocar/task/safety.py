@@ -141,7 +141,7 @@ class SafetyMonitor:
         if not _finite(sample, previous):
             return "nan", float("nan"), 0.0
         q = sample.q
-        margin = float(np.min(np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q)))
+        margin = float(np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min())
         if margin < self._margin:
             # Reported as how far inside the margin the joint is [deg].
             return "joint_margin_deg", float(np.rad2deg(self._margin - margin)), 0.0
