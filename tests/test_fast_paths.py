@@ -291,3 +291,26 @@ def test_joining_logs_at_once_equals_adding_them_one_by_one() -> None:
     )
     assert join_logs([a]) is a
     assert join_logs([]).n == 0
+
+
+def test_the_finger_ik_of_one_point_equals_the_batched_one() -> None:
+    from trocar.kinematics.barrett import finger_fk, finger_ik, finger_ik_one
+    from trocar.robots import bh282
+
+    rng = np.random.default_rng(6)
+    solved = 0
+    for finger in (1, 2, 3):
+        spread = bh282.FINGER_SPREAD_RANGES[finger - 1]
+        targets = [np.array([0.0, 0.0, 0.05]), np.array([0.0, 0.0, 0.5])]
+        for _ in range(N // 2):
+            if rng.uniform() < 0.6:  # near the workspace (inside, on and past the limits)
+                q = [rng.uniform(*spread), rng.uniform(*bh282.PROXIMAL_RANGE), 0.0]
+                q[2] = rng.uniform(*bh282.DISTAL_RANGE)
+                targets.append(finger_fk(q) + rng.normal(size=3) * 1e-3 * rng.uniform())
+            else:
+                targets.append(rng.normal(size=3) * 0.1)
+        for p in targets:
+            batched = finger_ik(p, finger=finger)
+            assert _same(finger_ik_one(p, finger), batched), (finger, p)
+            solved += int(np.isfinite(batched).all())
+    assert solved > N // 2

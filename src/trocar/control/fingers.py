@@ -32,6 +32,7 @@ lower kp or max_speed for stiff contacts or slow servos.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +40,7 @@ import numpy.typing as npt
 
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import BoolArray, FloatArray, as_float_array
-from trocar.kinematics.barrett import finger_fk, finger_ik
+from trocar.kinematics.barrett import finger_fk, finger_ik_one
 from trocar.robots import bh282
 
 #: Tactile cells per finger pad and number of cells of the hand (3 fingers + palm).
@@ -234,10 +235,10 @@ def _flex_step(spread: float, u: float, ds: float, finger: int) -> tuple[float, 
     lo, hi = (float(v) for v in bh282.PROXIMAL_RANGE)
     target = free_path_point(spread, u, finger)
     target = target + np.float64(ds) * closing_direction(spread, u, finger)
-    q = finger_ik(target, finger=finger)
+    q = finger_ik_one(target, finger)
     # Beyond a joint limit (no finite solution): hold the limit in the direction of motion.
     limit = hi if ds > 0.0 else lo
-    u_new = 0.75 * float(q[1] + q[2]) if np.all(np.isfinite(q)) else limit
+    u_new = 0.75 * (q[1] + q[2]) if math.isfinite(q[0]) else limit
     saturated = (u_new >= hi and ds > 0.0) or (u_new <= lo and ds < 0.0)
     return min(max(u_new, lo), hi), bool(saturated)
 

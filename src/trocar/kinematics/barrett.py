@@ -24,6 +24,8 @@ returned (the one with r >= 0 when both are).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -128,4 +130,51 @@ def finger_ik(p: npt.ArrayLike, *, finger: int = 1) -> FloatArray:
     return best
 
 
-__all__ = ["LIMIT_TOLERANCE", "finger_fk", "finger_ik"]
+def _clip_one(value: float, lo: float, hi: float) -> float:
+    """:func:`_clip_to_limits` of one value."""
+    if lo - LIMIT_TOLERANCE <= value <= hi + LIMIT_TOLERANCE:
+        return min(max(value, lo), hi)
+    return math.nan
+
+
+def finger_ik_one(p: FloatArray, finger: int) -> tuple[float, float, float]:
+    """:func:`finger_ik` of one finite target ``p`` (3,) [m] of finger 1, 2 or 3, unvalidated.
+
+    The same operations on the one point (numpy's ``hypot``, ``arctan2``, ``sin``, ``cos`` and
+    ``mod``, so that the bits are those of :func:`finger_ik`) without its broadcasting, for the
+    finger force loops that solve one point per finger and tick. A NaN triple: no solution.
+    """
+    _, L2, L3 = (float(v) for v in bh282.LINK_LENGTHS)
+    L1 = float(bh282.LINK_LENGTHS[0])
+    s_lo, s_hi = (float(v) for v in bh282.FINGER_SPREAD_RANGES[finger - 1])
+    p_lo, p_hi = (float(v) for v in bh282.PROXIMAL_RANGE)
+    d_lo, d_hi = (float(v) for v in bh282.DISTAL_RANGE)
+    x, y, z = (float(v) for v in p)
+    rho = float(np.hypot(x, y))
+    free = float(np.clip(0.0, s_lo, s_hi))
+    for sign in (1.0, -1.0):
+        if rho > 0.0:
+            phi1 = float(np.arctan2(sign * y, sign * x))
+        else:
+            phi1 = free if sign > 0.0 else math.nan
+        if phi1 > s_hi + LIMIT_TOLERANCE:
+            phi1 = phi1 - 2.0 * np.pi
+        if phi1 < s_lo - LIMIT_TOLERANCE:
+            phi1 = phi1 + 2.0 * np.pi
+        phi1 = _clip_one(phi1, s_lo, s_hi)
+        a = sign * rho - L1
+        c = (a * a + z * z - L2 * L2 - L3 * L3) / (2.0 * L2 * L3)
+        if not (abs(c) <= 1.0 + 1e-12):
+            continue
+        c = min(max(c, -1.0), 1.0)
+        g = float(np.arctan2(math.sqrt(1.0 - c * c), c))
+        phi2 = float(np.arctan2(z, a) - np.arctan2(L3 * np.sin(g), L2 + L3 * np.cos(g)))
+        phi2 = float(np.mod(phi2 + np.pi, 2.0 * np.pi) - np.pi)
+        phi3 = g - bh282.DISTAL_BEND
+        q = (phi1, _clip_one(phi2, p_lo, p_hi), _clip_one(phi3, d_lo, d_hi))
+        if all(math.isfinite(v) for v in q):
+            return q
+    return (math.nan, math.nan, math.nan)
+
+
+__all__ = ["LIMIT_TOLERANCE", "finger_fk", "finger_ik", "finger_ik_one"]

@@ -137,6 +137,7 @@ class World:
             [np.arange(a, a + 7) for a in self._instrument_q.values()]
         )
         self._instrument = int(m.body(self.scene.instrument_name).id)
+        self._tracked_q = self._instrument_q[self.scene.instrument_name]
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
         self._views = _Views(self.data, self)
@@ -341,9 +342,10 @@ class World:
             mujoco.mj_kinematics(self.model, d)
             wall_force, wall_active = 0.0, False
         v = self._views if self._views.data is d else self._refresh(d)
-        tracked, tracker_ok, tracker_age = self.tracker_pose(), True, 0.0
+        t = float(d.time)
+        tracked, tracker_ok, tracker_age = self._tracked(v.qpos), True, 0.0
         if self.faults is not None:
-            tracked, tracker_ok, tracker_age = self.faults.track(float(d.time), tracked)
+            tracked, tracker_ok, tracker_age = self.faults.track(t, tracked)
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
@@ -353,7 +355,7 @@ class World:
             )
             slip_m, slip_rad = slip(self._grip, X_HI)
         return WorldSample(
-            t=float(d.time),
+            t=t,
             q=v.qpos[v.arm_q].copy(),
             qd=v.qvel[v.arm_v].copy(),
             hand_qpos=v.qpos[v.hand_q].copy(),
@@ -368,7 +370,7 @@ class World:
             slip_m=slip_m,
             slip_rad=slip_rad,
             tactile=v.sensordata[v.tactile].copy(),
-            instrument_qpos=d.qpos[self._instruments_q].reshape(-1, 7),
+            instrument_qpos=v.qpos[self._instruments_q].reshape(-1, 7),
             wall_force_vec=wall_vec,
             patient_offset=offset,
             tracker_ok=tracker_ok,
@@ -396,7 +398,7 @@ class World:
         touching = codes[:, 0] * codes[:, 1] == 2
         if not touching.any():
             return 0.0
-        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+        if self._elliptic:
             address = c.efc_address[:n][touching]
             return float(d.efc_force[address[address >= 0]].sum())
         return self.contact_force(self._instrument, self._phantom)
@@ -483,9 +485,13 @@ class World:
         if key not in self._instrument_q:
             allowed = ", ".join(self._instrument_q)
             raise UnknownNameError(f"unknown instrument {key!r}; allowed: {allowed}")
-        a = self._instrument_q[key]
         d = self._live()
         qpos = (self._views if self._views.data is d else self._refresh(d)).qpos
+        return self._tracked(qpos, self._instrument_q[key])
+
+    def _tracked(self, qpos: FloatArray, address: int | None = None) -> FloatArray:
+        """The tracker's pose of the instrument whose free joint starts at ``address`` in qpos."""
+        a = self._tracked_q if address is None else address
         X = single.pose_of_qpos(qpos[a : a + 7])
         noise = self.tracker_noise
         return perturb_pose(X, self._rng, noise.position_std, noise.rotation_std)
