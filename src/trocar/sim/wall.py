@@ -118,6 +118,8 @@ class AbdominalWall:
         self._qfrc = np.zeros(model.nv)
         self._n = self.z_F / single.norm_last(self.z_F)
         self._zero3 = np.zeros(3)
+        self._data: mujoco.MjData | None = None
+        self._site_xpos = self._site_xmat = self._xipos = self._qfrc_applied = self._zero3
 
     def apply(self, data: mujoco.MjData) -> WallForce:
         """Compute the wall force for the current state and apply it for the next steps.
@@ -136,12 +138,16 @@ class AbdominalWall:
         m = self.model
         mujoco.mj_kinematics(m, data)
         mujoco.mj_comPos(m, data)
+        if self._data is not data:  # numpy views of its arrays, made once per MjData
+            self._data = data
+            self._site_xpos, self._site_xmat = data.site_xpos, data.site_xmat
+            self._xipos, self._qfrc_applied = data.xipos, data.qfrc_applied
         # The arithmetic of trocar.rcm.metrics.wall_contact on one shaft, operation for operation
         # (a test checks both give the same bits), without its validation and broadcasting.
-        p = data.site_xpos[self._axis].copy()
-        x_raw = data.site_xmat[self._axis].reshape(3, 3).copy()[:, 2]
+        p = self._site_xpos[self._axis].copy()
+        x_raw = self._site_xmat[self._axis].reshape(3, 3).copy()[:, 2]
         x = x_raw / single.norm_last(x_raw)
-        shaft = float((data.site_xpos[self._tip] - p) @ x_raw)
+        shaft = float((self._site_xpos[self._tip] - p) @ x_raw)
         along = float(np.einsum("...i,...i->...", x, self._n))
         if abs(along) > 1e-12:
             t = float(np.einsum("...i,...i->...", self.O_F - p, self._n)) / along
@@ -159,8 +165,8 @@ class AbdominalWall:
         qfrc[:] = 0.0
         if active:
             mujoco.mj_applyFT(m, data, force, self._zero3, crossing, self._body, qfrc)
-        data.qfrc_applied[self._dofs] = qfrc[self._dofs]
-        torque = single.cross(crossing - data.xipos[self._body], force) if active else np.zeros(3)
+        self._qfrc_applied[self._dofs] = qfrc[self._dofs]
+        torque = single.cross(crossing - self._xipos[self._body], force) if active else np.zeros(3)
         return WallForce(
             active=active, crossing=crossing, e_s=e_s, depth=depth, force=force, torque=torque
         )
