@@ -14,7 +14,7 @@ import pytest
 from trocar.errors import ShapeError
 from trocar.geometry import se3, single, so3
 from trocar.rcm.frames import swing, unit
-from trocar.rcm.metrics import rcm_error_vector, wall_contact
+from trocar.rcm.metrics import rcm_error, rcm_error_vector, wall_contact
 from trocar.robots import iiwa14
 from trocar.sim.dynamics_model import PAYLOAD_BODY, ArmDynamicsModel, controller_spec
 
@@ -51,6 +51,11 @@ def test_single_pose_helpers_equal_the_batched_ones_bit_for_bit() -> None:
             X[k, :3, :3], Y[k, :3, :3]
         )
         assert _same(single.rotation_of_quaternion(q), so3.matrix_from_quaternion(q))
+        qpos = np.concatenate([v, q])
+        assert _same(single.pose_of_qpos(qpos), se3.make_pose(so3.matrix_from_quaternion(q), v))
+        assert single.rcm_error(w, v, X[k, :3, 2] * 1.3) == float(
+            rcm_error(w, v, X[k, :3, 2] * 1.3)
+        )
         assert _same(single.cross(v, w), np.cross(v, w))
         assert _same(single.skew(v), so3.skew(v))
         assert single.norm(v) == float(np.linalg.norm(v))
@@ -251,3 +256,61 @@ def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed
     rim = np.array(watch.rim)
     assert _same(rim[:, 0], rim[:, 1])
     assert rim[:, 0].max() > 0.01
+
+
+def test_joining_logs_at_once_equals_adding_them_one_by_one() -> None:
+    from trocar.sim.loop import TickLog, empty_log, join_logs
+
+    rng = np.random.default_rng(5)
+
+    def log(n: int, start: float) -> TickLog:
+        return TickLog(
+            arrays={
+                "t": start + np.arange(n) * 1e-3,
+                "q": rng.normal(size=(n, 7)),
+                "phase": np.array(["pivot"] * n),
+            },
+            wall_s=float(rng.uniform()),
+            tick_s=rng.uniform(size=n),
+            saturated_ticks=int(rng.integers(5)),
+            ik_failures=int(rng.integers(5)),
+            warnings=int(rng.integers(5)),
+        )
+
+    a, b, c = log(4, 0.0), log(3, 0.004), log(5, 0.007)
+    added, joined = (a + b) + c, join_logs([a, empty_log(), b, c])
+    assert set(joined.arrays) == set(added.arrays)
+    for name in added.arrays:
+        assert np.array_equal(joined[name], added[name]), name
+    assert _same(joined.tick_s, added.tick_s)
+    assert (joined.wall_s, joined.saturated_ticks, joined.ik_failures, joined.warnings) == (
+        added.wall_s,
+        added.saturated_ticks,
+        added.ik_failures,
+        added.warnings,
+    )
+    assert join_logs([a]) is a
+    assert join_logs([]).n == 0
+
+
+def test_the_finger_ik_of_one_point_equals_the_batched_one() -> None:
+    from trocar.kinematics.barrett import finger_fk, finger_ik, finger_ik_one
+    from trocar.robots import bh282
+
+    rng = np.random.default_rng(6)
+    solved = 0
+    for finger in (1, 2, 3):
+        spread = bh282.FINGER_SPREAD_RANGES[finger - 1]
+        targets = [np.array([0.0, 0.0, 0.05]), np.array([0.0, 0.0, 0.5])]
+        for _ in range(N // 2):
+            if rng.uniform() < 0.6:  # near the workspace (inside, on and past the limits)
+                q = [rng.uniform(*spread), rng.uniform(*bh282.PROXIMAL_RANGE), 0.0]
+                q[2] = rng.uniform(*bh282.DISTAL_RANGE)
+                targets.append(finger_fk(q) + rng.normal(size=3) * 1e-3 * rng.uniform())
+            else:
+                targets.append(rng.normal(size=3) * 0.1)
+        for p in targets:
+            batched = finger_ik(p, finger=finger)
+            assert _same(finger_ik_one(p, finger), batched), (finger, p)
+            solved += int(np.isfinite(batched).all())
+    assert solved > N // 2
