@@ -309,3 +309,103 @@ def test_the_measured_tool_in_hand_is_off_unless_asked_for(task) -> None:  # typ
             q_measured=path.q[0],
         )
     np.testing.assert_array_equal(loop.tool_in_hand, X_ET)
+
+
+def test_a_slower_tracker_updates_once_per_sample_with_the_time_between_samples(task) -> None:  # type: ignore[no-untyped-def]
+    """A 60 Hz tracker with 20 ms latency: each delivered sample updates the loop once.
+
+    The integral's step is ``ki T e`` with ``T`` the time between the two samples' stamps (16 or
+    17 ticks of 1 ms), not the 10 ms of the loop's schedule, and a held sample is never re-used.
+    """
+    from trocar.sim.faults import FaultInjector, TrackerModel
+
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    k = len(path.q) // 2
+    tracker = FaultInjector(seed=0, tracker=TrackerModel(rate_hz=60.0, latency_s=0.02))
+    loop = loop_for(X_WF, X_ET, gains=RcmGains(ki=10.0))
+    q_actual = path.q[k]
+    stamps, steps = [], []
+    previous = np.zeros(3)
+    for tick in range(600):
+        t = tick * 1e-3
+        X, _, age = tracker.track(t, real_tool(q_actual, X_ET))
+        out = loop.step(
+            path.q[k],
+            psi=path.psi[k],
+            gc=path.gc,
+            axis_point=X[:3, 3],
+            axis_direction=X[:3, 2],
+            age_ticks=round(age / 1e-3),
+        )
+        if out.updated:
+            stamps.append(tick - round(age / 1e-3))
+            steps.append((out.correction - previous, out.error))
+        previous = out.correction
+        q_actual = out.q
+    gaps = np.diff(stamps)
+    assert len(set(stamps)) == len(stamps)  # no sample used twice
+    assert set(gaps[1:].tolist()) <= {16, 17}  # every 60 Hz sample after the first
+    assert len(stamps) == pytest.approx(600 / (1000 / 60), abs=2)
+    for gap, (step, error) in zip(gaps, steps[1:], strict=True):
+        np.testing.assert_allclose(step, 10.0 * gap * 1e-3 * error, rtol=1e-9, atol=1e-15)
+
+
+def test_the_kinematic_error_source_keeps_the_tracker_noise_out_of_the_pi_law(task) -> None:  # type: ignore[no-untyped-def]
+    """With ``error_source = "kinematics"`` the error is that of ``X_WB fk(q) X_ET^``, exactly."""
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    rng = np.random.default_rng(3)
+    loop = loop_for(X_WF, X_ET, error_source="kinematics")
+    errors = []
+    for k in range(len(path.q)):
+        q_now = path.q[k] + 0.002  # an arm that lags its plan: a shaft about a mm off the port
+        X = real_tool(q_now, X_ET)
+        X[:3, 3] += rng.normal(0.0, 1e-3, 3)  # a tracker 1 mm off, which must not enter
+        out = loop.step(
+            path.q[k],
+            psi=path.psi[k],
+            gc=path.gc,
+            axis_point=X[:3, 3],
+            axis_direction=X[:3, 2],
+            tool_pose=X,
+            q_measured=q_now,
+            q_now=q_now,
+        )
+        if out.updated:
+            shaft = X_WB @ fk(q_now) @ X_ET  # tool_bandwidth 0: the planner's X_ET
+            expected = float(rcm_error(X_WF[:3, 3], shaft[:3, 3], shaft[:3, 2]))
+            assert out.e_rcm == pytest.approx(expected, rel=1e-9)
+            errors.append(expected)
+    assert min(errors) > 1e-4
+    with pytest.raises(TrocarError, match="error_source"):
+        RcmLoopOptions(error_source="camera")  # type: ignore[arg-type]
+
+
+def test_the_first_order_tool_estimate_closes_the_gap_by_one_minus_its_pole(task) -> None:  # type: ignore[no-untyped-def]
+    """``tool_filter = "first_order"``: per update the estimate moves ``(1 - exp(-w T))`` of the
+    way to a fixed measured offset (position only, no rate)."""
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    w = 2.0
+    gains = RcmGains(kp=0.0, ki=0.0)
+    loop = loop_for(X_WF, X_ET, gains=gains, tool_bandwidth=w, tool_filter="first_order")
+    offset = np.array([4e-4, -2e-4, 1e-4])  # the tip 0.46 mm off in E, inside the rate clamp
+    X_ET_real = X_ET.copy()
+    X_ET_real[:3, 3] += offset
+    X = X_WB @ fk(path.q[0]) @ X_ET_real
+    gaps = []
+    for _ in range(50):
+        out = loop.step(
+            path.q[0],
+            psi=path.psi[0],
+            gc=path.gc,
+            axis_point=X[:3, 3],
+            axis_direction=X[:3, 2],
+            tool_pose=X,
+            q_measured=path.q[0],
+        )
+        if out.updated:
+            gaps.append(np.linalg.norm(X_ET_real[:3, 3] - loop.tool_in_hand[:3, 3]))
+    np.testing.assert_allclose(np.array(gaps[1:]) / gaps[:-1], np.exp(-w * PERIOD), rtol=1e-6)
+    np.testing.assert_allclose(loop.tool_in_hand[:3, :3], X_ET[:3, :3], atol=1e-12)

@@ -181,6 +181,18 @@ class RcmLoopOptions:
         wall_normal: Normal of the wall plane for ``fulcrum_source = "wall_force"`` (3,).
         wall_stiffness: The wall's stiffness lambda [N/m] for that source (> 0).
         smoothing_s: Time constant of that estimate's filter [s] (>= 0; 0: none).
+        error_source: Which shaft the PI law measures the RCM error of: ``"tracker"`` (the
+            tracked axis, default) or ``"kinematics"`` (the shaft that the measured joints of
+            the tick and the tool-in-hand estimate put in place, ``X_WB fk(q) X_ET^``). With a
+            noisy tracker the latter keeps the tracker's noise out of the PI law: the noise
+            then passes only through the tool-in-hand estimate, whose ``tool_bandwidth`` sets
+            how much, while the PI law corrects the arm's tracking error from its noise-free
+            joint sensors at its full gain.
+        tool_filter: The tool-in-hand estimate's filter: ``"alpha_beta"`` (position and rate,
+            default; follows a steady creep without lag) or ``"first_order"`` (position only,
+            ``X_ET^ <- X_ET^ exp((1 - p) r)``, a single pole at ``p``: for the same bandwidth
+            it passes about 2.5 times less of a noisy tracker's variance, ``w T / 2`` against
+            ``1.25 w T`` per sample, and lags a creep of rate ``c`` by ``c / w``).
         hold_offset: True (default): the IK is solved at the updates only, for that tick's
             planned reference, and the joint offset ``q_ref - q_plan`` it gives is added to the
             planned references until the next update (a 100 Hz outer loop handing a correction
@@ -208,6 +220,8 @@ class RcmLoopOptions:
     wall_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     wall_stiffness: float = 500.0
     smoothing_s: float = 0.0
+    error_source: Literal["tracker", "kinematics"] = "tracker"
+    tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
 
     @property
     def period_s(self) -> float:
@@ -242,6 +256,14 @@ class RcmLoopOptions:
             )
         if not (np.isfinite(self.smoothing_s) and self.smoothing_s >= 0.0):
             raise TrocarError(f"smoothing_s must be a finite value >= 0, got {self.smoothing_s}")
+        if self.tool_filter not in ("alpha_beta", "first_order"):
+            raise TrocarError(
+                f"tool_filter must be 'alpha_beta' or 'first_order', got {self.tool_filter}"
+            )
+        if self.error_source not in ("tracker", "kinematics"):
+            raise TrocarError(
+                f"error_source must be 'tracker' or 'kinematics', got {self.error_source}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -307,8 +329,9 @@ class RcmLoop:
         self.tool_lead = float(o.tool_lead)
         self.hold_offset = bool(o.hold_offset)
         self.control_period = float(o.control_period)
-        pole = float(np.exp(-self.tool_bandwidth * self.period))
-        self._ab = (1.0 - pole**2, (1.0 - pole) ** 2)
+        self.error_source = o.error_source
+        self.tool_filter = o.tool_filter
+        self._ab = self._coefficients(self.period)
         self._X_BW = invert_pose(self.X_WB)
         self._X_TE = invert_pose(self.X_ET)
         self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=o.window)
@@ -320,6 +343,9 @@ class RcmLoop:
     def reset(self) -> None:
         """Zero the PI state, forget the measured axes and restart the tick count."""
         self._tick = 0
+        self._last_update: int | None = None
+        self._last_stamp: int | None = None
+        self._T = self.period
         self._integral = np.zeros(3)
         self._u = np.zeros(3)
         self._error = np.zeros(3)
@@ -352,6 +378,8 @@ class RcmLoop:
         q_measured: npt.ArrayLike | None = None,
         wall_force: npt.ArrayLike | None = None,
         measured: bool = True,
+        age_ticks: int = 0,
+        q_now: npt.ArrayLike | None = None,
     ) -> RcmStep:
         """Advance one control tick: maybe update the PI law, then correct the reference.
 
@@ -368,12 +396,20 @@ class RcmLoop:
                 acts (None: it does not); used by ``fulcrum_source = "wall_force"``.
             measured: False where the tracker sees nothing (its pose is stale): the update is
                 skipped and the correction in use is held.
+            age_ticks: How many control ticks before this one the tracker measured
+                ``axis_point``, ``axis_direction`` and ``tool_pose`` (its time stamp; 0 for a
+                tracker that measures every tick). An update needs a measurement newer than the
+                last update's (a slower tracker's held sample is not used twice) and runs with
+                the time between the two measurements as its period (see
+                :meth:`_due`).
+            q_now: The joints measured at this tick (7,) [rad] (default ``q_measured``): the
+                shaft of ``error_source = "kinematics"``.
 
         Returns:
             The reference to track and the logged error.
         """
         q = _checked(q_plan, "q_plan", (7,))
-        updated = self._tick % self.decimation == 0 and measured
+        updated = measured and self._due(age_ticks)
         self._tick += 1
         if updated and self.fulcrum_source == "wall_force" and wall_force is not None:
             self._track_wall(
@@ -381,18 +417,19 @@ class RcmLoop:
                 _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
                 _checked(wall_force, "wall_force", (3,)),
             )
-        if updated:
+        if updated and self.error_source == "kinematics":
+            self._update_tool_from(tool_pose, q_measured)
+            now = q_measured if q_now is None else q_now
+            if now is None:
+                raise TrocarError("error_source 'kinematics' needs q_now or q_measured")
+            X_WT = self.X_WB @ fk(_checked(now, "q_now", (7,))) @ self._X_ET_hat
+            self._update(X_WT[:3, 3], X_WT[:3, 2])
+        elif updated:
             self._update(
                 _checked(axis_point, "axis_point", (3,)),
                 _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
             )
-            if self.enabled and self.tool_bandwidth > 0.0 and tool_pose is not None:
-                if q_measured is None:
-                    raise TrocarError("tool_pose needs q_measured (the flange it is measured from)")
-                self._update_tool(
-                    _checked(tool_pose, "tool_pose", (4, 4)),
-                    _checked(q_measured, "q_measured", (7,)),
-                )
+            self._update_tool_from(tool_pose, q_measured)
         success = True
         if self.enabled and self.hold_offset:
             if updated:
@@ -415,6 +452,26 @@ class RcmLoop:
             success=success,
         )
 
+    def _due(self, age_ticks: int) -> bool:
+        """Whether this tick updates, and if so note it and set the update's period ``_T``.
+
+        An update is due at least ``decimation`` ticks after the last one, once the tracker has
+        a measurement newer than the last update's (its stamp ``tick - age_ticks``). Its period
+        is the time between the two measurements (``decimation * control_period`` for a tracker
+        that measures every tick: the updates run every ``decimation`` ticks, the first call
+        included, as with a fixed schedule).
+        """
+        stamp = self._tick - int(age_ticks)
+        last, previous = self._last_update, self._last_stamp
+        if last is not None and self._tick - last < self.decimation:
+            return False
+        if previous is not None and stamp <= previous:
+            return False
+        ticks = self.decimation if previous is None else stamp - previous
+        self._T = self.period if ticks == self.decimation else ticks * self.control_period
+        self._last_update, self._last_stamp = self._tick, stamp
+        return True
+
     def _update(self, p: FloatArray, x: FloatArray) -> None:
         if self.fulcrum_source == "estimated":
             self._axes.append((p, x))
@@ -429,9 +486,7 @@ class RcmLoop:
         self._e_rcm = single.norm(self._error)
         if self.enabled:
             g = self.gains
-            self._integral = _clamp(
-                self._integral + g.ki * self.period * self._error, g.max_correction
-            )
+            self._integral = _clamp(self._integral + g.ki * self._T * self._error, g.max_correction)
             self._u = _clamp(g.kp * self._error + self._integral, g.max_correction)
 
     def _track_wall(self, p: FloatArray, x: FloatArray, force: FloatArray) -> None:
@@ -443,10 +498,21 @@ class RcmLoop:
         target = crossing + force / stiffness
         self._fulcrum = self._fulcrum + self._blend * (target - self._fulcrum)
 
+    def _update_tool_from(
+        self, tool_pose: npt.ArrayLike | None, q_measured: npt.ArrayLike | None
+    ) -> None:
+        """Update the tool-in-hand estimate from a measured pose, where it runs."""
+        if self.enabled and self.tool_bandwidth > 0.0 and tool_pose is not None:
+            if q_measured is None:
+                raise TrocarError("tool_pose needs q_measured (the flange it is measured from)")
+            self._update_tool(
+                _checked(tool_pose, "tool_pose", (4, 4)), _checked(q_measured, "q_measured", (7,))
+            )
+
     def _update_tool(self, X_WT: FloatArray, q: FloatArray) -> None:
         X_ET = single.inverse(self.X_WB @ fk(q)) @ X_WT
-        hat, v, T = self._X_ET_hat, self._tool_v, self.period
-        a, b = self._ab
+        hat, v, T = self._X_ET_hat, self._tool_v, self._T
+        a, b = self._ab if self.period == T else self._coefficients(T)
         limits = self.tool_rate
         R_pred = _exp(hat[:3, :3], v[3:] * T)
         residual = np.concatenate(
@@ -458,11 +524,19 @@ class RcmLoop:
             v[part] = _clamp(v[part] + b * residual[part] / T, limit)
         self._X_ET_hat = single.pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
 
+    def _coefficients(self, T: float) -> tuple[float, float]:
+        """The estimate's gains ``(a, b)`` for an update period ``T`` [s]."""
+        pole = float(np.exp(-self.tool_bandwidth * T))
+        if self.tool_filter == "first_order":
+            return 1.0 - pole, 0.0
+        return 1.0 - pole**2, (1.0 - pole) ** 2
+
     def _tool_ahead(self) -> FloatArray:
-        """``X_ET^^-1`` extrapolated with its rate to this tick plus :attr:`tool_lead`."""
+        """``X_ET^^-1`` extrapolated with its rate from its measurement to now plus the lead."""
         if not np.any(self._tool_v):
             return single.inverse(self._X_ET_hat)
-        dt = ((self._tick - 1) % self.decimation) * self.control_period + self.tool_lead
+        since = 0 if self._last_stamp is None else self._tick - 1 - self._last_stamp
+        dt = since * self.control_period + self.tool_lead
         hat, v = self._X_ET_hat, self._tool_v
         return single.inverse(single.pose(_exp(hat[:3, :3], v[3:] * dt), hat[:3, 3] + v[:3] * dt))
 

@@ -22,6 +22,10 @@ from trocar.scenario import fields as f
 
 #: Ways of estimating the trocar point online.
 FULCRUM_METHODS = ("wall_force", "lines")
+#: What the RCM loop measures its error of (``rcm_loop.error_source``).
+ERROR_SOURCES = ("tracker", "kinematics")
+#: Filters of the RCM loop's tool-in-hand estimate (``rcm_loop.tool_filter``).
+TOOL_FILTERS = ("alpha_beta", "first_order")
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,14 @@ class RcmLoopSpec:
             tracker [rad/s], in [0, 50]. The defaults (10/s, 8 rad/s) are the measured best
             with a perfect tracker; a noisy tracker needs less of both (its noise passes through
             both filters).
+        error_source: What the PI law measures the RCM error of: ``"tracker"`` (the tracked
+            shaft, default) or ``"kinematics"`` (the shaft that the measured joints and the
+            tool-in-hand estimate put in place: the tracker's noise then passes only through
+            that estimate, at ``tool_bandwidth``, and ``ki`` corrects the arm's tracking error
+            from the joint sensors).
+        tool_filter: The tool-in-hand estimate's filter: ``"alpha_beta"`` (position and rate,
+            default) or ``"first_order"`` (position only: less of a noisy tracker's noise for
+            the same bandwidth, a lag behind a steady creep).
     """
 
     estimate_fulcrum: bool = False
@@ -124,6 +136,8 @@ class RcmLoopSpec:
     smoothing_s: float = 0.0
     ki: float = 10.0
     tool_bandwidth: float = 8.0
+    error_source: Literal["tracker", "kinematics"] = "tracker"
+    tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
 
     def __post_init__(self) -> None:
         """Validate (the message names ``rcm_loop.<key>``)."""
@@ -137,6 +151,10 @@ class RcmLoopSpec:
         f.assign(self, "method", f.choice(self.method, "rcm_loop.method", FULCRUM_METHODS))
         smoothing = f.real(self.smoothing_s, "rcm_loop.smoothing_s", unit="s", low=0.0, high=1.0)
         f.assign(self, "smoothing_s", smoothing)
+        source = f.choice(self.error_source, "rcm_loop.error_source", ERROR_SOURCES)
+        f.assign(self, "error_source", source)
+        kind = f.choice(self.tool_filter, "rcm_loop.tool_filter", TOOL_FILTERS)
+        f.assign(self, "tool_filter", kind)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[rcm_loop]`` table."""
@@ -150,4 +168,11 @@ def parse_table(cls: type[Any], value: object, key: str) -> Any:
     return cls(**table)
 
 
-__all__ = ["FULCRUM_METHODS", "RcmLoopSpec", "SafetySpec", "parse_table"]
+__all__ = [
+    "ERROR_SOURCES",
+    "FULCRUM_METHODS",
+    "TOOL_FILTERS",
+    "RcmLoopSpec",
+    "SafetySpec",
+    "parse_table",
+]

@@ -8,7 +8,8 @@ reference marks a tick as RCM-constrained, an :class:`~trocar.control.rcm_loop.R
 joint reference first, from the tracker's instrument pose and the measured joints (paper Fig. 9);
 the loop restarts (:meth:`~trocar.control.rcm_loop.RcmLoop.reset`) at the first tick of every run
 of constrained ticks. A delayed tracker pose is paired with the joints measured at its time stamp
-(``tracker_age_s``), so that the tool-in-hand estimate compares poses of one instant.
+(``tracker_age_s``), so that the tool-in-hand estimate compares poses of one instant, and the loop
+is told its age (it updates once per new measurement).
 """
 
 from __future__ import annotations
@@ -156,15 +157,18 @@ class JointTracker:
         self._looping = False
         self._phases: list[str] = reference.phase.tolist()
         self._rcm_ticks: list[bool] = self._constrained.tolist()
-        self._history: deque[tuple[float, FloatArray]] = deque(maxlen=HISTORY_TICKS)
+        self._history: deque[FloatArray] = deque(maxlen=HISTORY_TICKS)
 
-    def _q_at(self, sample: WorldSample) -> FloatArray:
-        """The measured joints at the time the tracker measured ``sample.X_WI`` (its stamp)."""
-        self._history.append((sample.t, sample.q))
+    def _q_at(self, sample: WorldSample, period: float) -> tuple[FloatArray, int]:
+        """The measured joints when the tracker measured ``sample.X_WI``, and its age in ticks.
+
+        The history holds the joints of every tick, the newest last: those ``age`` ticks back
+        are the tracker's time stamp's (the oldest kept ones for an older stamp).
+        """
         if sample.tracker_age_s <= 0.0:
-            return sample.q
-        stamp = sample.t - sample.tracker_age_s
-        return min(self._history, key=lambda row: abs(row[0] - stamp))[1]
+            return sample.q, 0
+        age = round(sample.tracker_age_s / period)
+        return self._history[max(-len(self._history), -1 - age)], age
 
     def command(self, k: int, sample: WorldSample) -> Command:
         """Track row ``k`` of the reference (see the module docstring)."""
@@ -173,11 +177,14 @@ class JointTracker:
         q_ref = r.q[k]
         correction = 0.0
         ik_failed = False
+        if self.rcm is not None:
+            self._history.append(sample.q)
         if self._rcm_ticks[k] and self.rcm is not None:
             if not self._looping:
                 self.rcm.reset()
                 self._looping = True
             X_WI = sample.X_WI
+            q_stamp, age = self._q_at(sample, self.rcm.control_period)
             step = self.rcm.step(
                 q_ref,
                 psi=float(self._psi[k]),
@@ -185,9 +192,11 @@ class JointTracker:
                 axis_point=X_WI[:3, 3],
                 axis_direction=X_WI[:3, 2],
                 tool_pose=X_WI @ self.tip,
-                q_measured=self._q_at(sample),
+                q_measured=q_stamp,
                 wall_force=sample.wall_force_vec if sample.wall_active else None,
                 measured=sample.tracker_ok,
+                age_ticks=age,
+                q_now=sample.q,
             )
             ik_failed = not step.success
             q_ref = step.q

@@ -176,6 +176,8 @@ def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
         wall_normal=tuple(float(v) for v in setup.X_WF[:3, 2]),  # type: ignore[arg-type]
         wall_stiffness=ctx.scenario.wall.stiffness,
         smoothing_s=spec.smoothing_s,
+        error_source=spec.error_source,
+        tool_filter=spec.tool_filter,
     )
 
 
