@@ -2,7 +2,10 @@
 
 :func:`retract` runs one tick loop, the ``safety_retraction`` row of the run:
 
-1. **hold** for :data:`HOLD_S`: the joint reference is the measured joints at the trip, at rest;
+1. **hold** for :data:`HOLD_S`: the tool stays at its depth at the trip (outside the port the joint
+   reference is the measured joints at the trip, at rest); in the port its pivot point already
+   yields to the wall force (below), so that a push or a patient still moving after the trip is
+   not resisted by the wall;
 2. **retract**: the tool keeps its orientation at the trip (the *measured* shaft direction ``d``,
    from the arm's joints and the measured tool in hand) and its tip moves back along ``d``,
 
@@ -121,6 +124,8 @@ class RetractionController:
         self.s0 = float((tip - self.c) @ self.d)
         # Outside the port (a trip in free space) the arm only holds.
         self.s1 = min(self.s0, -CLEARANCE_M) if in_port else self.s0
+        # In the port the pivot yields to the wall from the first tick, the hold included.
+        self.yielding = in_port
         self.speed = speed
         self.stiffness = ctx.scenario.wall.stiffness
         self.psi = float(arm_angle(q0))
@@ -140,12 +145,12 @@ class RetractionController:
         start = time.perf_counter_ns()
         q_prev = self._q_ref
         ik_failed = False
-        if k >= self.hold:
+        if self.yielding or k >= self.hold:
             P = np.eye(3) - np.outer(self.d, self.d)
             if self.stiffness > 0.0:
                 gain = CONTROL_PERIOD / YIELD_TAU_S
                 self.c = self.c + gain * (P @ sample.wall_force_vec) / self.stiffness
-            s = depth_profile(self.s0, self.s1, self.speed, (k - self.hold) * CONTROL_PERIOD)
+            s = depth_profile(self.s0, self.s1, self.speed, max(k - self.hold, 0) * CONTROL_PERIOD)
             X_WT = make_pose(self.R, self.c + s * self.d)
             q = ik_configuration(invert_pose(self.X_WB) @ X_WT @ self._X_TE, self.psi, self.gc)
             if np.all(np.isfinite(q)):
@@ -153,7 +158,8 @@ class RetractionController:
             else:
                 ik_failed = True
                 self.ik_failures += 1
-        qd_ref = (self._q_ref - q_prev) / CONTROL_PERIOD if k > self.hold else np.zeros(7)
+        moving = k > self.hold or (self.yielding and k > 0)
+        qd_ref = (self._q_ref - q_prev) / CONTROL_PERIOD if moving else np.zeros(7)
         out = self.controller.update(sample.q, sample.qd, self._q_ref, qd_ref, np.zeros(7))
         tip_ref = (
             self.c
