@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from trocar.cli.app import RUN_STATUS_EXIT
+from trocar.results.metrics import RCM_PHASES
 from trocar.results.series import TIMESERIES, read_timeseries
 from trocar.robots import instrument
 from trocar.scenario import scenario_from_text
@@ -148,3 +149,24 @@ force_n = [0.0, 2.0, 0.0]
         tracked = np.einsum("nij,j->ni", X[:, :3, :3], instrument.P_IT) + X[:, :3, 3]
         off = np.linalg.norm(tracked - np.asarray(log["tip"]), axis=1)
         assert low <= np.median(off) <= high
+
+
+def test_the_faults_benchmark_classifies_a_real_run_directory(aborted) -> None:  # type: ignore[no-untyped-def]
+    """The benchmark reads the run directory's Parquet series: the abort is classified safe."""
+    from trocar.bench.faults import classify_run
+
+    out, summary, ts = aborted
+    tables = {"faults": {"fulcrum_shift": {"time_s": 0.3, "offset_m": [0.0, 0.004, 0.0]}}}
+    job = {"type": "fulcrum_shift", "size": "large", "seed": 0, "tables": tables}
+    row = classify_run(out, scenario_from_text(SHIFT), job)
+    assert row["nan"] is False
+    assert row["status"] == "aborted"
+    assert row["outcome"] == "aborted_safely"
+    # The largest RCM error in the port from the fault's start (0.3 s into the pivot) on.
+    t, phase = ts["t"], ts["phase"]
+    start = t[np.flatnonzero(phase == "pivot")[0]] + 0.3
+    port = np.isin(phase, RCM_PHASES) & (t >= start)
+    # The tick that tripped stopped the loop unlogged: the abort block's value counts too.
+    abort = summary["abort"]
+    assert row["max_rcm_error_m"] == max(np.max(ts["e_rcm"][port]), abort["e_rcm_m"]) > 1e-3
+    assert row["max_wall_force_n"] >= summary["abort"]["retraction_wall_force_max_n"]

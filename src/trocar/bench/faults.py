@@ -20,15 +20,14 @@ A run is classified from its ``summary.json`` and time series:
 ``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``), and the RCM error
 while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking (``breathing_rcm_*``) and
 without (``..._no_tracking``, the safety monitor off so that the run goes on), and with a tracker
-of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``, the RCM loop slowed to
-:data:`TRACKER_LOOP` for it; the tracker rows of ``types`` run the default loop).
+of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``). The runs with a tracker
+fault (the headline and the ``tracker`` rows of ``types``) configure the RCM loop for a noisy
+tracker, :data:`TRACKER_LOOP`; the other runs use the default loop.
 """
 
 from __future__ import annotations
 
 import contextlib
-import csv
-import gzip
 import json
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
@@ -40,6 +39,7 @@ import numpy as np
 
 from trocar.bench.sim import GRASP_JITTER_M
 from trocar.results.metrics import RCM_PHASES
+from trocar.results.series import read_timeseries
 from trocar.scenario import load_scenario, resolve_scenario, shipped_scenarios
 from trocar.scenario.loader import parse_scenario
 from trocar.task.physics import PhysicsOptions
@@ -56,13 +56,19 @@ TRACKER = {
     "rate_hz": 60.0,
     "latency_s": 0.02,
 }
-#: The RCM loop configured for that tracker: its noise passes through the loop's integral and its
-#: tool-in-hand estimate, so both are slowed from the defaults (10/s, 8 rad/s).
-TRACKER_LOOP = {"ki": 1.0, "tool_bandwidth": 1.0}
+#: The RCM loop configured for a noisy tracker. The tracker's noise at the trocar point is about
+#: 0.58 mm per axis across the shaft (0.25 mm of position and 0.1 deg times the 0.3 m from the
+#: tracked frame to the trocar point); the loop passes a share of it that grows with its
+#: bandwidth (``sqrt(g / (2 - g))``, ``g = ki / 60 Hz``, for the integral). The defaults (10/s and
+#: 8 rad/s) pass 0.22 and 0.29 mm and abort; the measured best (rp3b, seed 0, pivoting RCM mean)
+#: was the integral alone at 0.3/s (49 um; 0.2/s: 53 um, the arm's lag then uncorrected) against
+#: 62 um for a 0.25 rad/s tool-in-hand estimate alone and 51-52 um for a joint-based error at
+#: 10/s with a first-order estimate at 0.3-0.6 rad/s (``error_source = "kinematics"``).
+TRACKER_LOOP = {"ki": 0.3, "tool_bandwidth": 0.0}
 #: Fault tables by type and size (the ``[faults.<type>]`` table of the run, plus extra tables).
 CASES: dict[str, dict[str, dict[str, Any]]] = {
     "tracker": {
-        "small": {"faults": {"tracker": TRACKER}},
+        "small": {"faults": {"tracker": TRACKER}, "rcm_loop": TRACKER_LOOP},
         "large": {
             "faults": {
                 "tracker": {
@@ -71,7 +77,8 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
                     "rate_hz": 30.0,
                     "latency_s": 0.05,
                 }
-            }
+            },
+            "rcm_loop": TRACKER_LOOP,
         },
     },
     "tracker_dropout": {
@@ -91,7 +98,9 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
     },
     "impulse": {
         "small": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 5.0, 0.0]}}},
-        "large": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 50.0, 0.0]}}},
+        # 20 N: of the pushes measured (10, 20, 50 N) the strongest that the grasp holds (50 N
+        # pushes the instrument out of the fingers, 5 cm of slip in 30 ms: no retraction helps).
+        "large": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 20.0, 0.0]}}},
     },
     "torque_noise": {
         "small": {"faults": {"torque_noise": {"std_nm": 0.5}}},
@@ -111,18 +120,27 @@ def _scenario_with(base: str, tables: Mapping[str, Any], seed: int, name: str) -
     return parse_scenario(data)
 
 
-def _series(run_dir: Path) -> dict[str, np.ndarray]:
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as handle:
-        rows = list(csv.reader(handle))
-    head, body = rows[0], rows[1:]
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(head):
-        column = [r[j] for r in body]
-        if name == "phase":
-            out[name] = np.asarray(column)
-        else:
-            out[name] = np.asarray([float(v) if v else np.nan for v in column])
-    return out
+def read_run(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The ``summary.json`` of a run directory and its time series by column (``phase`` too).
+
+    The series is read with :func:`~trocar.results.series.read_timeseries` (Parquet, or the
+    legacy CSV.gz); it is empty when the run logged none, and the summary says ``"error"`` when
+    there is none (then :func:`classify` says ``nan``).
+    """
+    path = run_dir / "summary.json"
+    summary = json.loads(path.read_text()) if path.is_file() else {"status": "error"}
+    series, _ = read_timeseries(run_dir)
+    if series is None:
+        return summary, {}
+    columns: dict[str, np.ndarray] = dict(series.columns)
+    columns["phase"] = series.phase
+    return summary, columns
+
+
+def classify_run(run_dir: Path, scenario: Any, job: Mapping[str, Any]) -> dict[str, Any]:
+    """The classified row of the run written in ``run_dir`` (see :func:`classify`)."""
+    summary, ts = read_run(run_dir)
+    return {**{k: job[k] for k in ("type", "size", "seed")}, **classify(summary, ts, scenario, job)}
 
 
 def _run_one(job: Mapping[str, Any]) -> dict[str, Any]:
@@ -135,9 +153,7 @@ def _run_one(job: Mapping[str, Any]) -> dict[str, Any]:
         run_dir = Path(tmp) / "run"
         with contextlib.suppress(Exception):
             run_scenario(scenario, mode="physics", out=run_dir, physics_options=options)
-        summary = json.loads((run_dir / "summary.json").read_text())
-        ts = _series(run_dir) if (run_dir / "timeseries.csv.gz").exists() else {}
-    return {**{k: job[k] for k in ("type", "size", "seed")}, **classify(summary, ts, scenario, job)}
+        return classify_run(run_dir, scenario, job)
 
 
 def classify(
@@ -156,6 +172,12 @@ def classify(
     port = np.isin(phase, RCM_PHASES) & (ts["t"] >= start)
     e = ts["e_rcm"][port]
     wall = ts["wall_force"][np.isin(phase, (*RCM_PHASES, "safety_retraction"))]
+    # The tick that tripped the monitor stopped the loop before it was logged: its values count.
+    trip = summary.get("abort") or {}
+    if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
+        e = np.append(e, trip["e_rcm_m"])
+    if np.isfinite(trip.get("wall_force_n", np.nan)):
+        wall = np.append(wall, trip["wall_force_n"])
     pivot = np.isin(phase, ("pivot", "pivot_reverse"))
     row.update(
         max_rcm_error_m=float(np.nanmax(e)) if e.size else None,
@@ -300,4 +322,4 @@ def run_faults_benchmark(
     }
 
 
-__all__ = ["CASES", "classify", "fault_jobs", "run_faults_benchmark"]
+__all__ = ["CASES", "classify", "classify_run", "fault_jobs", "read_run", "run_faults_benchmark"]
