@@ -273,6 +273,12 @@ BAD_VALUES = [
         "path",
         ["path: the circle path is 6.28319e+300 m long; allowed are tip paths up to 100 m"],
     ),
+    ('[rcm_loop]\nerror_source = "camera"', "rcm_loop.error_source", ["'tracker'", "'kinematics'"]),
+    (
+        '[rcm_loop]\ntool_filter = "kalman"',
+        "rcm_loop.tool_filter",
+        ["'alpha_beta'", "'first_order'"],
+    ),
     ('[path.roll]\nkind = "twist"', "path.roll.kind", ["'constant', 'linear', 'piecewise'"]),
     ('[path.roll]\nkind = "linear"\nroll0 = 0', "path.roll.roll1", ["required"]),
     (
