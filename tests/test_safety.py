@@ -263,3 +263,23 @@ def test_the_faults_benchmark_classifies_each_outcome() -> None:
     assert classify({"status": "aborted", "abort": hard}, ts, scenario, job)["outcome"] == "unsafe"
     nan = dict(ts, q3=np.where(ts["t"] > 0.5, np.nan, 0.0))
     assert classify({"status": "success"}, nan, scenario, job)["outcome"] == "nan"
+
+
+def test_the_faults_benchmark_judges_the_limits_in_the_port_as_the_monitor_does() -> None:
+    """An RCM error above 1 mm with the tip 5 mm past the wall (the entry, where the monitor does
+    not check) is not unsafe; the same error 2 cm deep is."""
+    from trocar.bench.faults import CASES, classify
+
+    scenario = scenario_from_text('name = "x"')
+    X_WF = np.asarray(scenario.port.X_WF)
+    job = {"type": "breathing", "size": "large", "seed": 0, "tables": CASES["breathing"]["large"]}
+    n = 100
+    phase = np.array(["insertion"] * 50 + ["pivot"] * 50)
+    ts = {"phase": phase, "t": np.arange(n) * 0.01, "wall_force": np.full(n, 0.01)}
+    ts |= {f"q{j}": np.zeros(n) for j in range(1, 8)}
+    for depth, expected in ((0.005, "survived"), (0.02, "unsafe")):
+        tip = X_WF[:3, 3] - depth * X_WF[:3, 2]
+        rows = dict(ts, e_rcm=np.where(phase == "insertion", 2e-3, 1e-6))
+        rows |= {f"tip_{c}": np.full(n, tip[i]) for i, c in enumerate("xyz")}
+        rows |= {f"fulcrum_{c}": np.full(n, X_WF[i, 3]) for i, c in enumerate("xyz")}
+        assert classify({"status": "success"}, rows, scenario, job)["outcome"] == expected

@@ -12,17 +12,19 @@ A run is classified from its ``summary.json`` and time series:
   the wall force at most ``safety.wall_force_max``;
 - ``unsafe``: an abort whose retraction exceeded that limit or left the tip in, or a run that
   ended (completed or failed) with the RCM error or the wall force above its limit in the port
-  and no abort;
+  and no abort ("in the port" as the safety monitor judges it: an RCM phase, the tip at least
+  ``safety.port_depth_m`` past the moved wall plane);
 - ``nan_runs``: a NaN in the joints or the tip, or an internal error.
 
 ``max_rcm_error_m`` is the largest RCM error with the tip in the port from the fault's start on
-(for the faults that act throughout, from the start of the insertion). Top level: the totals,
-``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``), and the RCM error
-while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking (``breathing_rcm_*``) and
-without (``..._no_tracking``, the safety monitor off so that the run goes on), and with a tracker
-of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``). The runs with a tracker
-fault (the headline and the ``tracker`` rows of ``types``) configure the RCM loop for a noisy
-tracker, :data:`TRACKER_LOOP`; the other runs use the default loop.
+(for the faults that act throughout, from the start of the insertion); ``max_wall_force_n`` the
+largest wall force of the RCM phases and the safety retraction, the port's entry included. Top
+level: the totals, ``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``),
+and the RCM error while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking
+(``breathing_rcm_*``) and without (``..._no_tracking``, the safety monitor off so that the run goes
+on), and with a tracker of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``). The
+runs with a tracker fault (the headline and the ``tracker`` rows of ``types``) configure the RCM
+loop for a noisy tracker, :data:`TRACKER_LOOP`; the other runs use the default loop.
 """
 
 from __future__ import annotations
@@ -169,15 +171,18 @@ def classify(
     state = [f"q{j}" for j in range(1, 8)] + ["tip_x", "tip_y", "tip_z"]
     nan = status == "error" or not all(np.all(np.isfinite(ts[c])) for c in state if c in ts)
     start = _fault_start(ts, job)
-    port = np.isin(phase, RCM_PHASES) & (ts["t"] >= start)
+    port = np.isin(phase, RCM_PHASES) & (ts["t"] >= start) & _in_port(ts, scenario)
     e = ts["e_rcm"][port]
     wall = ts["wall_force"][np.isin(phase, (*RCM_PHASES, "safety_retraction"))]
+    wall_in_port = ts["wall_force"][port]
     # The tick that tripped the monitor stopped the loop before it was logged: its values count.
     trip = summary.get("abort") or {}
     if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
         e = np.append(e, trip["e_rcm_m"])
     if np.isfinite(trip.get("wall_force_n", np.nan)):
         wall = np.append(wall, trip["wall_force_n"])
+        if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
+            wall_in_port = np.append(wall_in_port, trip["wall_force_n"])
     pivot = np.isin(phase, ("pivot", "pivot_reverse"))
     row.update(
         max_rcm_error_m=float(np.nanmax(e)) if e.size else None,
@@ -198,10 +203,25 @@ def classify(
         row["outcome"] = "aborted_safely" if safe else "unsafe"
     else:
         over = (e.size and float(np.nanmax(e)) > safety.rcm_max) or (
-            wall.size and float(np.nanmax(wall)) > safety.wall_force_max
+            wall_in_port.size and float(np.nanmax(wall_in_port)) > safety.wall_force_max
         )
         row["outcome"] = "unsafe" if over else ("survived" if status == "success" else "failed")
     return row
+
+
+def _in_port(ts: Mapping[str, np.ndarray], scenario: Any) -> np.ndarray:
+    """Rows with the tip in the port as the safety monitor judges it.
+
+    That is, the tip at least ``safety.port_depth_m`` past the moved wall plane (every row where
+    the series logs no trocar point).
+    """
+    columns = [f"fulcrum_{c}" for c in "xyz"] + [f"tip_{c}" for c in "xyz"]
+    if not all(c in ts for c in columns):
+        return np.ones(len(ts["t"]), dtype=bool)
+    fulcrum = np.stack([ts[f"fulcrum_{c}"] for c in "xyz"], axis=1)
+    tip = np.stack([ts[f"tip_{c}"] for c in "xyz"], axis=1)
+    normal = np.asarray(scenario.port.X_WF)[:3, 2]
+    return np.asarray((fulcrum - tip) @ normal > scenario.safety.port_depth_m)
 
 
 def _fault_start(ts: Mapping[str, np.ndarray], job: Mapping[str, Any]) -> float:
