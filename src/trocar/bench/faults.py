@@ -164,7 +164,11 @@ def classify(
     """The outcome of one run (see the module docstring)."""
     status = summary.get("status", "error")
     safety = scenario.safety
-    row: dict[str, Any] = {"status": status, "abort": summary.get("abort")}
+    row: dict[str, Any] = {
+        "status": status,
+        "abort": summary.get("abort"),
+        "failure": summary.get("failure"),
+    }
     if not ts or "phase" not in ts:
         return {**row, "nan": True, "outcome": "nan", "max_rcm_error_m": None}
     phase = ts["phase"]
