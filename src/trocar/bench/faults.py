@@ -12,23 +12,24 @@ A run is classified from its ``summary.json`` and time series:
   the wall force at most ``safety.wall_force_max``;
 - ``unsafe``: an abort whose retraction exceeded that limit or left the tip in, or a run that
   ended (completed or failed) with the RCM error or the wall force above its limit in the port
-  and no abort;
+  and no abort ("in the port" as the safety monitor judges it: an RCM phase, the tip at least
+  ``safety.port_depth_m`` past the moved wall plane);
 - ``nan_runs``: a NaN in the joints or the tip, or an internal error.
 
 ``max_rcm_error_m`` is the largest RCM error with the tip in the port from the fault's start on
-(for the faults that act throughout, from the start of the insertion). Top level: the totals,
-``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``), and the RCM error
-while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking (``breathing_rcm_*``) and
-without (``..._no_tracking``, the safety monitor off so that the run goes on), and with a tracker
-of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``, the RCM loop slowed to
-:data:`TRACKER_LOOP` for it; the tracker rows of ``types`` run the default loop).
+(for the faults that act throughout, from the start of the insertion); ``max_wall_force_n`` the
+largest wall force of the RCM phases and the safety retraction, the port's entry included. Top
+level: the totals, ``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``),
+and the RCM error while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking
+(``breathing_rcm_*``) and without (``..._no_tracking``, the safety monitor off so that the run goes
+on), and with a tracker of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``). The
+runs with a tracker fault (the headline and the ``tracker`` rows of ``types``) configure the RCM
+loop for a noisy tracker, :data:`TRACKER_LOOP`; the other runs use the default loop.
 """
 
 from __future__ import annotations
 
 import contextlib
-import csv
-import gzip
 import json
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
@@ -40,6 +41,7 @@ import numpy as np
 
 from trocar.bench.sim import GRASP_JITTER_M
 from trocar.results.metrics import RCM_PHASES
+from trocar.results.series import read_timeseries
 from trocar.scenario import load_scenario, resolve_scenario, shipped_scenarios
 from trocar.scenario.loader import parse_scenario
 from trocar.task.physics import PhysicsOptions
@@ -56,13 +58,19 @@ TRACKER = {
     "rate_hz": 60.0,
     "latency_s": 0.02,
 }
-#: The RCM loop configured for that tracker: its noise passes through the loop's integral and its
-#: tool-in-hand estimate, so both are slowed from the defaults (10/s, 8 rad/s).
-TRACKER_LOOP = {"ki": 1.0, "tool_bandwidth": 1.0}
+#: The RCM loop configured for a noisy tracker. The tracker's noise at the trocar point is about
+#: 0.58 mm per axis across the shaft (0.25 mm of position and 0.1 deg times the 0.3 m from the
+#: tracked frame to the trocar point); the loop passes a share of it that grows with its
+#: bandwidth (``sqrt(g / (2 - g))``, ``g = ki / 60 Hz``, for the integral). The defaults (10/s and
+#: 8 rad/s) pass 0.22 and 0.29 mm and abort; the measured best (rp3b, seed 0, pivoting RCM mean)
+#: was the integral alone at 0.3/s (49 um; 0.2/s: 53 um, the arm's lag then uncorrected) against
+#: 62 um for a 0.25 rad/s tool-in-hand estimate alone and 51-52 um for a joint-based error at
+#: 10/s with a first-order estimate at 0.3-0.6 rad/s (``error_source = "kinematics"``).
+TRACKER_LOOP = {"ki": 0.3, "tool_bandwidth": 0.0}
 #: Fault tables by type and size (the ``[faults.<type>]`` table of the run, plus extra tables).
 CASES: dict[str, dict[str, dict[str, Any]]] = {
     "tracker": {
-        "small": {"faults": {"tracker": TRACKER}},
+        "small": {"faults": {"tracker": TRACKER}, "rcm_loop": TRACKER_LOOP},
         "large": {
             "faults": {
                 "tracker": {
@@ -71,7 +79,8 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
                     "rate_hz": 30.0,
                     "latency_s": 0.05,
                 }
-            }
+            },
+            "rcm_loop": TRACKER_LOOP,
         },
     },
     "tracker_dropout": {
@@ -91,7 +100,9 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
     },
     "impulse": {
         "small": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 5.0, 0.0]}}},
-        "large": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 50.0, 0.0]}}},
+        # 20 N: of the pushes measured (10, 20, 50 N) the strongest that the grasp holds (50 N
+        # pushes the instrument out of the fingers, 5 cm of slip in 30 ms: no retraction helps).
+        "large": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 20.0, 0.0]}}},
     },
     "torque_noise": {
         "small": {"faults": {"torque_noise": {"std_nm": 0.5}}},
@@ -111,18 +122,27 @@ def _scenario_with(base: str, tables: Mapping[str, Any], seed: int, name: str) -
     return parse_scenario(data)
 
 
-def _series(run_dir: Path) -> dict[str, np.ndarray]:
-    with gzip.open(run_dir / "timeseries.csv.gz", "rt") as handle:
-        rows = list(csv.reader(handle))
-    head, body = rows[0], rows[1:]
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(head):
-        column = [r[j] for r in body]
-        if name == "phase":
-            out[name] = np.asarray(column)
-        else:
-            out[name] = np.asarray([float(v) if v else np.nan for v in column])
-    return out
+def read_run(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The ``summary.json`` of a run directory and its time series by column (``phase`` too).
+
+    The series is read with :func:`~trocar.results.series.read_timeseries` (Parquet, or the
+    legacy CSV.gz); it is empty when the run logged none, and the summary says ``"error"`` when
+    there is none (then :func:`classify` says ``nan``).
+    """
+    path = run_dir / "summary.json"
+    summary = json.loads(path.read_text()) if path.is_file() else {"status": "error"}
+    series, _ = read_timeseries(run_dir)
+    if series is None:
+        return summary, {}
+    columns: dict[str, np.ndarray] = dict(series.columns)
+    columns["phase"] = series.phase
+    return summary, columns
+
+
+def classify_run(run_dir: Path, scenario: Any, job: Mapping[str, Any]) -> dict[str, Any]:
+    """The classified row of the run written in ``run_dir`` (see :func:`classify`)."""
+    summary, ts = read_run(run_dir)
+    return {**{k: job[k] for k in ("type", "size", "seed")}, **classify(summary, ts, scenario, job)}
 
 
 def _run_one(job: Mapping[str, Any]) -> dict[str, Any]:
@@ -135,9 +155,7 @@ def _run_one(job: Mapping[str, Any]) -> dict[str, Any]:
         run_dir = Path(tmp) / "run"
         with contextlib.suppress(Exception):
             run_scenario(scenario, mode="physics", out=run_dir, physics_options=options)
-        summary = json.loads((run_dir / "summary.json").read_text())
-        ts = _series(run_dir) if (run_dir / "timeseries.csv.gz").exists() else {}
-    return {**{k: job[k] for k in ("type", "size", "seed")}, **classify(summary, ts, scenario, job)}
+        return classify_run(run_dir, scenario, job)
 
 
 def classify(
@@ -146,16 +164,29 @@ def classify(
     """The outcome of one run (see the module docstring)."""
     status = summary.get("status", "error")
     safety = scenario.safety
-    row: dict[str, Any] = {"status": status, "abort": summary.get("abort")}
+    row: dict[str, Any] = {
+        "status": status,
+        "abort": summary.get("abort"),
+        "failure": summary.get("failure"),
+    }
     if not ts or "phase" not in ts:
         return {**row, "nan": True, "outcome": "nan", "max_rcm_error_m": None}
     phase = ts["phase"]
     state = [f"q{j}" for j in range(1, 8)] + ["tip_x", "tip_y", "tip_z"]
     nan = status == "error" or not all(np.all(np.isfinite(ts[c])) for c in state if c in ts)
     start = _fault_start(ts, job)
-    port = np.isin(phase, RCM_PHASES) & (ts["t"] >= start)
+    port = np.isin(phase, RCM_PHASES) & (ts["t"] >= start) & _in_port(ts, scenario)
     e = ts["e_rcm"][port]
     wall = ts["wall_force"][np.isin(phase, (*RCM_PHASES, "safety_retraction"))]
+    wall_in_port = ts["wall_force"][port]
+    # The tick that tripped the monitor stopped the loop before it was logged: its values count.
+    trip = summary.get("abort") or {}
+    if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
+        e = np.append(e, trip["e_rcm_m"])
+    if np.isfinite(trip.get("wall_force_n", np.nan)):
+        wall = np.append(wall, trip["wall_force_n"])
+        if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
+            wall_in_port = np.append(wall_in_port, trip["wall_force_n"])
     pivot = np.isin(phase, ("pivot", "pivot_reverse"))
     row.update(
         max_rcm_error_m=float(np.nanmax(e)) if e.size else None,
@@ -176,10 +207,25 @@ def classify(
         row["outcome"] = "aborted_safely" if safe else "unsafe"
     else:
         over = (e.size and float(np.nanmax(e)) > safety.rcm_max) or (
-            wall.size and float(np.nanmax(wall)) > safety.wall_force_max
+            wall_in_port.size and float(np.nanmax(wall_in_port)) > safety.wall_force_max
         )
         row["outcome"] = "unsafe" if over else ("survived" if status == "success" else "failed")
     return row
+
+
+def _in_port(ts: Mapping[str, np.ndarray], scenario: Any) -> np.ndarray:
+    """Rows with the tip in the port as the safety monitor judges it.
+
+    That is, the tip at least ``safety.port_depth_m`` past the moved wall plane (every row where
+    the series logs no trocar point).
+    """
+    columns = [f"fulcrum_{c}" for c in "xyz"] + [f"tip_{c}" for c in "xyz"]
+    if not all(c in ts for c in columns):
+        return np.ones(len(ts["t"]), dtype=bool)
+    fulcrum = np.stack([ts[f"fulcrum_{c}"] for c in "xyz"], axis=1)
+    tip = np.stack([ts[f"tip_{c}"] for c in "xyz"], axis=1)
+    normal = np.asarray(scenario.port.X_WF)[:3, 2]
+    return np.asarray((fulcrum - tip) @ normal > scenario.safety.port_depth_m)
 
 
 def _fault_start(ts: Mapping[str, np.ndarray], job: Mapping[str, Any]) -> float:
@@ -300,4 +346,4 @@ def run_faults_benchmark(
     }
 
 
-__all__ = ["CASES", "classify", "fault_jobs", "run_faults_benchmark"]
+__all__ = ["CASES", "classify", "classify_run", "fault_jobs", "read_run", "run_faults_benchmark"]
