@@ -113,6 +113,23 @@ def body_meshes(model: mujoco.MjModel) -> tuple[BodyMesh, ...]:
     return tuple(out)
 
 
+def cheap_rendering(model: mujoco.MjModel, floor_half: float = PLANE_HALF) -> None:
+    """Make offscreen rendering of a posing model cheap (a video's model; never physics).
+
+    Measured with software OpenGL (Mesa llvmpipe) at 640x360, per frame: 4x multisampling cost
+    about 20 ms; MuJoCo's 4 x 4 quads per box face about 8 ms for the phantom's 524 boxes; the
+    infinite, textured floor plane about 4 ms (its grid reaches the far clipping plane). So:
+    no multisampling, one quad per face, and infinite planes cut to ``floor_half`` [m] (as the
+    web viewer draws them, :data:`PLANE_HALF`). Call before creating the renderer.
+    """
+    model.vis.quality.offsamples = 0
+    model.vis.quality.numquads = 1
+    for g in range(model.ngeom):
+        if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
+            size = model.geom_size[g]
+            size[:2] = [s or floor_half for s in size[:2]]
+
+
 class ScenePoser:
     """The scene's kinematics set from logged joint and free-body states (no dynamics).
 
@@ -192,4 +209,12 @@ class ScenePoser:
         return np.array(self.data.site(name).xpos)
 
 
-__all__ = ["PLANE_HALF", "VISIBLE_GROUPS", "BodyMesh", "ScenePoser", "body_meshes", "geom_rgba"]
+__all__ = [
+    "PLANE_HALF",
+    "VISIBLE_GROUPS",
+    "BodyMesh",
+    "ScenePoser",
+    "body_meshes",
+    "cheap_rendering",
+    "geom_rgba",
+]

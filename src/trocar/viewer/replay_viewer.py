@@ -31,6 +31,8 @@ FRAME_RATE = 30.0
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
+#: Intensity of the hemisphere light that replaces the environment map's fill.
+HEMI = 1.5
 
 
 def start_server(port: int) -> viser.ViserServer:
@@ -42,9 +44,25 @@ def start_server(port: int) -> viser.ViserServer:
     if not 0 <= port <= 65535:
         raise TrocarError(f"--port must be 0-65535, got {port}")
     try:
-        return viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
+        server = viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
     except OSError as error:
         raise TrocarError(f"cannot listen on {HOST}:{port}: {error.strerror or error}") from error
+    light(server.scene)
+    return server
+
+
+def light(scene: viser.SceneApi) -> None:
+    """Light the scene cheaply: the default lights without shadows, a sky light, no HDRI.
+
+    viser's default image-based lighting makes the browser prefilter an environment map before
+    its first frame: in software WebGL (no GPU) that alone took about 10 s. Shadows cost every
+    frame. A hemisphere light stands in for the environment's soft fill.
+    """
+    scene.configure_environment_map(None)
+    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.add_light_hemisphere(
+        "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=HEMI
+    )
 
 
 def _free_port() -> int:

@@ -3,10 +3,11 @@
 One frame per ``1 / fps`` of simulated time, from the first logged row to the last: frame ``k``
 shows the scene posed from the last logged row at or before ``t0 + k / fps`` (arm, fingers,
 instruments; :class:`~trocar.sim.posing.ScenePoser`), drawn by MuJoCo's offscreen renderer
-(:class:`~trocar.sim.render.Renderer`, shadows off) from one of the :data:`CAMERAS`, with an
+(:class:`~trocar.sim.render.Renderer`, shadows off, made cheap by
+:func:`~trocar.sim.posing.cheap_rendering`) from one of the :data:`CAMERAS`, with an
 overlay of the time, the phase and the RCM error. ``"all"`` tiles the three views and the overlay
 in a 2 x 2 grid of the same size. The encoder is the ffmpeg that ``imageio-ffmpeg`` ships
-(libx264, yuv420p).
+(libx264, preset :data:`PRESET`, yuv420p, one thread).
 """
 
 from __future__ import annotations
@@ -25,13 +26,15 @@ from PIL import Image, ImageDraw, ImageFont
 from trocar.errors import TrocarError
 from trocar.results.metrics import RCM_PHASES
 from trocar.results.report_video import VIDEO
-from trocar.sim.posing import ScenePoser
+from trocar.sim.posing import ScenePoser, cheap_rendering
 from trocar.sim.render import LookAt, Renderer
 from trocar.viewer.replay import ReplayLog, load_replay
 
 Camera = Literal["overview", "port", "hand", "all"]
 #: The views of ``--camera`` (``all`` tiles them).
 CAMERAS: tuple[Camera, ...] = ("overview", "port", "hand", "all")
+#: libx264's preset: veryfast took half the CPU of the default (medium) for a smaller file here.
+PRESET = "veryfast"
 #: The hand camera (the palm's left stereo camera).
 HAND_CAMERA = "stereo_left"
 
@@ -112,14 +115,41 @@ def frame_times(log: ReplayLog, fps: float) -> npt.NDArray[np.float64]:
 
 
 def overlay(image: Image8, lines: list[str]) -> Image8:
-    """``image`` with ``lines`` of white text on a dark band at its top left."""
-    pil = Image.fromarray(image)
-    draw = ImageDraw.Draw(pil)
-    font = _font(max(10, image.shape[0] // 28))
-    box = draw.multiline_textbbox((6, 4), "\n".join(lines), font=font)
-    draw.rectangle((0, 0, box[2] + 6, box[3] + 4), fill=(0, 0, 0))
-    draw.multiline_text((6, 4), "\n".join(lines), fill=(255, 255, 255), font=font)
-    return np.array(pil, dtype=np.uint8)
+    """A copy of ``image`` with ``lines`` of white text on a black band at its top left.
+
+    The text is put together from glyphs drawn once per character (:func:`_glyph`): drawing
+    the text with PIL on every frame cost a tenth of the frame.
+    """
+    size = max(10, image.shape[0] // 28)
+    rows = [_text_line(line, size) for line in lines]
+    gap = max(1, size // 5)
+    h = min(4 + sum(r.shape[0] + gap for r in rows), image.shape[0])
+    w = min(12 + max((r.shape[1] for r in rows), default=0), image.shape[1])
+    out = np.array(image, dtype=np.uint8)
+    out[:h, :w] = 0
+    y = 4
+    for r in rows:
+        part = r[: max(0, h - y), : w - 6]
+        out[y : y + part.shape[0], 6 : 6 + part.shape[1]] = part[..., None]
+        y += r.shape[0] + gap
+    return out
+
+
+def _text_line(text: str, size: int) -> Image8:
+    """One line of white-on-black text (h, w) uint8, glyph after glyph."""
+    glyphs = [_glyph(c, size) for c in text]
+    return np.hstack(glyphs) if glyphs else np.zeros((_glyph(" ", size).shape[0], 0), np.uint8)
+
+
+@functools.cache
+def _glyph(char: str, size: int) -> Image8:
+    """One character drawn white on black, as wide as its advance (h, w) uint8."""
+    font = _font(size)
+    ascent, descent = font.getmetrics() if isinstance(font, ImageFont.FreeTypeFont) else (size, 0)
+    width = max(1, int(np.ceil(font.getlength(char))))
+    pil = Image.new("L", (width, ascent + descent), 0)
+    ImageDraw.Draw(pil).text((0, 0), char, fill=255, font=font)
+    return np.asarray(pil, dtype=np.uint8)
 
 
 @functools.cache
@@ -154,6 +184,7 @@ class FrameSource:
             raise TrocarError(f"--camera must be one of {', '.join(CAMERAS)}; got {camera!r}")
         self.log, self.camera, self.size = log, camera, size
         self.poser = ScenePoser()
+        cheap_rendering(self.poser.model)
         tile = (size[0] // 2, size[1] // 2) if camera == "all" else size
         self.renderer = Renderer(self.poser.model, *tile)
         self.views: dict[str, str | LookAt] = {
@@ -225,7 +256,8 @@ def render_video(
     tmp = path.with_name(path.name + ".part.mp4")
     writer = imageio_ffmpeg.write_frames(
         str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=6,
-        macro_block_size=2, ffmpeg_log_level="error", output_params=["-threads", "1"],
+        macro_block_size=2, ffmpeg_log_level="error",
+        output_params=["-threads", "1", "-preset", PRESET],
     )  # fmt: skip
     try:
         writer.send(None)
