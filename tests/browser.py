@@ -84,6 +84,29 @@ class Page:
         """Navigate to ``url``."""
         self.call("Page.navigate", url=url)
 
+    def evaluate(self, expression: str) -> object:
+        """The value of a JavaScript expression in the page (JSON-serialisable values)."""
+        reply = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
+        result = reply.get("result", {})
+        return result.get("value") if isinstance(result, dict) else None
+
+    def click_button(self, label: str, *, timeout_s: float = 90.0) -> None:
+        """Click, with the mouse, the page's button labelled ``label`` once it is shown."""
+        find = (
+            "(() => { const b = [...document.querySelectorAll('button')].find("
+            f"e => e.textContent.trim() === {json.dumps(label)}); if (!b) return null; "
+            "const r = b.getBoundingClientRect(); "
+            "return r.width > 0 ? [r.x + r.width / 2, r.y + r.height / 2] : null; })()"
+        )
+        deadline = time.monotonic() + timeout_s
+        while not isinstance(where := self.evaluate(find), list):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"no button {label!r} on the page in {timeout_s} s")
+            time.sleep(0.2)
+        x, y = (float(v) for v in where)
+        for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+            self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
+
     def screenshot(self) -> np.ndarray:
         """The page now, RGB (H, W, 3) uint8."""
         for attempt in range(50):  # just after a navigation the tab may not be attached yet

@@ -36,13 +36,16 @@ def test_the_live_scene_updates_at_its_rate_and_shows_the_world_as_it_is() -> No
         assert abs(live.updates - simulated * UPDATE_HZ) <= 2  # 30 per (simulated) second
         live._due = 0.0  # the next tick updates: compare the scene with the world now
         live.tick(world.sense(), None)
-        assert live.view is not None
+        shown = live.shown()  # what the server process draws, after every update sent
+        assert shown["shown"] == live.updates
         data = world.data
         assert data is not None
-        for body, frame in live.view.frames.items():
-            np.testing.assert_allclose(frame.position, data.xpos[body], rtol=0, atol=1e-9)
-            np.testing.assert_allclose(frame.wxyz, data.xquat[body], rtol=0, atol=1e-9)
-        assert "live" in live.readout.content
-        assert live.server.get_host() == "127.0.0.1"
+        assert len(shown["position"]) > 20  # every body with a visible geom
+        for body, position in shown["position"].items():
+            np.testing.assert_allclose(position, data.xpos[body], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(shown["wxyz"][body], data.xquat[body], rtol=0, atol=1e-9)
+        assert "live" in shown["readout"]
+        assert shown["host"] == "127.0.0.1"
+        assert live.url.startswith("http://127.0.0.1:")
     finally:
         live.close()

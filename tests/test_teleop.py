@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -156,6 +157,36 @@ def test_the_teleop_page_buttons_and_handle_move_the_tip_target(session: TeleopS
         assert session.sample is not None
         np.testing.assert_allclose(session.sample.tip - start, [0.001, 0, -0.001], atol=3e-5)
         assert "e_rcm" in page.readout.content
+    finally:
+        page.server.stop()
+
+
+def test_the_teleop_page_in_a_browser_moves_the_tip_when_its_button_is_clicked(
+    session: TeleopSession,
+) -> None:
+    from browser import Page, chromium
+    from trocar.viewer.teleop_page import NUDGE_M, TeleopPage
+
+    chromium()
+    page = TeleopPage(session, port=0)
+    try:
+        commander = session.commander
+        assert commander is not None
+        assert session.sample is not None
+        before, start = commander.raw.copy(), session.sample.tip.copy()
+        with Page() as browser:
+            browser.open(page.url)
+            browser.click_button("+x")  # the mouse, in Chromium: over the websocket to the page
+            deadline = time.monotonic() + 30.0
+            while np.array_equal(commander.raw, before) and time.monotonic() < deadline:
+                time.sleep(0.05)
+        step = NUDGE_M * session.options.scale  # the master 3 mm: the tip target 1 mm
+        np.testing.assert_allclose(commander.raw - before, [step, 0.0, 0.0], rtol=0, atol=1e-12)
+        first = len(session.logs)
+        session.run(3.5)
+        assert session.sample is not None
+        np.testing.assert_allclose(session.sample.tip - start, [step, 0, 0], rtol=0, atol=3e-5)
+        assert e_rcm(session, first).max() <= 1e-6
     finally:
         page.server.stop()
 

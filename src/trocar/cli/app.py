@@ -382,7 +382,11 @@ def run(
     ] = False,
     video: Annotated[
         bool,
-        typer.Option("--video", help="Also render RUN_DIR/video.mp4 (as trocar video does)."),
+        typer.Option(
+            "--video",
+            help="Also render RUN_DIR/video.mp4 (as trocar video does), in a second process "
+            "while the run goes.",
+        ),
     ] = False,
     view: Annotated[
         bool,
@@ -411,6 +415,8 @@ def run(
             raise typer.BadParameter("--dry-run plans the physics task", param_hint="--mode")
         _dry_run(err, scenario, seed=seed, quiet=quiet)
     progress: Any = None if quiet else RunProgress(err, title=Path(scenario).stem)
+    if video:
+        progress = recorder = view_cli.video_recorder(progress)
     if view:
         progress = view_cli.live_view(progress, port)
     result = _guarded(
@@ -432,9 +438,7 @@ def run(
     _print_run(console, result.summary)
     console.print(f"run directory: {escape(str(result.run_dir))}", soft_wrap=True)
     if video:
-        written = view_cli.write_video(
-            result.run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet
-        )
+        written = view_cli.finish_video(recorder, result.run_dir, quiet=quiet)
         console.print(f"video: {escape(str(written.path))}", soft_wrap=True)
     console.print(f"report: {escape(str(result.run_dir / REPORT))}", soft_wrap=True)
     raise typer.Exit(RUN_STATUS_EXIT.get(result.status, EXIT_ERROR))

@@ -78,6 +78,44 @@ def write_video(
     return result
 
 
+def video_recorder(inner: object) -> object:
+    """A recorder that renders the run's video in a second process while the run goes."""
+
+    def start() -> object:
+        from trocar.viewer.recorder import VideoRecorder
+
+        return VideoRecorder(inner=inner)
+
+    return guarded(start)
+
+
+def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> VideoResult:
+    """Move the recorded video into ``run_dir`` and rewrite its report to embed it.
+
+    A run that recorded nothing (no tick ran: the kinematic mode) is rendered from its log.
+    """
+    from trocar.results.report import write_report
+    from trocar.viewer.recorder import VideoRecorder
+
+    assert isinstance(recorder, VideoRecorder)
+    result = guarded(lambda: recorder.finish(run_dir))
+    if result is None:
+        return write_video(
+            run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet
+        )
+    write_report(Path(run_dir))
+    if not quiet:
+        import resource
+
+        own = resource.getrusage(resource.RUSAGE_SELF)
+        Console(stderr=True).print(
+            f"video: {result.frames} frames drawn during the run by a second process "
+            f"({result.cpu_s:.1f} s of its CPU; the run's own process "
+            f"{own.ru_utime + own.ru_stime:.1f} s)"
+        )
+    return result
+
+
 def live_view(inner: object, port: int) -> object:
     """A live view of a run on ``127.0.0.1:port`` that passes progress on to ``inner``."""
 
@@ -187,4 +225,13 @@ def teleop(
     typer.echo(f"run directory: {run_dir} (replay: trocar view {run_dir})")
 
 
-__all__ = ["guarded", "live_view", "teleop", "video", "view", "write_video"]
+__all__ = [
+    "finish_video",
+    "guarded",
+    "live_view",
+    "teleop",
+    "video",
+    "video_recorder",
+    "view",
+    "write_video",
+]

@@ -7,10 +7,11 @@ loop). The surgeon, or code, then moves the master (:meth:`~TeleopSession.move_m
 advances the physics: every 1 ms tick the tip target of the :class:`TipCommander` (scaled, within
 the body's limits, tremor-filtered) is solved by the exact pivot IK and tracked under the RCM loop
 (:class:`~trocar.teleop.controller.TeleopController`), with the run's monitors and the safety
-monitor of ``[safety]`` (:class:`~trocar.task.safety.SafetyMonitor`) watching every tick. A
-safety trip stops the session; :meth:`~TeleopSession.finish` then runs the safety retraction
-(hold, out along the measured shaft with the pivot point yielding to the wall force) and the
-summary says ``aborted`` with the ``abort`` block, as ``trocar run`` does.
+monitor of ``[safety]`` (:class:`~trocar.task.safety.SafetyMonitor`) watching every tick, the
+automatic part's included (a trip there ends :meth:`~TeleopSession.start` with the safety
+retraction and False). A safety trip stops the session; :meth:`~TeleopSession.finish` then
+runs the safety retraction (hold, out along the measured shaft with the pivot point yielding to
+the wall force) and the summary says ``aborted`` with the ``abort`` block, as ``trocar run`` does.
 :meth:`~TeleopSession.finish` pulls the instrument out along its shaft and writes the session as
 a run directory (the teleoperated ticks are the ``pivot`` phase, noted as teleoperated) that
 ``trocar view`` replays and ``trocar video`` renders.
@@ -100,17 +101,26 @@ class TeleopSession:
         self.physics = replace(self.physics, monitors=(*self.physics.monitors, *monitors))
         world = World(seed=s.seed, instrument_name=INSTRUMENT)
         world.reset(np.asarray(s.motion.start_q, dtype=np.float64))
-        ctx = PhysicsContext(
-            scenario=s, options=self.physics, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
-        )
-        self.world, self.ctx = world, ctx
         self._fulcrum = true_fulcrum(world.scene, s)
         if s.safety.enabled:
             self.safety = SafetyMonitor(s.safety, fulcrum=self._fulcrum, normal=s.port.X_WF[:3, 2])
+        safety = () if self.safety is None else (self.safety,)
+        auto = replace(self.physics, monitors=(*safety, *self.physics.monitors))
+        ctx = PhysicsContext(
+            scenario=s, options=auto, world=world, X_WI_rest=world.body_pose(INSTRUMENT)
+        )
+        self.world, self.ctx = world, ctx
         entry = Entry()
         result = run_phases((StartAtHome(), Pick(), Transport(), entry), ctx)
         self.outcomes = list(result.outcomes)
         self.logs = [result.log]
+        trip = None if self.safety is None else self.safety.trip
+        if trip is not None and self.safety is not None and self.safety.sample is not None:
+            # The monitor stopped the automatic part: the safety retraction, as trocar run does.
+            self.stop_reason = trip.reason
+            rows, _ = retract(ctx, trip, self.safety.sample, fulcrum=self._fulcrum)
+            self.outcomes += [row for row in rows if row is not None]
+            return False
         setup, X_EI, plan = ctx.setup, ctx.X_EI, ctx.plan
         if result.failed is not None or setup is None or X_EI is None or plan is None:
             return False

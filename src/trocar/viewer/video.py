@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import resource
 import time
+from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -158,55 +159,63 @@ def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
 
 
 def caption(log: ReplayLog, k: int) -> list[str]:
-    """The overlay of row ``k``: time, phase and the RCM error.
+    """The overlay of row ``k``: time, phase and the RCM error (:func:`caption_of`)."""
+    return caption_of(float(log.t[k]), str(log.phase[k]), float(log.e_rcm[k]))
+
+
+def caption_of(t: float, phase: str, e_rcm: float) -> list[str]:
+    """The overlay of a moment: time [s], phase and the RCM error [m].
 
     The RCM error is shown in the phases with the tip in the port only: elsewhere the distance
     from the shaft to the trocar point is no RCM error.
     """
-    e = float(log.e_rcm[k])
-    inside = str(log.phase[k]) in RCM_PHASES and np.isfinite(e)
-    rcm = f"{1e6 * e:.3f} um" if inside else "- (tip not in the port)"
-    return [f"t {log.t[k]:7.3f} s", f"phase {log.phase[k]}", f"e_rcm {rcm}"]
+    inside = phase in RCM_PHASES and np.isfinite(e_rcm)
+    rcm = f"{1e6 * e_rcm:.3f} um" if inside else "- (tip not in the port)"
+    return [f"t {t:7.3f} s", f"phase {phase}", f"e_rcm {rcm}"]
+
+
+#: A logged state: arm joints (7,), finger joints (8,) and instrument states (4, 7) (None: as
+#: last drawn).
+State = tuple[npt.ArrayLike, npt.ArrayLike | None, npt.ArrayLike | None]
 
 
 class FrameSource:
-    """Renders the frames of a run's log from one view (or all, tiled).
+    """Renders frames of a run from one view (or all, tiled).
 
     Args:
-        log: The run's replay log.
+        fulcrum: The trocar point (3,) [m] (the port view looks at it).
         camera: One of :data:`CAMERAS`.
         size: Frame (width, height) [px].
     """
 
-    def __init__(self, log: ReplayLog, camera: Camera, size: tuple[int, int]) -> None:
+    def __init__(self, fulcrum: npt.ArrayLike, camera: Camera, size: tuple[int, int]) -> None:
         """Create the poser and the renderer."""
         if camera not in CAMERAS:
             raise TrocarError(f"--camera must be one of {', '.join(CAMERAS)}; got {camera!r}")
-        self.log, self.camera, self.size = log, camera, size
+        self.camera, self.size = camera, size
         self.poser = ScenePoser()
         cheap_rendering(self.poser.model)
         tile = (size[0] // 2, size[1] // 2) if camera == "all" else size
         self.renderer = Renderer(self.poser.model, *tile)
         self.views: dict[str, str | LookAt] = {
             "overview": "overview",
-            "port": port_view(log.fulcrum),
+            "port": port_view(fulcrum),
             "hand": HAND_CAMERA,
         }
 
-    def frame(self, t: float) -> Image8:
-        """The frame at simulated time ``t`` [s]."""
-        k = self.log.row_at(t)
-        self.poser.set(*self.log.state(k))
+    def frame(self, state: State, lines: list[str]) -> Image8:
+        """The frame of the scene posed from ``state``, with ``lines`` written on it."""
+        self.poser.set(*state)
         data = self.poser.data
         if self.camera != "all":
-            return overlay(self.renderer.rgb(data, self.views[self.camera]), caption(self.log, k))
+            return overlay(self.renderer.rgb(data, self.views[self.camera]), lines)
         w, h = self.renderer.size
         grid = np.zeros((2 * h, 2 * w, 3), dtype=np.uint8)
         for i, name in enumerate(("overview", "port", "hand")):
             r, c = divmod(i, 2)
             tile = overlay(self.renderer.rgb(data, self.views[name]), [name])
             grid[r * h : (r + 1) * h, c * w : (c + 1) * w] = tile
-        panel = overlay(np.zeros((h, w, 3), dtype=np.uint8), caption(self.log, k))
+        panel = overlay(np.zeros((h, w, 3), dtype=np.uint8), lines)
         grid[h:, w:] = panel
         out = np.zeros((self.size[1], self.size[0], 3), dtype=np.uint8)
         out[: 2 * h, : 2 * w] = grid
@@ -241,34 +250,46 @@ def render_video(
     Raises:
         TrocarError: Bad arguments, a directory with no time series, or no renderer.
     """
-    import imageio_ffmpeg
-
-    if not (1.0 <= fps <= 240.0):
-        raise TrocarError(f"--fps must be 1-240 frames per second; got {fps}")
-    if size[0] % 2 or size[1] % 2:
-        raise TrocarError(f"--size must be even (H.264 in yuv420p); got {size[0]}x{size[1]}")
+    check_options(fps, size)
     run_dir = Path(run_dir)
     path = run_dir / VIDEO if out is None else Path(out)
     log = load_replay(run_dir)
-    source = FrameSource(log, camera, size)
+    source = FrameSource(log.fulcrum, camera, size)
     start, cpu = time.perf_counter(), _cpu()
     times = frame_times(log, fps)
     tmp = path.with_name(path.name + ".part.mp4")
-    writer = imageio_ffmpeg.write_frames(
-        str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=6,
-        macro_block_size=2, ffmpeg_log_level="error",
-        output_params=["-threads", "1", "-preset", PRESET],
-    )  # fmt: skip
+    writer = encoder(tmp, size, fps)
     try:
-        writer.send(None)
         for t in times:
-            writer.send(np.ascontiguousarray(source.frame(float(t))))
+            k = log.row_at(float(t))
+            writer.send(np.ascontiguousarray(source.frame(log.state(k), caption(log, k))))
     finally:
         writer.close()
         source.close()
     tmp.replace(path)
     wall = time.perf_counter() - start
     return VideoResult(path, len(times), fps, size, wall, _cpu() - cpu)
+
+
+def check_options(fps: float, size: tuple[int, int]) -> None:
+    """Raise a :class:`TrocarError` naming ``--fps`` or ``--size`` when out of range."""
+    if not (1.0 <= fps <= 240.0):
+        raise TrocarError(f"--fps must be 1-240 frames per second; got {fps}")
+    if size[0] % 2 or size[1] % 2:
+        raise TrocarError(f"--size must be even (H.264 in yuv420p); got {size[0]}x{size[1]}")
+
+
+def encoder(path: Path, size: tuple[int, int], fps: float) -> Generator[None, Image8 | None, None]:
+    """The started H.264 encoder writing ``path``: send it RGB frames (H, W, 3), then close it."""
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(path), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=6,
+        macro_block_size=2, ffmpeg_log_level="error",
+        output_params=["-threads", "1", "-preset", PRESET],
+    )  # fmt: skip
+    writer.send(None)
+    return writer  # type: ignore[no-any-return]
 
 
 def _cpu() -> float:
@@ -283,8 +304,12 @@ __all__ = [
     "VIDEO",
     "Camera",
     "FrameSource",
+    "State",
     "VideoResult",
     "caption",
+    "caption_of",
+    "check_options",
+    "encoder",
     "frame_times",
     "overlay",
     "parse_size",
