@@ -99,10 +99,15 @@ class Page:
             "return r.width > 0 ? [r.x + r.width / 2, r.y + r.height / 2] : null; })()"
         )
         deadline = time.monotonic() + timeout_s
-        while not isinstance(where := self.evaluate(find), list):
+        steady, where = 0, None
+        while steady < 5:  # shown, and still for a second (the panel animates as it opens)
             if time.monotonic() > deadline:
                 raise AssertionError(f"no button {label!r} on the page in {timeout_s} s")
             time.sleep(0.2)
+            now = self.evaluate(find)
+            steady = steady + 1 if isinstance(now, list) and now == where else 0
+            where = now
+        assert isinstance(where, list)
         x, y = (float(v) for v in where)
         for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
             self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
