@@ -62,6 +62,7 @@ class LiveView:
         self.updates = 0
         self.busy_s = 0.0
         self._due = 0.0
+        self._first = self._last = 0.0
 
     def _reply(self, want: str) -> tuple[str, Any]:
         kind, value = self._outbox.get(timeout=START_TIMEOUT_S)
@@ -92,9 +93,11 @@ class LiveView:
     def cost(self) -> str:
         """One line: the updates, their rate and the share of the wall time they took."""
         wall = max(self.clock() - self._started, 1e-9)
+        span = max(self._last - self._first, 1e-9)  # from the first update to the last
         return (
-            f"live view: {self.updates} updates ({self.updates / wall:.1f} per s), "
-            f"{self.busy_s:.2f} s in them ({100 * self.busy_s / wall:.1f} % of {wall:.1f} s)"
+            f"live view: {self.updates} updates ({(self.updates - 1) / span:.1f} per s while the "
+            f"simulation ran), {self.busy_s:.2f} s in them ({100 * self.busy_s / wall:.1f} % of "
+            f"{wall:.1f} s)"
         )
 
     def prepare(
@@ -125,6 +128,9 @@ class LiveView:
              s.instrument_qpos, s.tip, s.axis, s.wall_force, s.slip_m,
              None if previous is None else previous.tip_ref)
         )  # fmt: skip
+        if not self.updates:
+            self._first = now
+        self._last = now
         self.updates += 1
         self.busy_s += self.clock() - now
 

@@ -173,13 +173,26 @@ class ReplayViewer:
     def serve_forever(self) -> None:
         """Play at :data:`FRAME_RATE` until interrupted (Ctrl-C), then stop the server."""
         try:
-            period = 1.0 / FRAME_RATE
-            while True:
-                start = time.perf_counter()
-                self.step()
-                time.sleep(max(0.0, period - (time.perf_counter() - start)))
+            self.serve(None)
         finally:
             self.close()
+
+    def serve(self, seconds: float | None) -> None:
+        """Play at :data:`FRAME_RATE` for ``seconds`` of wall time (None: until interrupted).
+
+        The frames keep to a fixed grid of wall time, so a late frame is made up by sleeping
+        less after it (at most one frame is made up: no bursts after a stall).
+        """
+        period = 1.0 / FRAME_RATE
+        start = due = time.perf_counter()
+        while seconds is None or time.perf_counter() - start < seconds:
+            self.step()
+            due += period
+            delay = due - time.perf_counter()
+            if delay > 0.0:
+                time.sleep(delay)
+            elif delay < -period:
+                due = time.perf_counter()
 
     def close(self) -> None:
         """Stop the server."""
