@@ -7,6 +7,7 @@ sample of that tick was sensed in), for comparison with what the log reconstruct
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from trocar.scenario import load_scenario, resolve_scenario
 from trocar.sim import SceneModel
 from trocar.sim.controllers import JointReference, JointTracker
 from trocar.sim.dynamics_model import ArmDynamicsModel
-from trocar.sim.loop import Command, run_loop
+from trocar.sim.loop import Command, Monitor, run_loop
 from trocar.sim.sample import WorldSample
 from trocar.sim.world import World
 from trocar.task.record import PhaseOutcome, RunRecord
@@ -65,14 +66,17 @@ def reference() -> JointReference:
     )
 
 
-def short_run(run_dir: Path) -> GeomTruth:
-    """Run the motion on a physics world and write ``run_dir`` (see the module docstring)."""
+def short_run(run_dir: Path, monitors: Sequence[Monitor] = ()) -> GeomTruth:
+    """Run the motion on a physics world and write ``run_dir`` (see the module docstring).
+
+    ``monitors`` watch every tick after the one that keeps the geoms' poses.
+    """
     scenario = load_scenario(resolve_scenario("rp3b"))
     world = World()
     world.reset(Q0)
     truth = GeomTruth(world)
     tracker = JointTracker(reference(), ComputedTorqueController(ArmDynamicsModel()))
-    result = run_loop(world, tracker, TICKS, monitors=[truth])
+    result = run_loop(world, tracker, TICKS, monitors=[truth, *monitors])
     log = result.log
     phase = PhaseOutcome(name="pivot", status="success", reason="", samples=log.n, log=log)
     record = RunRecord(

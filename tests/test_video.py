@@ -11,9 +11,14 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from replay_run import TICKS, GeomTruth, replay_run  # noqa: F401 (a fixture)
+from replay_run import TICKS, GeomTruth, replay_run, short_run  # noqa: F401 (a fixture)
 from trocar.errors import TrocarError
 from trocar.results.report import write_report
+from trocar.scenario import load_scenario, resolve_scenario
+from trocar.sim import SceneModel
+from trocar.task.progress import ProgressMonitor
+from trocar.task.run import true_fulcrum
+from trocar.viewer.recorder import VideoRecorder
 from trocar.viewer.replay import load_replay
 from trocar.viewer.video import frame_times, parse_size, render_video
 
@@ -101,3 +106,22 @@ def test_bad_sizes_and_rates_are_refused_with_the_option_named(run_dir: Path) ->
         render_video(run_dir, fps=0.5)
     with pytest.raises(TrocarError, match="--camera"):
         render_video(run_dir, camera="side")  # type: ignore[arg-type]
+
+
+def test_the_video_recorded_while_a_run_goes_is_the_one_rendered_from_its_log(
+    tmp_path: Path,
+) -> None:
+    fulcrum = true_fulcrum(SceneModel(), load_scenario(resolve_scenario("rp3b")))
+    with VideoRecorder(size=(320, 180)) as recorder:
+        recorder.prepare(name="short", mode="physics", rows=("home", "pivot"), fulcrum=fulcrum)
+        short_run(tmp_path / "run", monitors=[ProgressMonitor(recorder)])
+    recorded = recorder.finish(tmp_path / "run")
+    assert recorded is not None
+    assert recorded.path == tmp_path / "run" / "video.mp4"
+    from_log = render_video(tmp_path / "run", size=(320, 180), out=tmp_path / "from_log.mp4")
+    assert recorded.frames == from_log.frames == 18
+    _, live = decode(recorded.path)
+    _, logged = decode(from_log.path)
+    assert len(live) == len(logged) == 18
+    for a, b in zip(live, logged, strict=True):  # the same poses and captions, frame by frame
+        np.testing.assert_array_equal(a, b)

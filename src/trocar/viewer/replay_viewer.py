@@ -31,8 +31,9 @@ FRAME_RATE = 30.0
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
-#: Intensity of the hemisphere light that replaces the environment map's fill.
-HEMI = 1.5
+#: Intensities of the hemisphere (fill) and directional (key) lights that replace the
+#: environment map's light.
+HEMI, KEY = 0.8, 1.5
 
 
 def start_server(port: int) -> viser.ViserServer:
@@ -52,17 +53,19 @@ def start_server(port: int) -> viser.ViserServer:
 
 
 def light(scene: viser.SceneApi) -> None:
-    """Light the scene cheaply: the default lights without shadows, a sky light, no HDRI.
+    """Light the scene cheaply: viser's default lights without shadows, a key and a sky light.
 
     viser's default image-based lighting makes the browser prefilter an environment map before
     its first frame: in software WebGL (no GPU) that alone took about 10 s. Shadows cost every
-    frame. A hemisphere light stands in for the environment's soft fill.
+    frame. A directional key light from above the front and a hemisphere light (sky above, grey
+    below) stand in for the environment's light.
     """
     scene.configure_environment_map(None)
     scene.configure_default_lights(enabled=True, cast_shadow=False)
     scene.add_light_hemisphere(
         "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=HEMI
     )
+    scene.add_light_directional("/lights/key", intensity=KEY, position=(2.0, -2.0, 3.0))
 
 
 def _free_port() -> int:
