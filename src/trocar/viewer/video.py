@@ -12,7 +12,6 @@ in a 2 x 2 grid of the same size. The encoder is the ffmpeg that ``imageio-ffmpe
 
 from __future__ import annotations
 
-import functools
 import resource
 import time
 from collections.abc import Generator
@@ -22,13 +21,13 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image, ImageDraw, ImageFont
 
 from trocar.errors import TrocarError
 from trocar.results.metrics import RCM_PHASES
 from trocar.results.report_video import VIDEO
 from trocar.sim.posing import ScenePoser, cheap_rendering
 from trocar.sim.render import LookAt, Renderer
+from trocar.viewer.overlay import Image8, overlay
 from trocar.viewer.replay import ReplayLog, load_replay
 
 Camera = Literal["overview", "port", "hand", "all"]
@@ -38,8 +37,6 @@ CAMERAS: tuple[Camera, ...] = ("overview", "port", "hand", "all")
 PRESET = "veryfast"
 #: The hand camera (the palm's left stereo camera).
 HAND_CAMERA = "stereo_left"
-
-Image8 = npt.NDArray[np.uint8]
 
 
 @dataclass(frozen=True)
@@ -113,49 +110,6 @@ def frame_times(log: ReplayLog, fps: float) -> npt.NDArray[np.float64]:
     t0, t1 = float(log.t[0]), float(log.t[-1])
     n = int(np.floor((t1 - t0) * fps + 1e-9)) + 1
     return t0 + np.arange(n) / fps
-
-
-def overlay(image: Image8, lines: list[str]) -> Image8:
-    """A copy of ``image`` with ``lines`` of white text on a black band at its top left.
-
-    The text is put together from glyphs drawn once per character (:func:`_glyph`): drawing
-    the text with PIL on every frame cost a tenth of the frame.
-    """
-    size = max(10, image.shape[0] // 28)
-    rows = [_text_line(line, size) for line in lines]
-    gap = max(1, size // 5)
-    h = min(4 + sum(r.shape[0] + gap for r in rows), image.shape[0])
-    w = min(12 + max((r.shape[1] for r in rows), default=0), image.shape[1])
-    out = np.array(image, dtype=np.uint8)
-    out[:h, :w] = 0
-    y = 4
-    for r in rows:
-        part = r[: max(0, h - y), : w - 6]
-        out[y : y + part.shape[0], 6 : 6 + part.shape[1]] = part[..., None]
-        y += r.shape[0] + gap
-    return out
-
-
-def _text_line(text: str, size: int) -> Image8:
-    """One line of white-on-black text (h, w) uint8, glyph after glyph."""
-    glyphs = [_glyph(c, size) for c in text]
-    return np.hstack(glyphs) if glyphs else np.zeros((_glyph(" ", size).shape[0], 0), np.uint8)
-
-
-@functools.cache
-def _glyph(char: str, size: int) -> Image8:
-    """One character drawn white on black, as wide as its advance (h, w) uint8."""
-    font = _font(size)
-    ascent, descent = font.getmetrics() if isinstance(font, ImageFont.FreeTypeFont) else (size, 0)
-    width = max(1, int(np.ceil(font.getlength(char))))
-    pil = Image.new("L", (width, ascent + descent), 0)
-    ImageDraw.Draw(pil).text((0, 0), char, fill=255, font=font)
-    return np.asarray(pil, dtype=np.uint8)
-
-
-@functools.cache
-def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
-    return ImageFont.load_default(size=size)
 
 
 def caption(log: ReplayLog, k: int) -> list[str]:
