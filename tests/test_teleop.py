@@ -238,3 +238,29 @@ def test_a_safety_trip_stops_the_session_and_finish_retracts_as_an_abort(tmp_pat
     end = int(np.searchsorted(log.t, retraction["start_s"] + retraction["duration_s"])) - 1
     out = (log.tip[end] - s.fulcrum) @ np.asarray(s.scenario.port.X_WF)[:3, 2]
     assert out > 0.0  # the tip is out of the port when the retraction ends
+
+
+TRIPS_IN_INSERTION = """
+name = "teleop-insertion-trip"
+[safety]
+wall_force_max = 1e-5
+"""
+
+
+def test_the_safety_monitor_watches_the_automatic_insertion_and_retracts_on_a_trip() -> None:
+    # The automatic insertion of rp3b pushes the wall with up to ~7e-5 N: a 1e-5 N limit trips.
+    s = TeleopSession(scenario_from_text(TRIPS_IN_INSERTION))
+    assert not s.start()
+    assert s.safety is not None
+    trip = s.safety.trip
+    assert trip is not None
+    assert trip.monitor == "wall_force_max"
+    assert trip.phase == "insertion"
+    assert trip.value > trip.limit == 1e-5
+    assert trip.wall_force_n == pytest.approx(trip.value, rel=1e-12)  # the simulated force
+    rows = [(o.name, o.status) for o in s.outcomes]
+    stopped = next(o for o in s.outcomes if o.status != "success")  # the entry, cut short
+    assert stopped.name in ("entry", "approach", "insertion"), rows
+    assert ("safety_retraction", "success") in rows, rows  # the safety retraction ran
+    with pytest.raises(TrocarError, match="start failed"):
+        s.run(0.1)  # the surgeon never takes over
