@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -160,6 +161,36 @@ def test_the_teleop_page_buttons_and_handle_move_the_tip_target(session: TeleopS
         page.server.stop()
 
 
+def test_the_teleop_page_in_a_browser_moves_the_tip_when_its_button_is_clicked(
+    session: TeleopSession,
+) -> None:
+    from browser import Page, chromium
+    from trocar.viewer.teleop_page import NUDGE_M, TeleopPage
+
+    chromium()
+    page = TeleopPage(session, port=0)
+    try:
+        commander = session.commander
+        assert commander is not None
+        assert session.sample is not None
+        before, start = commander.raw.copy(), session.sample.tip.copy()
+        with Page() as browser:
+            browser.open(page.url)
+            browser.click_button("+x")  # the mouse, in Chromium: over the websocket to the page
+            deadline = time.monotonic() + 30.0
+            while np.array_equal(commander.raw, before) and time.monotonic() < deadline:
+                time.sleep(0.05)
+        step = NUDGE_M * session.options.scale  # the master 3 mm: the tip target 1 mm
+        np.testing.assert_allclose(commander.raw - before, [step, 0.0, 0.0], rtol=0, atol=1e-12)
+        first = len(session.logs)
+        session.run(3.5)
+        assert session.sample is not None
+        np.testing.assert_allclose(session.sample.tip - start, [step, 0, 0], rtol=0, atol=3e-5)
+        assert e_rcm(session, first).max() <= 1e-6
+    finally:
+        page.server.stop()
+
+
 def test_finishing_retracts_and_writes_a_run_the_viewer_replays(
     session: TeleopSession, tmp_path: Path
 ) -> None:
@@ -207,3 +238,29 @@ def test_a_safety_trip_stops_the_session_and_finish_retracts_as_an_abort(tmp_pat
     end = int(np.searchsorted(log.t, retraction["start_s"] + retraction["duration_s"])) - 1
     out = (log.tip[end] - s.fulcrum) @ np.asarray(s.scenario.port.X_WF)[:3, 2]
     assert out > 0.0  # the tip is out of the port when the retraction ends
+
+
+TRIPS_IN_INSERTION = """
+name = "teleop-insertion-trip"
+[safety]
+wall_force_max = 1e-5
+"""
+
+
+def test_the_safety_monitor_watches_the_automatic_insertion_and_retracts_on_a_trip() -> None:
+    # The automatic insertion of rp3b pushes the wall with up to ~7e-5 N: a 1e-5 N limit trips.
+    s = TeleopSession(scenario_from_text(TRIPS_IN_INSERTION))
+    assert not s.start()
+    assert s.safety is not None
+    trip = s.safety.trip
+    assert trip is not None
+    assert trip.monitor == "wall_force_max"
+    assert trip.phase == "insertion"
+    assert trip.value > trip.limit == 1e-5
+    assert trip.wall_force_n == pytest.approx(trip.value, rel=1e-12)  # the simulated force
+    rows = [(o.name, o.status) for o in s.outcomes]
+    stopped = next(o for o in s.outcomes if o.status != "success")  # the entry, cut short
+    assert stopped.name in ("entry", "approach", "insertion"), rows
+    assert ("safety_retraction", "success") in rows, rows  # the safety retraction ran
+    with pytest.raises(TrocarError, match="start failed"):
+        s.run(0.1)  # the surgeon never takes over

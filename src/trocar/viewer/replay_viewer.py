@@ -31,6 +31,9 @@ FRAME_RATE = 30.0
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
+#: Intensities of the hemisphere (fill) and directional (key) lights that replace the
+#: environment map's light.
+HEMI, KEY = 0.8, 1.5
 
 
 def start_server(port: int) -> viser.ViserServer:
@@ -42,9 +45,27 @@ def start_server(port: int) -> viser.ViserServer:
     if not 0 <= port <= 65535:
         raise TrocarError(f"--port must be 0-65535, got {port}")
     try:
-        return viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
+        server = viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
     except OSError as error:
         raise TrocarError(f"cannot listen on {HOST}:{port}: {error.strerror or error}") from error
+    light(server.scene)
+    return server
+
+
+def light(scene: viser.SceneApi) -> None:
+    """Light the scene cheaply: viser's default lights without shadows, a key and a sky light.
+
+    viser's default image-based lighting makes the browser prefilter an environment map before
+    its first frame: in software WebGL (no GPU) that alone took about 10 s. Shadows cost every
+    frame. A directional key light from above the front and a hemisphere light (sky above, grey
+    below) stand in for the environment's light.
+    """
+    scene.configure_environment_map(None)
+    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.add_light_hemisphere(
+        "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=HEMI
+    )
+    scene.add_light_directional("/lights/key", intensity=KEY, position=(2.0, -2.0, 3.0))
 
 
 def _free_port() -> int:
@@ -155,13 +176,26 @@ class ReplayViewer:
     def serve_forever(self) -> None:
         """Play at :data:`FRAME_RATE` until interrupted (Ctrl-C), then stop the server."""
         try:
-            period = 1.0 / FRAME_RATE
-            while True:
-                start = time.perf_counter()
-                self.step()
-                time.sleep(max(0.0, period - (time.perf_counter() - start)))
+            self.serve(None)
         finally:
             self.close()
+
+    def serve(self, seconds: float | None) -> None:
+        """Play at :data:`FRAME_RATE` for ``seconds`` of wall time (None: until interrupted).
+
+        The frames keep to a fixed grid of wall time, so a late frame is made up by sleeping
+        less after it (at most one frame is made up: no bursts after a stall).
+        """
+        period = 1.0 / FRAME_RATE
+        start = due = time.perf_counter()
+        while seconds is None or time.perf_counter() - start < seconds:
+            self.step()
+            due += period
+            delay = due - time.perf_counter()
+            if delay > 0.0:
+                time.sleep(delay)
+            elif delay < -period:
+                due = time.perf_counter()
 
     def close(self) -> None:
         """Stop the server."""
