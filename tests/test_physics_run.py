@@ -81,7 +81,8 @@ def test_the_summary_matches_the_time_series(run) -> None:  # type: ignore[no-un
         assert stats["max_m"] == pytest.approx(e.max(), rel=1e-9)
     constrained = np.isin(ts["phase"], RCM_PHASES)
     assert summary["wall_force_max_n"] == pytest.approx(ts["wall_force"][constrained].max())
-    assert summary["grasp"]["slip_max_m"] >= np.nanmax(ts["slip_m"]) - 1e-12
+    # The slip is float32 in the file: its values there are within 2^-24 of the summary's.
+    assert summary["grasp"]["slip_max_m"] >= np.nanmax(ts["slip_m"]) * (1 - 2**-23)
     for name, value in summary["grasp"]["slip_max_m_per_phase"].items():
         assert value == pytest.approx(np.nanmax(ts["slip_m"][ts["phase"] == name]))
     assert summary["duration_s"] == pytest.approx(ts["t"][-1])
@@ -212,10 +213,10 @@ def test_the_wall_force_column_is_lambda_e_s_where_the_shaft_crosses_the_wall(ru
     active = ts["wall_active"] > 0.5
     assert active.sum() > 100  # measured 28 s of the shaft in the wall
     stiffness = summary["wall_stiffness_n_per_m"]
-    # atol: with the loop on e_s is micrometres and the forces mN, where the CSV's digits of the
-    # two columns leave a relative rounding of up to 1e-8 (measured 7e-14 N absolute).
+    # rtol: both columns are float32 in the file, each rounded by up to 2^-24 of its value;
+    # atol: the wall model's force and lambda e_s differ by up to 1e-13 N (measured 8e-14 N).
     np.testing.assert_allclose(
-        ts["wall_force"][active], stiffness * ts["e_s"][active], rtol=1e-9, atol=1e-12
+        ts["wall_force"][active], stiffness * ts["e_s"][active], rtol=2**-22, atol=1e-12
     )
     assert np.all(ts["wall_force"][~active] == 0.0)
 

@@ -28,11 +28,13 @@ def test_every_geom_rebuilt_from_the_log_is_where_the_simulation_had_it(
     assert log.hand_qpos is not None
     assert log.instrument_qpos is not None
     poser = ScenePoser()
+    # The replay state is float32 in the file (a relative 6e-8): geoms up to 2 m away land
+    # within a few float32 steps (measured 4.8e-8 m and 8.5e-8 in the rotations).
     for k in range(0, TICKS, REPLAY_EVERY):  # the rows that log every pose
         poser.set(*log.state(k))
         xpos, xmat = poser.geom_poses()
-        np.testing.assert_allclose(xpos, truth.xpos[k], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(xmat.reshape(-1, 9), truth.xmat[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(xpos, truth.xpos[k], rtol=0, atol=2e-7)
+        np.testing.assert_allclose(xmat.reshape(-1, 9), truth.xmat[k], rtol=0, atol=2e-7)
 
 
 def test_the_motion_is_real_so_the_comparison_can_fail(run: tuple[Path, GeomTruth]) -> None:

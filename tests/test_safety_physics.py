@@ -91,7 +91,8 @@ def test_the_retraction_brings_the_tip_out_with_the_wall_force_bounded(aborted) 
     retracting = ts["phase"] == "safety_retraction"
     assert retracting.any()
     assert np.max(ts["wall_force"][retracting]) == pytest.approx(
-        abort["retraction_wall_force_max_n"], rel=1e-12
+        abort["retraction_wall_force_max_n"],
+        rel=2**-23,  # float32 in the file
     )
     # The retraction moves the tip back along the shaft: 0.1 m deep, then 2 cm out.
     tip = np.stack([ts[f"tip_{c}"][retracting] for c in "xyz"], axis=1)

@@ -87,39 +87,24 @@ def write_json(path: Path, payload: Mapping[str, Any]) -> None:
 
 
 def write_timeseries(
-    path: Path, data: Mapping[str, npt.ArrayLike], *, exact: Collection[str] = ()
+    path: Path,
+    data: Mapping[str, npt.ArrayLike],
+    *,
+    exact: Collection[str] = (),
+    sparse: Collection[str] = (),
 ) -> None:
-    """Write the time series as Parquet (zstd), one column per entry of ``data``, in order.
+    """Write the time series as Parquet, one column per entry of ``data``, in order, atomically.
 
-    String columns are dictionary-encoded; the float columns named in ``exact`` are kept as
-    float64 (bit for bit), every other float column is stored as float32 (relative precision
-    6e-8, enough for torques, speeds and forces; the RCM geometry stays exact). Floats are
-    byte-stream split before compression, which halves the size of smooth signals.
+    The encoding is :func:`trocar.results.series_parquet.parquet_bytes`: the float columns named
+    in ``exact`` as float64 (bit for bit), the others as float32; the NaN rows of the columns
+    named in ``sparse`` (logged at a lower rate) as nulls; zstd.
 
     Args:
         path: Output file (``.parquet``).
         data: Column arrays of equal length (numbers or strings), in column order.
         exact: Names of the float columns kept as float64.
+        sparse: Names of the float columns logged on some rows only (NaN on the others).
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    from trocar.results.series_parquet import parquet_bytes
 
-    arrays: dict[str, pa.Array] = {}
-    for name, values in data.items():
-        a = np.asarray(values)
-        if a.dtype.kind in "US":
-            arrays[name] = pa.array(a.astype(str)).dictionary_encode()
-        else:
-            arrays[name] = pa.array(a.astype(np.float64 if name in exact else np.float32))
-    table = pa.table(arrays)
-    floats = [name for name, a in arrays.items() if pa.types.is_floating(a.type)]
-    buffer = pa.BufferOutputStream()
-    pq.write_table(
-        table,
-        buffer,
-        compression="zstd",
-        compression_level=9,
-        use_dictionary=[name for name in arrays if name not in floats],
-        use_byte_stream_split=floats,
-    )
-    write_atomic(path, buffer.getvalue().to_pybytes())
+    write_atomic(path, parquet_bytes(data, exact=exact, sparse=sparse))

@@ -4,7 +4,8 @@
 and the true trocar point, :func:`~trocar.results.metrics.sample_metrics`), writes
 ``timeseries.parquet`` (the log's columns, see :func:`timeseries_columns`, then the true trocar
 point of every tick, which moves with the patient under a fault, and the metrics; the fields of
-:data:`EXACT_FIELDS` as float64, the rest as float32), ``summary.json`` (the summary so far, the
+:data:`EXACT_FIELDS` as float64, the rest as float32, the columns logged at a lower rate with
+nulls on the rows between), ``summary.json`` (the summary so far, the
 phase table, the statistics, and the facts of the phases and of the mode) and ``report.html``
 with its figures.
 """
@@ -40,30 +41,27 @@ from trocar.task.rundir import write_json, write_timeseries
 METRIC_COLUMNS = ("tip_error", "e_rcm", "e_y", "e_z", "e_s", "wall_force", "manipulability")
 #: Phases whose tip follows a Cartesian plan (the tip error is reported over these).
 CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
-#: Fields whose columns keep float64 (bit-identical to the log): the time, the joint state and the
-#: RCM geometry (tip, axis, fulcrum, the error and its components), where float32 would round at
-#: the RCM error's scale (0.1 um at 1 m), the columns the summary's safety figures come from
-#: (wall force, slip), so that they are recomputed from the file bit for bit, and the replay
-#: state (finger joints, instrument poses; logged on every 10th row only, so exact replays cost
-#: little). Every other column is float32 in the file.
-EXACT_FIELDS = frozenset(
-    {
-        "t",
-        "q",
-        "tip",
-        "axis",
-        "fulcrum",
-        "e_rcm",
-        "e_y",
-        "e_z",
-        "e_s",
-        "wall_force",
-        "slip_m",
-        "slip_rad",
-        "hand_qpos",
-        "instrument_qpos",
-    }
-)
+#: Fields whose columns keep float64 (bit-identical to the log): where float32 rounding (a
+#: relative 6e-8) would be of the size of what the run measures, or where the paper's table is
+#: read bit for bit:
+#:
+#: - ``t``: the tick times exactly (float32 would step by 4 us after 32 s); 0.3 % of the file;
+#: - ``tip``, ``fulcrum``: points about 1 m from the origin, which float32 rounds by 30-60 nm,
+#:   the size of the RCM error itself (0.056 um while pivoting; the RCM error recomputed from a
+#:   float32 tip is off by 13 nm on average, 38 nm at most, on rp3b);
+#: - ``axis``: a unit vector that float32 rounds by up to 6e-8 rad, which moves the shaft line
+#:   at the trocar point by up to 3 nm (6 % of the RCM error) on rp3b: with the three in
+#:   float64 the RCM error and the paper's one-component metric are recomputed from the file
+#:   exactly (``e_rcm`` to 0 m);
+#: - ``e_rcm``: Table I's metric, so that the summary's statistics are the file's bit for bit.
+#:
+#: Every other column is float32, a relative 6e-8 of its value: the joint state (``q`` to 1e-7
+#: rad; the tip is not the flange's forward kinematics, the instrument is held by contacts, so
+#: the RCM geometry is logged itself), the speeds, torques and forces, the error components
+#: ``e_y``, ``e_z``, ``e_s`` (values of 1e-7 m rounded by 1e-14 m), the wall force and the slip
+#: (mN and um rounded by 1e-10 of their scale), and the replay state (finger joints, instrument
+#: poses to 1e-7 m and 1e-7 rad: a replay is exact to well under the width of a pixel).
+EXACT_FIELDS = frozenset({"t", "tip", "axis", "fulcrum", "e_rcm"})
 
 
 def is_exact(column: str) -> bool:
@@ -180,7 +178,8 @@ def write_run(run_dir: Path, record: RunRecord, summary: dict[str, Any]) -> dict
     metrics = metrics_of(record)
     data = timeseries_columns(record, metrics)
     exact = [name for name in data if is_exact(name)]
-    write_timeseries(run_dir / TIMESERIES, data, exact=exact)
+    sparse = [name for name in data if field_of(name) in LOG_EVERY]
+    write_timeseries(run_dir / TIMESERIES, data, exact=exact, sparse=sparse)
     written = {**summary, **summary_of(record, metrics), "columns": list(data)}
     write_json(run_dir / "summary.json", written)
     write_images(dict(record.images), run_dir / FIGURE_DIR)
