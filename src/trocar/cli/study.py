@@ -7,6 +7,7 @@ simulator is imported inside each command, so that ``trocar --help`` stays fast.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -51,6 +52,8 @@ def _define(
     scenario: str,
     mode: str,
     box: str | None,
+    base_x: str | None = None,
+    base_y: str | None = None,
 ) -> Any:
     from trocar.experiments import ports, table1, table2
     from trocar.experiments import sweep as sweeps
@@ -63,6 +66,8 @@ def _define(
             "KEY=V1,V2,... is given to `trocar study sweep` only (for example "
             "`trocar study sweep wall.stiffness=100,500,2000`)"
         )
+    if name != "ports" and (base_x is not None or base_y is not None or box is not None):
+        raise StudyError("--base-x, --base-y and --box are options of `trocar study ports` only")
     if mode not in ("physics", "kinematic"):
         raise StudyError(f"--mode must be physics or kinematic, got {mode!r}")
     if name == "table1":
@@ -72,15 +77,41 @@ def _define(
     if name == "ports":
         corners = None
         if box is not None:
-            corners = [float(v) for v in box.split(",")]
+            corners = _floats("--box", box)
             if len(corners) != 6:
                 raise StudyError(f"--box needs x0,y0,z0,x1,y1,z1 in metres, got {box!r}")
-        return ports.define(scenario=scenario, box=corners)
+        bases = None
+        if base_x is not None or base_y is not None:
+            home = [float(v) for v in scene_base()[:2]]
+            xs = _floats("--base-x", base_x) if base_x is not None else home[:1]
+            ys = _floats("--base-y", base_y) if base_y is not None else home[1:]
+            bases = ports.base_grid(xs, ys)
+        return ports.define(scenario=scenario, box=corners, bases=bases)
     assert sweep is not None
     key, values = parse_sweep(sweep)
     return sweeps.define(
         key=key, values=values, runs=runs or 1, seed=seed, scenario=scenario, mode=mode
     )
+
+
+def scene_base() -> Any:
+    """The scene's robot base position [m] in W."""
+    from trocar.robots import scene
+
+    return scene.X_WB[:3, 3]
+
+
+def _floats(option: str, text: str) -> list[float]:
+    """A comma-separated list of numbers given to ``option``."""
+    from trocar.experiments.spec import StudyError
+
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(v) for v in values):
+        raise StudyError(f"{option} needs comma-separated positions in metres, got {text!r}")
+    return values
 
 
 def _print_tables(name: str, results: Mapping[str, Any]) -> None:
@@ -123,6 +154,14 @@ def study(
     box: Annotated[
         str | None, typer.Option(help="ports: target box x0,y0,z0,x1,y1,z1 [m] in W.")
     ] = None,
+    base_x: Annotated[
+        str | None,
+        typer.Option(help="ports: robot base x positions X1,X2,... [m] in W (a grid with y)."),
+    ] = None,
+    base_y: Annotated[
+        str | None,
+        typer.Option(help="ports: robot base y positions Y1,Y2,... [m] in W (a grid with x)."),
+    ] = None,
     dashboard: Annotated[
         str | None, typer.Option(help="Dashboard of the local cluster (e.g. 127.0.0.1:8787).")
     ] = None,
@@ -134,7 +173,8 @@ def study(
     beside the paper and the paper's own metric recomputed from our logs. `table2`: planning
     time and success per phase (RRTConnect and RRT* free-space moves, our pivot planner) beside
     the paper's Table II. `ports`: reachable fraction and dexterity from 120 candidate ports on
-    the phantom. `sweep KEY=V1,V2,...`: any scenario key over values. Writes study.toml, runs/,
+    the phantom, for the scene's robot base or each base of the grid --base-x by --base-y.
+    `sweep KEY=V1,V2,...`: any scenario key over values. Writes study.toml, runs/,
     results.parquet, summary.json and report.html; exit 1 when a run did not succeed.
     """
     from trocar.experiments.execute import run_study
@@ -142,7 +182,17 @@ def study(
     from trocar.task.rundir import utc_stamp
 
     spec = _guard(
-        lambda: _define(name, sweep, runs=runs, seed=seed, scenario=scenario, mode=mode, box=box)
+        lambda: _define(
+            name,
+            sweep,
+            runs=runs,
+            seed=seed,
+            scenario=scenario,
+            mode=mode,
+            box=box,
+            base_x=base_x,
+            base_y=base_y,
+        )
     )
     directory = out if out is not None else Path("studies") / f"{utc_stamp()}-{name}"
     progress = Progress(

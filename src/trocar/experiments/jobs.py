@@ -11,7 +11,9 @@
   ``planner``; its result goes to ``runs/<run_id>/dry_run.json``, its rows to ``plan.*``.
 - ``port``: :func:`~trocar.experiments.reach.reach_from_port` for the port of option ``port``
   (``[x, y, z, rotation about world x]``) and the targets of the scenario's path (or option
-  ``box`` ``[x0, y0, z0, x1, y1, z1]``).
+  ``box`` ``[x0, y0, z0, x1, y1, z1]``), with the robot base at option ``base`` ``[x, y, z]``
+  (the scene's base by default); the row has ``port_*``, ``base_x``, ``base_y``, ``base_z`` and
+  the reach.
 
 Every row has ``run_id``, ``job``, ``seed``, ``param.<key>`` for each scenario override,
 ``status``, ``error`` (None, or the exception's type and message: a run that raises is a row
@@ -31,10 +33,17 @@ from typing import Any
 import numpy as np
 
 from trocar.experiments.paper_metric import paper_metric_of
-from trocar.experiments.reach import box_targets, path_targets, port_pose, reach_from_port
+from trocar.experiments.reach import (
+    base_pose,
+    box_targets,
+    path_targets,
+    port_pose,
+    reach_from_port,
+)
 from trocar.experiments.rows import flatten, summary_row
 from trocar.experiments.spec import RunSpec, StudyError
 from trocar.results.series import read_timeseries
+from trocar.robots import scene
 from trocar.scenario import Scenario, load_scenario, parse_scenario, resolve_scenario
 
 
@@ -161,12 +170,19 @@ def _port(spec: RunSpec) -> dict[str, Any]:
         if box is None
         else box_targets(np.asarray(box[:3], dtype=float), np.asarray(box[3:], dtype=float))
     )
+    base = spec.options.get("base")
+    X_WB = scene.X_WB if base is None else base_pose(np.asarray(base, dtype=np.float64))
     reach: Mapping[str, Any] = reach_from_port(
-        port_pose(port), targets, scenario.instrument.X_ET, scenario.instrument.max_insertion
+        port_pose(port),
+        targets,
+        scenario.instrument.X_ET,
+        scenario.instrument.max_insertion,
+        X_WB,
     )
     return {
         "status": "success",
         **{f"port_{c}": float(v) for c, v in zip(("x", "y", "z", "rotation_x"), port, strict=True)},
+        **{f"base_{c}": float(v) for c, v in zip("xyz", X_WB[:3, 3], strict=True)},
         **reach,
     }
 

@@ -14,6 +14,10 @@ through ``O_F`` (the direction ``p - O_F``), the insertion ``|p - O_F|`` at most
 inside the pivot planner's joint bounds with the elbow up
 (:func:`trocar.rcm.pivot.types.joint_bounds`). Its dexterity is the best ``D = L_q M``
 (:func:`trocar.kinematics.dexterity`) over those solutions; 0 when not reached.
+
+The robot base is the scene's (:data:`~trocar.robots.scene.X_WB`) unless another base position
+is given (:func:`base_pose`; the ``ports`` study's grid of bases). Only the kinematics are
+checked: the arm's collisions with the table, the patient and itself are not.
 """
 
 from __future__ import annotations
@@ -78,8 +82,54 @@ def box_targets(lo: FloatArray, hi: FloatArray, n: int = 4) -> FloatArray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def reach_points(
+    X_WF: FloatArray,
+    targets_W: FloatArray,
+    X_ET: FloatArray,
+    max_insertion: float,
+    X_WB: FloatArray = scene.X_WB,
+) -> tuple[FloatArray, FloatArray]:
+    """The best dexterity of each target point from one port, and the joints that give it.
+
+    Args:
+        X_WF: The port's frame (4, 4) in W.
+        targets_W: Target points (n, 3) [m] in W.
+        X_ET: Tip frame in the flange frame (4, 4).
+        max_insertion: Deepest tip distance from the port [m].
+        X_WB: The robot base's pose (4, 4) in W (the scene's by default).
+
+    Returns:
+        The dexterity (n,) (0 where the point is not reached, see the module docstring) and the
+        joint positions (n, 7) [rad] of the best solution (NaN where not reached).
+    """
+    p_F = (targets_W - X_WF[:3, 3]) @ X_WF[:3, :3]
+    depth = np.linalg.norm(p_F, axis=1)
+    inside = p_F[:, 2] < 0.0
+    tilt = np.arccos(np.clip(-p_F[:, 2] / np.maximum(depth, 1e-12), -1.0, 1.0))
+    geometric = inside & (depth <= max_insertion) & (tilt <= scene.PORT_TILT_MAX)
+    best = np.zeros(len(p_F))
+    joints = np.full((len(p_F), 7), np.nan)
+    lo, hi = joint_bounds(PivotOptions(elbow_up=True))
+    for k in np.flatnonzero(geometric):
+        R_FT = tool_rotation(p_F[k], ROLLS)
+        X_BE = flange_target(X_WF, np.broadcast_to(p_F[k], (len(ROLLS), 3)), R_FT, X_ET, X_WB)
+        solution = ik(np.repeat(X_BE[:, None], len(PSI), axis=1), PSI[None, :])
+        q = solution.q  # (rolls, psi, 8, 7)
+        ok = np.all((q >= lo) & (q <= hi), axis=-1) & np.isfinite(q).all(axis=-1)
+        if ok.any():
+            candidates = q[ok]
+            d = dexterity(candidates)
+            best[k] = float(d.max())
+            joints[k] = candidates[int(np.argmax(d))]
+    return best, joints
+
+
 def reach_from_port(
-    X_WF: FloatArray, targets_W: FloatArray, X_ET: FloatArray, max_insertion: float
+    X_WF: FloatArray,
+    targets_W: FloatArray,
+    X_ET: FloatArray,
+    max_insertion: float,
+    X_WB: FloatArray = scene.X_WB,
 ) -> dict[str, Any]:
     """Reachability and dexterity of the target points from one port (see the module docstring).
 
@@ -88,27 +138,14 @@ def reach_from_port(
         targets_W: Target points (n, 3) [m] in W.
         X_ET: Tip frame in the flange frame (4, 4).
         max_insertion: Deepest tip distance from the port [m].
+        X_WB: The robot base's pose (4, 4) in W (the scene's by default).
 
     Returns:
         ``reachable_fraction``, ``dexterity_min`` and ``dexterity_mean`` (over all target points,
         0 where unreached), ``dexterity_min_reached`` (over the reached ones, None if none),
         ``n_targets`` and ``n_reached``.
     """
-    p_F = (targets_W - X_WF[:3, 3]) @ X_WF[:3, :3]
-    depth = np.linalg.norm(p_F, axis=1)
-    inside = p_F[:, 2] < 0.0
-    tilt = np.arccos(np.clip(-p_F[:, 2] / np.maximum(depth, 1e-12), -1.0, 1.0))
-    geometric = inside & (depth <= max_insertion) & (tilt <= scene.PORT_TILT_MAX)
-    best = np.zeros(len(p_F))
-    lo, hi = joint_bounds(PivotOptions(elbow_up=True))
-    for k in np.flatnonzero(geometric):
-        R_FT = tool_rotation(p_F[k], ROLLS)
-        X_BE = flange_target(X_WF, np.broadcast_to(p_F[k], (len(ROLLS), 3)), R_FT, X_ET, scene.X_WB)
-        solution = ik(np.repeat(X_BE[:, None], len(PSI), axis=1), PSI[None, :])
-        q = solution.q  # (rolls, psi, 8, 7)
-        ok = np.all((q >= lo) & (q <= hi), axis=-1) & np.isfinite(q).all(axis=-1)
-        if ok.any():
-            best[k] = float(dexterity(q[ok]).max())
+    best, _ = reach_points(X_WF, targets_W, X_ET, max_insertion, X_WB)
     reached = best > 0.0
     return {
         "reachable_fraction": float(reached.mean()) if len(best) else 0.0,
@@ -120,12 +157,21 @@ def reach_from_port(
     }
 
 
+def base_pose(position: FloatArray) -> FloatArray:
+    """``X_WB`` of a robot base moved to ``position`` (3,) [m] in W, turned as the scene's."""
+    X_WB = np.array(scene.X_WB)
+    X_WB[:3, 3] = np.asarray(position, dtype=np.float64)
+    return X_WB
+
+
 __all__ = [
     "PSI",
     "ROLLS",
+    "base_pose",
     "box_targets",
     "candidate_ports",
     "path_targets",
     "port_pose",
     "reach_from_port",
+    "reach_points",
 ]
