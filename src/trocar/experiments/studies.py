@@ -17,7 +17,7 @@ from types import ModuleType
 from typing import Any
 
 from trocar.experiments import ports, sweep, table1, table2
-from trocar.experiments.directory import REPORT, RESULTS
+from trocar.experiments.directory import REPORT, RESULTS, StudyDirectory, read_results
 from trocar.experiments.execute import StudyRun
 from trocar.experiments.spec import StudySpec
 from trocar.results.metrics import PAPER
@@ -37,6 +37,15 @@ def statistics(spec: StudySpec, rows: Sequence[Mapping[str, Any]]) -> dict[str, 
     if spec.name == "sweep":
         return dict(sweep.summarise(rows, key=spec.options["key"], values=spec.options["values"]))
     return dict(MODULES[spec.name].summarise(rows))
+
+
+def recompute(root: Path | str) -> dict[str, Any]:
+    """The statistics of a study directory recomputed from its ``results.parquet`` alone.
+
+    They equal the ``results`` of its ``summary.json`` (the numbers of its report): the check
+    that every number of the report comes from the table of rows.
+    """
+    return statistics(StudyDirectory(root).load(), read_results(root))
 
 
 def finish_study(spec: StudySpec, run: StudyRun, *, wall_s: float | None = None) -> dict[str, Any]:
@@ -110,4 +119,4 @@ def write_report(
     return path
 
 
-__all__ = ["MODULES", "finish_study", "statistics", "write_report"]
+__all__ = ["MODULES", "finish_study", "recompute", "statistics", "write_report"]
