@@ -368,3 +368,19 @@ def test_every_study_writes_its_summary_report_and_figures(name: str, tmp_path: 
     if name == "table1":
         assert "<td>0.05</td>" in html  # ours, pivoting mean in um
         assert "<td>2.11</td>" in html  # the paper's
+
+
+def test_a_resumed_study_tells_its_progress_the_finished_runs_first(tmp_path: Path) -> None:
+    spec = port_study()
+    run_study(spec, tmp_path / "s", workers=1, limit=2)
+    started: list[tuple[list[str], int]] = []
+    done: list[int] = []
+    run_study(
+        spec,
+        tmp_path / "s",
+        workers=1,
+        on_start=lambda rows, total: started.append(([str(r["run_id"]) for r in rows], total)),
+        on_row=lambda row, n, total: done.append(n),
+    )
+    assert started == [(["F1", "F2"], 4)]
+    assert sorted(done) == [3, 4]

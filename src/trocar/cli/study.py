@@ -212,6 +212,11 @@ def study(
         failed += row.get("status") != "success"
         progress.update(bar, completed=done, failed=failed)
 
+    def resume(rows: tuple[Mapping[str, Any], ...], total: int) -> None:
+        nonlocal failed
+        failed = sum(row.get("status") != "success" for row in rows)
+        progress.update(bar, completed=len(rows), failed=failed)
+
     start = time.perf_counter()
     with progress:
         run = _guard(
@@ -222,6 +227,7 @@ def study(
                 workers=workers,
                 on_row=one,
                 dashboard=dashboard,
+                on_start=resume,
             )
         )
         progress.update(bar, completed=len(run.rows))

@@ -27,6 +27,8 @@ from trocar.experiments.spec import StudyError, StudySpec
 
 #: Told each gathered row, the number finished and the number of runs.
 OnRow = Callable[[Mapping[str, Any], int, int], None]
+#: Told the rows already finished (a resumed study) and the number of runs.
+OnStart = Callable[[tuple[Mapping[str, Any], ...], int], None]
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,7 @@ def run_study(
     on_row: OnRow | None = None,
     limit: int | None = None,
     dashboard: str | None = None,
+    on_start: OnStart | None = None,
 ) -> StudyRun:
     """Run the unfinished runs of ``spec`` in the study directory ``out`` and gather every row.
 
@@ -115,6 +118,8 @@ def run_study(
         on_row: Told each row as it is gathered.
         limit: Run at most this many of the unfinished runs (None: all), for staged studies.
         dashboard: See :func:`open_client`.
+        on_start: Told the rows found finished in the directory and the number of runs, before
+            any run starts (a progress bar starts there on a resume).
 
     Returns:
         The :class:`StudyRun`; ``results.parquet`` holds the rows gathered so far.
@@ -128,6 +133,8 @@ def run_study(
     directory.prepare(spec)
     rows: dict[str, Mapping[str, Any]] = dict(directory.finished())
     resumed = len(rows)
+    if on_start is not None:
+        on_start(tuple(rows.values()), len(spec.runs))
     pending = [r for r in spec.runs if r.run_id not in rows]
     if limit is not None:
         pending = pending[:limit]
@@ -163,4 +170,4 @@ def run_study(
     return StudyRun(directory=directory, rows=ordered, resumed=resumed, workers=n_workers)
 
 
-__all__ = ["OnRow", "StudyRun", "open_client", "run_study"]
+__all__ = ["OnRow", "OnStart", "StudyRun", "open_client", "run_study"]
