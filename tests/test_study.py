@@ -384,3 +384,21 @@ def test_a_resumed_study_tells_its_progress_the_finished_runs_first(tmp_path: Pa
     )
     assert started == [(["F1", "F2"], 4)]
     assert sorted(done) == [3, 4]
+
+
+def test_the_bench_compares_each_runs_series_bytes_on_one_and_two_workers(tmp_path: Path) -> None:
+    from trocar.bench.study import same_series
+    from trocar.experiments import table1
+
+    runs = table1.define(runs=2).runs
+    for workers in (1, 2):
+        for run in runs:
+            folder = tmp_path / f"table1-{workers}-workers" / "runs" / run.run_id
+            folder.mkdir(parents=True)
+            (folder / "timeseries.parquet").write_bytes(run.run_id.encode())
+    assert same_series(tmp_path, runs)
+    changed = tmp_path / "table1-2-workers" / "runs" / runs[1].run_id / "timeseries.parquet"
+    changed.write_bytes(b"other")
+    assert not same_series(tmp_path, runs)
+    changed.unlink()
+    assert not same_series(tmp_path, runs)

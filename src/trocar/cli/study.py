@@ -274,11 +274,17 @@ def bench_study(
     runs: Annotated[int, typer.Option(min=1, help="Physics runs of table1.")] = 8,
     seed: Annotated[int, typer.Option(help="First seed.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Keep the study and run directories here (default: removed)."),
+    ] = None,
 ) -> None:
     """Study scaling: table1 on 1 and 2 local workers, and one physics run's real-time factor."""
     from trocar.bench.study import run_study_benchmark
 
-    result = _guard(lambda: run_study_benchmark(runs=runs, seed=seed))
+    if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
+        _fail(EXIT_BAD_INPUT, f"error: --out {str(out)!r} exists and is not empty")
+    result = _guard(lambda: run_study_benchmark(runs=runs, seed=seed, workdir=out))
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
