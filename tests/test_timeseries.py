@@ -162,3 +162,20 @@ def test_pandas_and_polars_read_the_file_directly(kinematic_run: RunResult, libr
     assert list(frame.columns) == ["t", "phase", *(c for c in ts.columns if c != "t")]
     assert np.array_equal(np.asarray(frame["e_rcm"], dtype=np.float64), ts["e_rcm"])
     assert [str(p) for p in frame["phase"]] == list(ts.phase)
+
+
+def test_export_csv_keeps_the_rows_a_sparse_column_was_not_logged_on_empty(tmp_path: Path) -> None:
+    from trocar.task.rundir import write_timeseries
+
+    data = synthetic_columns()
+    write_timeseries(tmp_path / TIMESERIES, data, exact=["t"], sparse=["sparse"])
+    out = tmp_path / "series.csv"
+    result = CliRunner().invoke(app, ["export", str(tmp_path), "--csv", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    csv, _ = read_timeseries(out)
+    parquet, _ = read_timeseries(tmp_path)
+    assert csv is not None
+    assert parquet is not None
+    assert int(np.isnan(csv["sparse"]).sum()) == 360
+    for name in parquet.columns:
+        assert np.array_equal(csv[name], parquet[name], equal_nan=True), name
