@@ -82,7 +82,7 @@ def _define(
                 raise StudyError(f"--box needs x0,y0,z0,x1,y1,z1 in metres, got {box!r}")
         bases = None
         if base_x is not None or base_y is not None:
-            home = [float(v) for v in scene_base()[:2]]
+            home = [float(v) for v in _scene_base()[:2]]
             xs = _floats("--base-x", base_x) if base_x is not None else home[:1]
             ys = _floats("--base-y", base_y) if base_y is not None else home[1:]
             bases = ports.base_grid(xs, ys)
@@ -94,7 +94,7 @@ def _define(
     )
 
 
-def scene_base() -> Any:
+def _scene_base() -> Any:
     """The scene's robot base position [m] in W."""
     from trocar.robots import scene
 
