@@ -125,3 +125,21 @@ def test_the_video_recorded_while_a_run_goes_is_the_one_rendered_from_its_log(
     assert len(live) == len(logged) == 18
     for a, b in zip(live, logged, strict=True):  # the same poses and captions, frame by frame
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_run_that_raises_leaves_no_temporary_folder_of_its_video(tmp_path: Path) -> None:
+    class RunError(RuntimeError):
+        run_dir = tmp_path
+
+    recorder = VideoRecorder(size=(320, 180))
+    folder = recorder.part.parent
+    assert folder.is_dir()
+
+    def failing_run() -> None:
+        with recorder:
+            raise RunError("the run failed")
+
+    with pytest.raises(RunError):
+        failing_run()
+    assert not folder.exists()
+    assert not (tmp_path / "video.mp4").exists()  # nothing was recorded, nothing is moved

@@ -103,12 +103,21 @@ class VideoRecorder:
         error: BaseException | None,
         trace: TracebackType | None,
     ) -> None:
-        """Leave the inner display's context and let the child draw what is left."""
+        """Leave the inner display's context and let the child draw what is left.
+
+        A run that raised (an internal error, an interrupt) keeps the video of what ran in its
+        run directory (the exception's ``run_dir``), and the temporary folder goes.
+        """
         try:
             if self.inner is not None:
                 self.inner.__exit__(kind, error, trace)
         finally:
             self.stop()
+            if error is not None:
+                run_dir = getattr(error, "run_dir", None)
+                if run_dir is not None and self.frames and self.part.is_file():
+                    shutil.move(str(self.part), Path(run_dir) / VIDEO)
+                shutil.rmtree(self._dir, ignore_errors=True)
 
     def prepare(
         self, *, name: str, mode: str, rows: Sequence[str], fulcrum: FloatArray | None
