@@ -10,10 +10,13 @@ shading does not change.
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import itertools
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -45,18 +48,21 @@ class Page:
     """One browser tab (see the module docstring); use as a context manager."""
 
     def __init__(self) -> None:
-        self._profile = tempfile.TemporaryDirectory()
+        self._profile = tempfile.mkdtemp(prefix="trocar-chromium-")
         flags = [
             "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
             "--disable-component-update", "--no-first-run",
-            f"--user-data-dir={self._profile.name}", "--enable-unsafe-swiftshader",
+            f"--user-data-dir={self._profile}", "--enable-unsafe-swiftshader",
             "--use-angle=swiftshader", f"--window-size={SIZE[0]},{SIZE[1]}",
             "--remote-debugging-port=0", "about:blank",
         ]  # fmt: skip
-        self._browser = subprocess.Popen(
-            [chromium(), *flags], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        self._browser = subprocess.Popen(  # its own process group: close stops its helpers too
+            [chromium(), *flags],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
         )
-        port_file = Path(self._profile.name) / "DevToolsActivePort"
+        port_file = Path(self._profile) / "DevToolsActivePort"
         deadline = time.monotonic() + 60.0
         while not port_file.is_file() or not port_file.read_text().strip():
             if time.monotonic() > deadline or self._browser.poll() is not None:
@@ -134,7 +140,18 @@ class Page:
             self._browser.wait(timeout=20)
         except subprocess.TimeoutExpired:
             self._browser.kill()
-        self._profile.cleanup()
+        with contextlib.suppress(ProcessLookupError):  # helpers still writing into the profile
+            os.killpg(self._browser.pid, signal.SIGKILL)
+        for attempt in range(20):
+            try:
+                shutil.rmtree(self._profile)
+                break
+            except FileNotFoundError:
+                break
+            except OSError:  # a helper that was just killed may still be closing its files
+                if attempt == 19:
+                    raise
+                time.sleep(0.1)
 
     def __enter__(self) -> Page:
         return self

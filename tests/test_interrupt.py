@@ -72,7 +72,9 @@ def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
     tmp_path: Path, after_s: float
 ) -> None:
     out = tmp_path / "interrupted"
-    code = (
+    code = (  # Ctrl-C as in a terminal, whatever the shell that started the tests ignores
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from trocar.scenario import load_scenario, resolve_scenario\n"
         "from trocar.task import run_scenario\n"
         f"run_scenario(load_scenario(resolve_scenario('rp3b')), out={str(out)!r})\n"
@@ -87,7 +89,7 @@ def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
         )
     child.send_signal(signal.SIGINT)
     _, err = child.communicate(timeout=120)
-    assert child.returncode != 0
+    assert child.returncode != 0, err.decode()[-3000:]
     assert b"KeyboardInterrupt" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"

@@ -187,6 +187,10 @@ def classify(
         wall = np.append(wall, trip["wall_force_n"])
         if trip.get("time_s", -np.inf) >= start and np.isfinite(trip.get("e_rcm_m", np.nan)):
             wall_in_port = np.append(wall_in_port, trip["wall_force_n"])
+    # The series keeps the wall force in float32; the abort block has the retraction's maximum
+    # in float64 (the same ticks), so that the largest value is not rounded below it.
+    if np.isfinite(trip.get("retraction_wall_force_max_n", np.nan)):
+        wall = np.append(wall, trip["retraction_wall_force_max_n"])
     pivot = np.isin(phase, ("pivot", "pivot_reverse"))
     row.update(
         max_rcm_error_m=float(np.nanmax(e)) if e.size else None,
