@@ -134,3 +134,21 @@ def test_a_run_directory_that_cannot_be_made_is_one_clear_error(tmp_path: Path) 
     blocker.write_text("not a directory")
     with pytest.raises(RunDirectoryError, match="cannot create run directory"):
         run_scenario(SCENARIO, mode="kinematic", out=blocker / "run")
+
+
+def test_a_phase_interrupted_before_its_first_logged_tick_is_cut_short_without_rows() -> None:
+    """An interrupt between tick loops (the phase's ticks not yet in the journal): its first row
+    stopped, the others skipped; no rows are invented."""
+    from trocar.sim.loop import empty_log
+    from trocar.task.physics import _cut_parts
+
+    parts = _cut_parts(
+        ("descend", "close", "lift"), empty_log(), "interrupted", "interrupted (Ctrl-C)"
+    )
+    assert [(p.name, p.status) for p in parts] == [
+        ("descend", "interrupted"),
+        ("close", "skipped"),
+        ("lift", "skipped"),
+    ]
+    assert parts[0].reason == "interrupted (Ctrl-C)"
+    assert parts[1].reason == "not run: descend interrupted"

@@ -204,17 +204,30 @@ def run_loop(
             previous = command
     finally:
         # Also on an exception or an interrupt: the ticks that ran are kept in the world's
-        # journal (a row is one list append: a tick is logged whole or not at all).
-        n = rows.n
-        log = TickLog(
-            arrays=rows.arrays(),
-            wall_s=time.perf_counter() - start,
-            tick_s=tick_s[:n].copy(),
-            saturated_ticks=saturated,
-            ik_failures=ik_failed,
-            warnings=world.mujoco_warnings - warnings0,
-        )
-        world.journal.append(log)
+        # journal (a row is one list append: a tick is logged whole or not at all). A Ctrl-C
+        # that lands while they are being kept keeps them first, then stops the run.
+        kept_in: list[TickLog] = []
+
+        def keep() -> TickLog:
+            n = rows.n
+            kept = TickLog(
+                arrays=rows.arrays(),
+                wall_s=time.perf_counter() - start,
+                tick_s=tick_s[:n].copy(),
+                saturated_ticks=saturated,
+                ik_failures=ik_failed,
+                warnings=world.mujoco_warnings - warnings0,
+            )
+            world.journal.append(kept)
+            kept_in.append(kept)
+            return kept
+
+        try:
+            log = keep()
+        except KeyboardInterrupt:
+            if not kept_in:
+                keep()
+            raise
     return LoopResult(log=log, stop=stop)
 
 

@@ -221,7 +221,7 @@ def _cut_parts(
     """
     labels = np.asarray(log["phase"])
     starts = [0, *(np.flatnonzero(labels[1:] != labels[:-1]) + 1).tolist()] if log.n else []
-    bounds = list(zip(starts, [*starts[1:], log.n], strict=True))
+    bounds = list(zip(starts, [*starts[1:], log.n], strict=True)) if log.n else []
     parts: list[PhaseOutcome] = []
     for k, (a, b) in enumerate(bounds):
         piece = TickLog(arrays={key: v[a:b] for key, v in log.arrays.items()})
