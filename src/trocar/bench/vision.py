@@ -25,7 +25,6 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from trocar.perception.ports import estimate_ports
@@ -60,7 +59,7 @@ def port_errors(width: int, height: int) -> dict[str, Any]:
     """Port centre and axis errors of the phantom scan view at each of :data:`PORT_LIGHTS`."""
     model = SceneModel()
     model.data.qpos[model.arm_qpos] = phantom_scan().q
-    mujoco.mj_forward(model.model, model.data)
+    model.forward()
     levels = LightLevels.of(model.model)
     positions: list[float] = []
     axes: list[float] = []

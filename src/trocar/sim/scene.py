@@ -43,6 +43,10 @@ class SceneModel:
         self.axis_site = self.model.site(f"{instrument_name}_axis").id
         self.base_body = self.model.body("iiwa_base").id
 
+    def forward(self) -> None:
+        """Recompute everything derived from the current state (poses, sites, cameras)."""
+        mujoco.mj_forward(self.model, self.data)
+
     def fulcrum(self, port: str) -> FloatArray:
         """True trocar point of a port (the ``fulcrum_<port>`` site) in the world [m], (3,)."""
         if port not in scene.PORT_NAMES:
