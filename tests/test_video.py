@@ -14,6 +14,7 @@ import pytest
 from replay_run import TICKS, GeomTruth, replay_run, short_run  # noqa: F401 (a fixture)
 from trocar.errors import TrocarError
 from trocar.results.report import write_report
+from trocar.results.report_video import embed_video
 from trocar.scenario import load_scenario, resolve_scenario
 from trocar.sim import SceneModel
 from trocar.task.progress import ProgressMonitor
@@ -95,6 +96,25 @@ def test_the_report_embeds_the_video_once_there_is_one(run_dir: Path) -> None:
     assert "<video controls" in html
     assert 'src="video.mp4"' in html
     assert "trocar view RUN_DIR" in html
+
+
+def test_embedding_the_video_gives_the_report_a_full_rewrite_gives(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    (copy / "video.mp4").unlink(missing_ok=True)
+    assert embed_video(copy) is False  # no video: nothing to embed
+    before = write_report(copy).read_text()
+    assert "No video yet" in before
+    render_video(copy, camera="overview", fps=5.0, size=(160, 90))
+    assert embed_video(copy) is True
+    embedded = (copy / "report.html").read_text()
+    assert '<video controls preload="metadata"' in embedded
+    assert "No video yet" not in embedded
+    assert embedded == write_report(copy).read_text()  # the same page, the figures not redrawn
+    assert embed_video(copy) is True  # embedded already: left as it is
+    assert (copy / "report.html").read_text() == embedded
 
 
 def test_bad_sizes_and_rates_are_refused_with_the_option_named(run_dir: Path) -> None:

@@ -59,6 +59,7 @@ def write_video(
 ) -> VideoResult:
     """Render the video of ``run_dir`` and rewrite its report to embed it."""
     from trocar.results.report import write_report
+    from trocar.results.report_video import VIDEO, embed_video
     from trocar.viewer.video import CAMERAS, parse_size, render_video
 
     if camera not in CAMERAS:
@@ -68,7 +69,8 @@ def write_video(
     if not quiet:
         err.print(f"rendering the video of {escape(str(run_dir))} ({camera}, {fps:g} fps, {size})")
     result = guarded(lambda: render_video(run_dir, camera=camera, fps=fps, size=wh, out=out))
-    if out is None or Path(out).resolve().parent == Path(run_dir).resolve():
+    into_run = out is None or Path(out).resolve() == (Path(run_dir) / VIDEO).resolve()
+    if into_run and not embed_video(Path(run_dir)):
         write_report(Path(run_dir))
     if not quiet:
         err.print(
@@ -95,6 +97,7 @@ def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> Vid
     A run that recorded nothing (no tick ran: the kinematic mode) is rendered from its log.
     """
     from trocar.results.report import write_report
+    from trocar.results.report_video import embed_video
     from trocar.viewer.recorder import VideoRecorder
 
     assert isinstance(recorder, VideoRecorder)
@@ -103,7 +106,8 @@ def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> Vid
         return write_video(
             run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet
         )
-    write_report(Path(run_dir))
+    if not embed_video(Path(run_dir)):
+        write_report(Path(run_dir))
     if not quiet:
         import resource
 
@@ -111,7 +115,8 @@ def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> Vid
         Console(stderr=True).print(
             f"video: {result.frames} frames drawn during the run by a second process "
             f"({result.cpu_s:.1f} s of its CPU; the run's own process "
-            f"{own.ru_utime + own.ru_stime:.1f} s)"
+            f"{own.ru_utime + own.ru_stime:.1f} s; the run waited {result.wait_s:.1f} s for "
+            "the last frames)"
         )
     return result
 

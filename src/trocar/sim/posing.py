@@ -29,6 +29,8 @@ from trocar.sim.scene import SceneModel
 VISIBLE_GROUPS = (0, 1, 2)
 #: Half-size of a plane of size 0 (an infinite ground plane) as drawn [m].
 PLANE_HALF = 3.0
+#: Side of the quads a video's renderer draws a plane in [m] (MuJoCo's grid for spot lights).
+PLANE_QUAD = 1.0
 
 
 @dataclass(frozen=True)
@@ -118,9 +120,12 @@ def cheap_rendering(model: mujoco.MjModel, floor_half: float = PLANE_HALF) -> No
 
     Measured with software OpenGL (Mesa llvmpipe) at 640x360, per frame: 4x multisampling cost
     about 20 ms; MuJoCo's 4 x 4 quads per box face about 8 ms for the phantom's 524 boxes; the
-    infinite, textured floor plane about 4 ms (its grid reaches the far clipping plane). So:
-    no multisampling, one quad per face, and infinite planes cut to ``floor_half`` [m] (as the
-    web viewer draws them, :data:`PLANE_HALF`). Call before creating the renderer.
+    infinite, textured floor plane about 4 ms (its grid reaches the far clipping plane); the
+    floor's 5 cm lighting grid (14 400 quads over 6 m x 6 m) about 4 ms more. So: no
+    multisampling, one quad per face, infinite planes cut to ``floor_half`` [m] (as the web
+    viewer draws them, :data:`PLANE_HALF`) and drawn in quads of :data:`PLANE_QUAD` (the
+    picture changed by at most 1 of 255 in any pixel: the lights are directional). Call before
+    creating the renderer.
     """
     model.vis.quality.offsamples = 0
     model.vis.quality.numquads = 1
@@ -128,6 +133,7 @@ def cheap_rendering(model: mujoco.MjModel, floor_half: float = PLANE_HALF) -> No
         if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
             size = model.geom_size[g]
             size[:2] = [s or floor_half for s in size[:2]]
+            size[2] = max(float(size[2]), PLANE_QUAD)
 
 
 class ScenePoser:
@@ -211,6 +217,7 @@ class ScenePoser:
 
 __all__ = [
     "PLANE_HALF",
+    "PLANE_QUAD",
     "VISIBLE_GROUPS",
     "BodyMesh",
     "ScenePoser",

@@ -16,6 +16,7 @@ the child has not drawn yet. It passes every call on to the CLI's own progress d
 from __future__ import annotations
 
 import multiprocessing
+import os
 import resource
 import shutil
 import tempfile
@@ -41,7 +42,12 @@ Frame = tuple[float, str, float, FloatArray, FloatArray | None, FloatArray | Non
 
 def _draw(queue: Any, fulcrum: FloatArray, camera: Camera, size: tuple[int, int], fps: float,
           path: str) -> None:  # fmt: skip
-    """The child process: draw and encode the frames it is sent until None."""
+    """The child process: draw and encode the frames it is sent until None.
+
+    Mesa's software rasterizer gets no threads of its own (``LP_NUM_THREADS=0``, read when the
+    first OpenGL context is made): the child keeps to one core and leaves the other to the run.
+    """
+    os.environ.setdefault("LP_NUM_THREADS", "0")
     from trocar.viewer.video import FrameSource, encoder
 
     source = FrameSource(fulcrum, camera, size)
@@ -90,6 +96,7 @@ class VideoRecorder:
         self._phase = ""
         self.rows: frozenset[str] = frozenset()
         self._started = time.perf_counter()
+        self.wait_s = float("nan")
 
     def __enter__(self) -> VideoRecorder:
         """Enter the inner display's context."""
@@ -177,11 +184,13 @@ class VideoRecorder:
         """Send the last frames and wait for the child to finish the file."""
         if self._process is None:
             return
+        start = time.perf_counter()
         self._send_until(np.inf, last=True)
         self._queue.put(None)
         self._process.join()
         self._queue.close()
         self._process = None
+        self.wait_s = time.perf_counter() - start
 
     def finish(self, run_dir: Path) -> VideoResult | None:
         """Move the video into ``run_dir`` (None when nothing was recorded: no tick ran)."""
@@ -195,8 +204,9 @@ class VideoRecorder:
         shutil.rmtree(self._dir, ignore_errors=True)
         child = resource.getrusage(resource.RUSAGE_CHILDREN)
         return VideoResult(
-            path, self.frames, self.fps, self.size, wall, child.ru_utime + child.ru_stime
-        )
+            path, self.frames, self.fps, self.size, wall, child.ru_utime + child.ru_stime,
+            self.wait_s,
+        )  # fmt: skip
 
 
 __all__ = ["VideoRecorder"]

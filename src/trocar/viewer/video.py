@@ -4,7 +4,8 @@ One frame per ``1 / fps`` of simulated time, from the first logged row to the la
 shows the scene posed from the last logged row at or before ``t0 + k / fps`` (arm, fingers,
 instruments; :class:`~trocar.sim.posing.ScenePoser`), drawn by MuJoCo's offscreen renderer
 (:class:`~trocar.sim.render.Renderer`, shadows off, made cheap by
-:func:`~trocar.sim.posing.cheap_rendering`) from one of the :data:`CAMERAS`, with an
+:func:`~trocar.sim.posing.cheap_rendering`, the phantom's boxes drawn as one mesh by
+:func:`~trocar.sim.render_scene.video_scene`) from one of the :data:`CAMERAS`, with an
 overlay of the time, the phase and the RCM error. ``"all"`` tiles the three views and the overlay
 in a 2 x 2 grid of the same size. The encoder is the ffmpeg that ``imageio-ffmpeg`` ships
 (libx264, preset :data:`PRESET`, yuv420p, one thread).
@@ -27,6 +28,7 @@ from trocar.results.metrics import RCM_PHASES
 from trocar.results.report_video import VIDEO
 from trocar.sim.posing import ScenePoser, cheap_rendering
 from trocar.sim.render import LookAt, Renderer
+from trocar.sim.render_scene import video_scene
 from trocar.viewer.overlay import Image8, overlay
 from trocar.viewer.replay import ReplayLog, load_replay
 
@@ -50,6 +52,8 @@ class VideoResult:
         size: Frame (width, height) [px].
         wall_s: Wall time of rendering and encoding [s].
         cpu_s: CPU time of rendering and encoding [s]: this process's and the encoder's.
+        wait_s: ``trocar run --video``: how long the run waited at its end for the frames not
+            drawn yet [s] (NaN: rendered from the log).
     """
 
     path: Path
@@ -58,6 +62,7 @@ class VideoResult:
     size: tuple[int, int]
     wall_s: float
     cpu_s: float = float("nan")
+    wait_s: float = float("nan")
 
     @property
     def frames_per_cpu_s(self) -> float:
@@ -73,6 +78,7 @@ class VideoResult:
             "size": list(self.size),
             "wall_s": self.wall_s,
             "cpu_s": self.cpu_s,
+            "wait_s": self.wait_s,
             "frames_per_wall_s": self.frames_per_s,
             "frames_per_cpu_s": self.frames_per_cpu_s,
         }
@@ -147,7 +153,7 @@ class FrameSource:
         if camera not in CAMERAS:
             raise TrocarError(f"--camera must be one of {', '.join(CAMERAS)}; got {camera!r}")
         self.camera, self.size = camera, size
-        self.poser = ScenePoser()
+        self.poser = ScenePoser(video_scene())
         cheap_rendering(self.poser.model)
         tile = (size[0] // 2, size[1] // 2) if camera == "all" else size
         self.renderer = Renderer(self.poser.model, *tile)
