@@ -136,6 +136,37 @@ def test_the_pivot_ik_puts_the_tip_on_target_with_the_shaft_through_the_port(
     assert float(rcm_error(setup.X_WF[:3, 3], X_WT[:3, 3], X_WT[:3, 2])) < 1e-9
 
 
+def test_the_latency_of_a_press_is_the_commanders_plus_the_arms_tracking_lag(
+    session: TeleopSession,
+) -> None:
+    from dataclasses import replace
+
+    from trocar.teleop.latency import THRESHOLD, TipTrace, api_trials
+
+    step = 1e-3
+    # Independently: a fresh commander with the session's options, stepped alone (1 ms ticks)
+    # until its target has covered THRESHOLD of a 1 mm step along +x and along -x.
+    alone = TipCommander(X_WF, TIP, max_insertion=0.3, options=session.options)
+    alone.nudge([step / session.options.scale, 0.0, 0.0])
+    n = next(k for k in range(1, 5000) if alone.step()[0] - TIP[0] >= THRESHOLD * step)
+    before = session.physics
+    trace = TipTrace(session.fulcrum)
+    session.physics = replace(before, monitors=(*before.monitors, trace))
+    try:
+        session.run(0.5)  # at rest before the first press
+        rows = api_trials(session, trace, 2, step)
+    finally:
+        session.physics = before
+    for row in rows:
+        assert row["reference"] == pytest.approx(n * 1e-3, abs=1.5e-3)  # the same shaping
+        assert row["onset"] < row["tip"]
+        lag = row["tip"] - row["reference"]
+        assert -2e-3 <= lag <= 30e-3  # the arm follows its reference within a few ticks
+    assert max(trace.e_rcm) <= 1e-6
+    t = np.array(trace.t)
+    np.testing.assert_allclose(np.diff(t), 1e-3, rtol=0, atol=1e-9)  # every tick traced
+
+
 def test_the_teleop_page_buttons_and_handle_move_the_tip_target(session: TeleopSession) -> None:
     from trocar.viewer.teleop_page import NUDGE_M, TeleopPage
 

@@ -25,6 +25,7 @@ from trocar import __version__
 from trocar.cli import view as view_cli
 from trocar.cli.bench_faults import bench_faults
 from trocar.cli.bench_profile import bench_profile
+from trocar.cli.bench_teleop import bench_teleop
 from trocar.cli.perceive import register as register_perceive
 from trocar.cli.progress import RunProgress, stage
 from trocar.cli.study import register_study_commands
@@ -81,6 +82,7 @@ bench_app = typer.Typer(
 app.add_typer(bench_app, name="bench")
 register_study_commands(app, bench_app)
 bench_app.command("profile")(bench_profile)
+bench_app.command("teleop")(bench_teleop)
 
 
 def _version(value: bool) -> None:

@@ -103,15 +103,19 @@ class TeleopPage:
             + (f"  \n**stopped:** {self.session.stop_reason}" if self.session.stop_reason else "")
         )
 
+    def step(self) -> None:
+        """One slice: ``1 / UPDATE_HZ`` of physics, the redraw, and the wait for real time."""
+        period = 1.0 / UPDATE_HZ
+        start = time.perf_counter()
+        self.session.run(period)
+        self.redraw()
+        time.sleep(max(0.0, period - (time.perf_counter() - start)))
+
     def serve(self, out: Path | None = None) -> Path:
         """Run until the finish button (or Ctrl-C), then retract and write the run directory."""
-        period = 1.0 / UPDATE_HZ
         try:
             while not self.finishing and not self.session.stop_reason:
-                start = time.perf_counter()
-                self.session.run(period)
-                self.redraw()
-                time.sleep(max(0.0, period - (time.perf_counter() - start)))
+                self.step()
         except KeyboardInterrupt:
             pass
         finally:
