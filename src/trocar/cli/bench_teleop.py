@@ -27,6 +27,12 @@ def bench_teleop(
     tremor_hz: Annotated[
         float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
     ] = 2.0,
+    max_acceleration: Annotated[
+        float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
+    ] = 0.002,  # TeleopOptions' default
+    max_jerk: Annotated[
+        float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
+    ] = 0.2,  # TeleopOptions' default
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
@@ -48,7 +54,12 @@ def bench_teleop(
     spec = load_scenario(resolve_scenario(scenario))
     with stage(console, f"bench teleop: session start and {trials} presses of {spec.name}"):
         result = measure_latency(
-            spec, trials=trials, live=live, options=TeleopOptions(tremor_hz=tremor_hz)
+            spec,
+            trials=trials,
+            live=live,
+            options=TeleopOptions(
+                tremor_hz=tremor_hz, max_acceleration=max_acceleration, max_jerk=max_jerk
+            ),
         )
     if as_json:
         typer.echo(json.dumps(result, indent=2))

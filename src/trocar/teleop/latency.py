@@ -21,6 +21,8 @@ Each trial waits :data:`SETTLE_S` for the tip to come to rest; the presses go +x
 
 from __future__ import annotations
 
+import contextlib
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -34,6 +36,7 @@ from trocar.rcm.metrics import rcm_error
 from trocar.scenario import Scenario
 from trocar.sim.loop import Command
 from trocar.sim.sample import WorldSample
+from trocar.sim.world import CONTROL_PERIOD
 from trocar.teleop.commander import TeleopOptions
 from trocar.teleop.session import TeleopSession
 
@@ -67,7 +70,10 @@ class TipTrace:
         self.t.append(float(sample.t))
         self.wall.append(time.perf_counter())
         self.tip.append(np.array(sample.tip))
-        self.ref.append(np.full(3, np.nan) if previous is None else np.array(previous.tip_ref))
+        if previous is not None:
+            self.ref.append(np.array(previous.tip_ref))
+        else:  # the first tick of a loop: the reference is still the last loop's last one
+            self.ref.append(self.ref[-1] if self.ref else np.full(3, np.nan))
         self.e_rcm.append(float(rcm_error(self.fulcrum, sample.tip, sample.axis)))
         return None
 
@@ -130,22 +136,33 @@ def live_trials(
     session: TeleopSession, trace: TipTrace, trials: int, seed: int
 ) -> tuple[list[dict[str, Any]], dict[str, float]]:
     """Presses of the page's buttons from a second thread; latencies in wall time [s]."""
-    from trocar.viewer.teleop_page import NUDGE_M, TeleopPage
+    from trocar.viewer.teleop_page import NUDGE_M, UPDATE_HZ, TeleopPage
 
-    page = TeleopPage(session, port=0)
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout carries the JSON
+        page = TeleopPage(session, port=0)
     shown: list[float] = []
     presses: list[tuple[float, str, int]] = []
     rng = np.random.default_rng(seed)
     done = threading.Event()
 
+    def settle() -> None:
+        """Wait for SETTLE_S of simulated time (slower than real time on a loaded machine)."""
+        n = len(trace.t)
+        while len(trace.t) - n < SETTLE_S / CONTROL_PERIOD and not done.is_set():
+            time.sleep(0.01)
+
     def press() -> None:
-        for i in range(trials):
-            time.sleep(SETTLE_S * float(rng.uniform(0.9, 1.1)))
-            name = PRESSES[i % len(PRESSES)]
-            presses.append((time.perf_counter(), name, len(trace.t)))
-            page.press(name)
-        time.sleep(SETTLE_S)
-        done.set()
+        try:
+            for i in range(trials + 1):
+                settle()
+                if i == trials or session.stop_reason:
+                    break
+                time.sleep(float(rng.uniform(0.0, 1.0)) / UPDATE_HZ)  # anywhere in a slice
+                name = PRESSES[i % len(PRESSES)]
+                presses.append((time.perf_counter(), name, len(trace.t)))
+                page.press(name)
+        finally:
+            done.set()
 
     ticks0, wall0 = len(trace.t), time.perf_counter()
     presser = threading.Thread(target=press, daemon=True)
@@ -155,9 +172,11 @@ def live_trials(
             page.step()
             shown.append(time.perf_counter())
     finally:
+        done.set()
         presser.join(timeout=5.0)
-        page.server.stop()
-    t, wall, tip, _ = trace.arrays()
+        with contextlib.redirect_stdout(sys.stderr):
+            page.server.stop()
+    t, wall, tip, ref = trace.arrays()
     shown_at = np.array(shown)
     out: list[dict[str, Any]] = []
     for w_cmd, name, row0 in presses:
@@ -171,6 +190,9 @@ def live_trials(
             if key == "tip":
                 later = shown_at[shown_at >= wall[hit]] if hit is not None else shown_at[:0]
                 row["shown"] = float(later[0] - w_cmd) if later.size else np.nan
+        # The first tick whose reference moved along the press: row r holds tick r - 1's.
+        hit = _crossing(ref, base + 1, d, 1e-12)
+        row["command"] = np.nan if hit is None else float(wall[hit - 1] - w_cmd)
         out.append(row)
     ticks = len(trace.t) - ticks0
     elapsed = time.perf_counter() - wall0
@@ -219,11 +241,11 @@ def measure_latency(
         s = _stats([1e3 * r[key] for r in api])
         name = "sim_latency" if key == "tip" else f"sim_{key}_latency"
         result.update({f"{name}_ms_{k}": v for k, v in s.items()})
-    result["e_rcm_max_m"] = max(trace.e_rcm, default=float("nan"))
     if live:
         rows, rates = live_trials(session, trace, trials, seed)
-        for key, name in (("tip", "latency"), ("onset", "onset_latency"),
-                          ("shown", "shown_latency")):  # fmt: skip
+        names = {"tip": "latency", "onset": "onset_latency", "shown": "shown_latency",
+                 "command": "command_latency"}  # fmt: skip
+        for key, name in names.items():
             result.update(
                 {f"{name}_ms_{k}": v for k, v in _stats([1e3 * r[key] for r in rows]).items()}
             )
@@ -232,6 +254,7 @@ def measure_latency(
     else:
         result["latency_ms_median"] = result["sim_latency_ms_median"]
         result["latency_ms_p95"] = result["sim_latency_ms_p95"]
+    result["e_rcm_max_m"] = max(trace.e_rcm, default=float("nan"))  # every traced tick
     result["api_trials"] = api
     if session.world is not None:
         session.world.close()
