@@ -140,11 +140,31 @@ def test_the_video_recorded_while_a_run_goes_is_the_one_rendered_from_its_log(
     assert recorded.path == tmp_path / "run" / "video.mp4"
     from_log = render_video(tmp_path / "run", size=(320, 180), out=tmp_path / "from_log.mp4")
     assert recorded.frames == from_log.frames == 18
+    assert np.isfinite(recorded.wait_s)  # the run's wait for the last frames is measured
+    assert recorded.wait_s >= 0.0
+    assert np.isnan(from_log.wait_s)  # rendered from the log: no run waited
     _, live = decode(recorded.path)
     _, logged = decode(from_log.path)
     assert len(live) == len(logged) == 18
     for a, b in zip(live, logged, strict=True):  # the same poses and captions, frame by frame
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_video_process_that_fails_is_reported_and_leaves_no_broken_file(
+    tmp_path: Path,
+) -> None:
+    fulcrum = true_fulcrum(SceneModel(), load_scenario(resolve_scenario("rp3b")))
+    with pytest.raises(TrocarError, match="--camera"):
+        VideoRecorder(camera="side")  # type: ignore[arg-type]
+    recorder = VideoRecorder(size=(320, 180))
+    recorder.camera = "side"  # type: ignore[assignment]  # the child cannot draw this view
+    with recorder:
+        recorder.prepare(name="short", mode="physics", rows=("home", "pivot"), fulcrum=fulcrum)
+        short_run(tmp_path / "run", monitors=[ProgressMonitor(recorder)])
+    assert "failed" in recorder.failed or "ended early" in recorder.failed
+    assert recorder.finish(tmp_path / "run") is None  # the CLI renders it from the log then
+    assert not (tmp_path / "run" / "video.mp4").exists()
+    assert not recorder.part.parent.exists()
 
 
 def test_a_run_that_raises_leaves_no_temporary_folder_of_its_video(tmp_path: Path) -> None:

@@ -94,7 +94,8 @@ def video_recorder(inner: object) -> object:
 def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> VideoResult:
     """Move the recorded video into ``run_dir`` and rewrite its report to embed it.
 
-    A run that recorded nothing (no tick ran: the kinematic mode) is rendered from its log.
+    A run that recorded nothing (no tick ran: the kinematic mode), or whose video process
+    failed (the line says so), is rendered from its log.
     """
     from trocar.results.report import write_report
     from trocar.results.report_video import embed_video
@@ -102,6 +103,10 @@ def finish_video(recorder: object, run_dir: Path, *, quiet: bool = False) -> Vid
 
     assert isinstance(recorder, VideoRecorder)
     result = guarded(lambda: recorder.finish(run_dir))
+    if recorder.failed:
+        Console(stderr=True).print(
+            f"video: {recorder.failed}; rendering it from the log instead", highlight=False
+        )
     if result is None:
         return write_video(
             run_dir, camera="overview", fps=30.0, size="640x360", out=None, quiet=quiet

@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import resource
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -28,13 +29,14 @@ from typing import Any
 
 import numpy as np
 
+from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
 from trocar.rcm.metrics import rcm_error
 from trocar.results.report_video import VIDEO
 from trocar.sim.loop import Command
 from trocar.sim.sample import REPLAY_EVERY, WorldSample
 from trocar.task.record import PhaseOutcome
-from trocar.viewer.video import Camera, VideoResult, caption_of, check_options
+from trocar.viewer.video import CAMERAS, Camera, VideoResult, caption_of, check_options
 
 #: One frame for the child: time [s], phase, RCM error [m], arm, fingers, instruments.
 Frame = tuple[float, str, float, FloatArray, FloatArray | None, FloatArray | None]
@@ -81,6 +83,8 @@ class VideoRecorder:
     ) -> None:
         """Check the options; the child starts with :meth:`prepare`."""
         check_options(fps, size)
+        if camera not in CAMERAS:
+            raise TrocarError(f"--camera must be one of {', '.join(CAMERAS)}; got {camera!r}")
         self.inner, self.camera, self.fps, self.size = inner, camera, fps, size
         self._dir = Path(tempfile.mkdtemp(prefix="trocar-video-"))
         self.part = self._dir / VIDEO
@@ -97,6 +101,8 @@ class VideoRecorder:
         self.rows: frozenset[str] = frozenset()
         self._started = time.perf_counter()
         self.wait_s = float("nan")
+        #: Why the child drew no complete video ("" while it works).
+        self.failed = ""
 
     def __enter__(self) -> VideoRecorder:
         """Enter the inner display's context."""
@@ -122,8 +128,10 @@ class VideoRecorder:
             self.stop()
             if error is not None:
                 run_dir = getattr(error, "run_dir", None)
-                if run_dir is not None and self.frames and self.part.is_file():
+                if run_dir is not None and self.frames and not self.failed and self.part.is_file():
                     shutil.move(str(self.part), Path(run_dir) / VIDEO)
+                    print(f"video: {self.frames} frames of what ran: {Path(run_dir) / VIDEO}",
+                          file=sys.stderr)  # fmt: skip
                 shutil.rmtree(self._dir, ignore_errors=True)
 
     def prepare(
@@ -171,7 +179,10 @@ class VideoRecorder:
     def _send_until(self, t_next: float, *, last: bool = False) -> None:
         """Send the frames that show the last tick: those due before ``t_next``."""
         s, held = self._last, self._held
-        if s is None or held is None or self._queue is None:
+        if s is None or held is None or self._queue is None or self.failed:
+            return
+        if self._process is not None and not self._process.is_alive():
+            self.failed = f"the video's process ended early (exit code {self._process.exitcode})"
             return
         t = float(s.t)
         e = float(rcm_error(self.fulcrum, s.tip, s.axis))
@@ -188,15 +199,24 @@ class VideoRecorder:
         self._send_until(np.inf, last=True)
         self._queue.put(None)
         self._process.join()
+        if self._process.exitcode != 0:
+            self.failed = (
+                self.failed or f"the video's process failed (exit code {self._process.exitcode})"
+            )
+            self._queue.cancel_join_thread()  # nobody reads what is left in the pipe
         self._queue.close()
         self._process = None
         self.wait_s = time.perf_counter() - start
 
     def finish(self, run_dir: Path) -> VideoResult | None:
-        """Move the video into ``run_dir`` (None when nothing was recorded: no tick ran)."""
+        """Move the video into ``run_dir``.
+
+        None when nothing was recorded (no tick ran) or the child failed (:attr:`failed` says
+        how; its error is printed on stderr): render the video from the log then.
+        """
         self.stop()
         wall = time.perf_counter() - self._started
-        if self.frames == 0 or not self.part.is_file():
+        if self.frames == 0 or self.failed or not self.part.is_file():
             shutil.rmtree(self._dir, ignore_errors=True)
             return None
         path = Path(run_dir) / VIDEO
