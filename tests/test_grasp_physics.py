@@ -11,8 +11,10 @@ from trocar.geometry.so3 import rot_z
 from trocar.planning.grasp import plan_top_down_grasp
 from trocar.planning.trajectory import joint_move
 from trocar.robots import bh282, scene
+from trocar.scenario.table import TableSpec, instrument_poses
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.grasp import GraspResult, execute_grasp, palm_instrument
+from trocar.sim.placement import place_instruments
 from trocar.sim.world import CONTROL_PERIOD, World
 
 pytestmark = pytest.mark.filterwarnings("error")
@@ -93,6 +95,29 @@ def test_grasp_holds_an_instrument_turned_on_the_table(instrument: str, yaw_deg:
     assert result.lifted_height_m == pytest.approx(0.10, abs=0.01)
     assert result.slip_max_m < 0.0005
     assert result.mujoco_warnings == 0
+
+
+def test_a_neighbour_turned_toward_the_handle_does_not_catch_the_fingers() -> None:
+    # Seed 6 of the +-3 cm / +-25 deg placements: instrument_4 lies 0.17 m from instrument_3,
+    # turned 17.5 deg toward it, its handle's edge 0.09-0.11 m from the grasp axis. With the
+    # fingers pre-shaped to 0.6 rad for the descent, fingers 1 and 2 came down on that handle's
+    # top, took its force for their contact, and finger 3 pushed instrument_3 onto it: no force
+    # closure, one contact. Pre-shaped to sim.grasp.PRESHAPE they come down beside the handle.
+    poses = instrument_poses(TableSpec(jitter_xy=0.03, jitter_yaw_deg=25.0), 6)
+    with World(instrument_name="instrument_3") as world:
+        place_instruments(world, poses)
+        neighbour = world.body_pose("instrument_4")[:3, 3]
+        plan = plan_top_down_grasp(world.tracker_pose())
+        assert plan.success, plan.reason
+        world.reset(plan.q[0])
+        result = execute_grasp(world, plan)
+        moved = float(np.linalg.norm(world.body_pose("instrument_4")[:3, 3] - neighbour))
+    assert result.success, result.reason
+    assert result.force_closure
+    assert {g.split("_")[1] for g in result.contacts.hand_geoms} == {"f1", "f2", "f3"}
+    assert result.lifted_height_m == pytest.approx(0.10, abs=0.01)
+    assert result.mujoco_warnings == 0
+    assert moved < 1e-4
 
 
 def test_closing_on_nothing_fails_with_a_reason() -> None:

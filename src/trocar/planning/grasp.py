@@ -14,7 +14,9 @@ width, so the links cannot lie flat on the side faces: the fingertips pinch the 
 faces at about mid-height, and never touch the table. The grasp point is moved from the handle
 centre toward the instrument's centre of mass (``handle_offset``) to shrink the gravity torque the
 contacts must carry. Open fingers reach 0.164 m from the palm centre along ``y_H`` at palm height,
-well above the neighbouring instruments (0.2 m apart, tops at the same height as this one).
+well above the neighbouring instruments (0.2 m apart, tops at the same height as this one); the
+descent pre-shapes them (:data:`trocar.sim.grasp.PRESHAPE`) so that below the tops' height they
+reach at most 0.09 m from it, clear of a neighbour turned toward the handle.
 
 Joint configurations come from the closed-form IK over the arm angle psi: the same global
 configuration and psi are used for the pregrasp, grasp and lift poses (continuity), restricted to

@@ -3,7 +3,9 @@
 Phases, all at the 1 ms control period with the computed-torque arm controller:
 
 1. ``descend``: from the pregrasp (where the arm is) to the grasp pose, fingers pre-shaped
-   by their position servos to ``preshape`` flex (still clear of the handle).
+   by their position servos to ``preshape`` flex: the fingertips come down just outside the
+   handle's side faces (see :data:`PRESHAPE`), so that they cannot land on a neighbour lying
+   close to it.
 2. ``close``: the tactile force loops (:class:`~trocar.control.fingers.FingerForceControl`) drive
    each finger to its target normal force; fingers 1 and 2 press one side face, finger 3 the
    other, so the targets are (f/2, f/2, f) and the side forces balance. Closing ends when every
@@ -42,6 +44,13 @@ from trocar.sim.world import CONTROL_PERIOD, World
 
 #: Settling time at the end of each arm move of the grasp [s].
 MOVE_SETTLE_S = 0.3
+#: Default flex of the descent [rad]. The pads' inner tip corners are then 68 mm from the palm
+#: axis (18 mm outside the handle's side faces, 0.05 m) and the fingers' outer faces reach at most
+#: 0.09 m from it at the height of the handle tops (which the neighbours share); at 0.6 rad they
+#: reached 0.12 m below that height, and with a neighbour turned toward the handle (placement
+#: jitter) fingers 1 and 2 came down on the neighbour's top, counted its force as their contact
+#: and finger 3 pushed the instrument onto it (no force closure).
+PRESHAPE = 0.9
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,7 +70,7 @@ class GraspOptions:
     """
 
     force: float = 8.0
-    preshape: float = 0.6
+    preshape: float = PRESHAPE
     force_tolerance: float = 0.5
     settle_s: float = 0.2
     close_timeout_s: float = 2.0
@@ -367,6 +376,7 @@ def execute_grasp(
 
 
 __all__ = [
+    "PRESHAPE",
     "GraspContacts",
     "GraspOptions",
     "GraspResult",
