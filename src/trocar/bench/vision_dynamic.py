@@ -1,20 +1,32 @@
-"""The dynamic part of ``trocar bench vision``: seeded physics picks on vision, and their servo.
+"""The dynamic part of ``trocar bench vision``: seeded physics tasks picked on vision.
 
-Each pick runs the start pose and the vision pick (:class:`~trocar.task.phases.VisionPick`) of the
-physics task on a scenario with seeded random placements (``[table] jitter_xy`` and
-``jitter_yaw_deg``), a light scale drawn uniformly from :data:`LIGHT_RANGE` and the instrument
-to pick taken in turn from the four. Per pick it records the servo (converged, simulated time to
-the tolerance, final pixel error), whether the grasp held and lifted the instrument, and the
-grasp's offset from the grasp planned on the simulator's true pose at the same instant.
+Each run is the whole physics task of the base scenario (rp3b: home, the vision pick
+(:class:`~trocar.task.phases.VisionPick`), transport, approach, insertion, pivot, still,
+pivot_reverse, still, retraction, place, home) on a scenario with seeded random placements
+(``[table] jitter_xy`` and ``jitter_yaw_deg``), a light scale drawn uniformly from
+:data:`LIGHT_RANGE` and the instrument to pick taken in turn from the four (``whole_task`` False:
+the start pose and the pick only). Per run it records the servo (converged, simulated time to the
+tolerance, final pixel error), whether the grasp held and lifted the instrument, the grasp's
+offset from the grasp planned on the simulator's true pose at the same instant, and, for the
+whole task, whether it succeeded with the instrument held to the end (slip at most
+:attr:`~trocar.sim.grasp.GraspOptions.max_slip_m` up to the retraction) and its RCM error while
+pivoting. One more whole task, the base scenario with the ground-truth pick and its own
+placement, gives the RCM figures to compare with.
 
 Keys (all from simulated ground truth): ``ibvs_success_rate``, ``ibvs_time_median_s``,
 ``ibvs_time_p95_s`` (over the converged servos), ``ibvs_final_error_max_px``,
-``pick_success_rate``, ``grasp_offset_mean_m``, ``grasp_offset_max_m``,
-``grasp_yaw_offset_mean_rad``, ``pick_wall_s_median`` and, per pick, ``pick_runs``.
+``pick_success_rate`` (the pick phase succeeded: grasped and lifted), ``grasp_offset_mean_m``,
+``grasp_offset_max_m``, ``grasp_yaw_offset_mean_rad``, ``pick_wall_s_median``; for the whole
+task ``task_success_rate`` (the task succeeded and held the instrument to the end),
+``task_pivot_rcm_mean_m`` (the mean over the runs of each run's pivoting mean),
+``task_pivot_rcm_max_m`` (the largest pivoting error of any run), ``task_mujoco_warnings`` (summed),
+``task_slip_max_m`` (largest slip up to the retraction), ``ground_truth_pivot_rcm_mean_m`` /
+``_max_m`` and ``ground_truth_status`` (the reference task); and, per run, ``pick_runs``.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -23,12 +35,17 @@ from typing import Any
 
 import numpy as np
 
+from trocar.results.metrics import rcm_summary
 from trocar.robots import scene
 from trocar.scenario import Scenario, load_scenario
 from trocar.scenario.catalog import resolve_scenario
+from trocar.sim.grasp import GraspOptions
+from trocar.task.context import PhysicsOptions
 from trocar.task.phases import StartAtHome, VisionPick
 from trocar.task.physics import run_physics
+from trocar.task.record import RunRecord
 from trocar.task.run import true_fulcrum
+from trocar.task.writer import metrics_of
 
 #: Placement jitter of the picks: +-3 cm and +-25 deg (uniform).
 JITTER_XY_M = 0.03
@@ -51,27 +68,36 @@ def pick_scenario(base: Scenario, seed: int) -> Scenario:
     )
 
 
-def run_pick(seed: int, base: str = "rp3b") -> dict[str, Any]:
-    """One seeded vision pick (start pose and pick only); its servo, grasp and offsets."""
+def run_pick(seed: int, base: str = "rp3b", whole_task: bool = True) -> dict[str, Any]:
+    """One seeded task picked on vision: its servo, grasp, offsets and (whole task) RCM figures.
+
+    Args:
+        seed: The pick's seed (:func:`pick_scenario`).
+        base: The base scenario (a shipped name or a file).
+        whole_task: Run the whole physics task; False: the start pose and the pick only.
+    """
     from trocar.sim import SceneModel
 
     scenario = pick_scenario(load_scenario(resolve_scenario(base)), seed)
     start = time.perf_counter()
     record = run_physics(
         scenario,
-        phases=(StartAtHome(), VisionPick()),
+        phases=None if whole_task else (StartAtHome(), VisionPick()),
         fulcrum=true_fulcrum(SceneModel(), scenario),
     )
     perception = dict(record.facts.get("perception", {}))
     ibvs = dict(perception.get("ibvs", {}))
     grasp = dict(record.facts.get("grasp", {}))
     offset = dict(perception.get("grasp_offset", {}))
-    return {
+    pick = next((p for p in record.phases if p.name == "pick"), None)
+    row: dict[str, Any] = {
         "seed": seed,
         "instrument": scenario.pick.instrument,
         "light_scale": scenario.camera.light_scale,
         "status": record.status,
         "reason": "" if record.failure is None else record.failure.reason,
+        "failed_phase": None if record.failure is None else record.failure.phase,
+        "pick_status": None if pick is None else pick.status,
         "ibvs_converged": bool(ibvs.get("converged", False)),
         "ibvs_time_s": ibvs.get("time_s"),
         "ibvs_final_error_px": ibvs.get("final_error_px"),
@@ -82,6 +108,58 @@ def run_pick(seed: int, base: str = "rp3b") -> dict[str, Any]:
         "pregrasp_position_error_m": perception.get("pregrasp", {})
         .get("errors", {})
         .get("position_m"),
+        "whole_task": whole_task,
+    }
+    if whole_task:
+        row.update(task_figures(record))
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def task_figures(record: RunRecord) -> dict[str, Any]:
+    """Whether a whole task held the instrument to the end, its RCM error and warnings.
+
+    ``task_held``: the task succeeded, its grasp succeeded and the slip stayed at most
+    :attr:`~trocar.sim.grasp.GraspOptions.max_slip_m` in every phase up to the retraction
+    (``slip_max_m_to_retraction``).
+    """
+    grasp = dict(record.facts.get("grasp", {}))
+    per_phase = dict(grasp.get("slip_max_m_per_phase", {}))
+    carried = [float(v) for name, v in per_phase.items() if name not in ("place", "home")]
+    slip = max(carried) if carried else None
+    rcm = rcm_summary(metrics_of(record).e_rcm, np.asarray(record.log["phase"]))
+    pivoting, still = rcm["pivoting"], rcm["still"]
+    held = (
+        record.status == "success"
+        and bool(grasp.get("success", False))
+        and slip is not None
+        and slip <= GraspOptions().max_slip_m
+    )
+    return {
+        "task_held": held,
+        "slip_max_m_to_retraction": slip,
+        "pivot_rcm_mean_m": pivoting["mean_m"],
+        "pivot_rcm_max_m": pivoting["max_m"],
+        "pivot_samples": pivoting["n"],
+        "still_rcm_mean_m": still["mean_m"],
+        "mujoco_warnings": int(record.facts.get("mujoco_warnings", 0)),
+    }
+
+
+def reference_task(base: str = "rp3b") -> dict[str, Any]:
+    """The base scenario's whole task with the ground-truth pick: the RCM figures to compare."""
+    from trocar.sim import SceneModel
+
+    scenario = load_scenario(resolve_scenario(base))
+    start = time.perf_counter()
+    record = run_physics(
+        scenario,
+        options=PhysicsOptions(perception="ground-truth"),
+        fulcrum=true_fulcrum(SceneModel(), scenario),
+    )
+    return {
+        "status": record.status,
+        **task_figures(record),
         "wall_s": time.perf_counter() - start,
     }
 
@@ -91,37 +169,48 @@ def run_dynamic_vision_bench(
     seed: int = 0,
     picks: int = 20,
     processes: int = 1,
+    whole_task: bool = True,
     on_progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Run ``picks`` seeded vision picks (seeds ``seed .. seed + picks - 1``) and sum them up.
+    """Run ``picks`` seeded tasks picked on vision (seeds ``seed .. seed + picks - 1``), sum up.
 
     Args:
         seed: The first seed.
-        picks: How many picks (>= 1).
+        picks: How many runs (>= 1).
         processes: Worker processes (1: in this process).
-        on_progress: Told each pick's row as it finishes.
+        whole_task: Run each whole task and the ground-truth reference task (module
+            docstring); False: the start pose and the pick only, no reference.
+        on_progress: Told each run's row as it finishes.
 
     Returns:
         The keys of the module docstring.
     """
     seeds = list(range(seed, seed + picks))
+    run = functools.partial(run_pick, whole_task=whole_task)
     rows: list[dict[str, Any]] = []
     if processes > 1:
         with ProcessPoolExecutor(processes) as pool:
-            for row in pool.map(run_pick, seeds):
+            reference = pool.submit(reference_task) if whole_task else None
+            for row in pool.map(run, seeds):
                 rows.append(row)
                 if on_progress is not None:
                     on_progress(row)
+            truth = None if reference is None else reference.result()
     else:
         for s in seeds:
-            rows.append(run_pick(s))
+            rows.append(run(s))
             if on_progress is not None:
                 on_progress(rows[-1])
-    return summarise(rows)
+        truth = reference_task() if whole_task else None
+    return summarise(rows, truth)
 
 
-def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The bench keys of a list of pick rows (:func:`run_pick`)."""
+def summarise(rows: list[dict[str, Any]], truth: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The bench keys of a list of rows (:func:`run_pick`) and the reference task's figures.
+
+    The task keys are None when no row ran the whole task; the ``ground_truth_`` keys are None
+    without ``truth`` (:func:`reference_task`).
+    """
     n = len(rows)
     times = np.array([r["ibvs_time_s"] for r in rows if r["ibvs_converged"]], dtype=float)
     finals = np.array([r["ibvs_final_error_px"] for r in rows if r["ibvs_converged"]], dtype=float)
@@ -129,11 +218,18 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     yaws = np.array(
         [r["grasp_yaw_offset_rad"] for r in rows if r["grasp_yaw_offset_rad"] is not None]
     )
-    picked = [r["grasp_success"] and r["status"] == "success" for r in rows]
+    picked = [r["grasp_success"] and _pick_status(r) == "success" for r in rows]
+    tasks = [r for r in rows if r.get("whole_task")]
+    means = np.array([r["pivot_rcm_mean_m"] for r in tasks if r["pivot_rcm_mean_m"] is not None])
+    peaks = np.array([r["pivot_rcm_max_m"] for r in tasks if r["pivot_rcm_max_m"] is not None])
+    slips = np.array(
+        [r["slip_max_m_to_retraction"] for r in tasks if r["slip_max_m_to_retraction"] is not None]
+    )
 
     def stat(values: np.ndarray, fn: Callable[[np.ndarray], Any]) -> float | None:
         return float(fn(values)) if values.size else None
 
+    ground = truth or {}
     return {
         "picks": n,
         "ibvs_success_rate": float(np.mean([r["ibvs_converged"] for r in rows])) if n else None,
@@ -145,11 +241,39 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "grasp_offset_max_m": stat(offsets, np.max),
         "grasp_yaw_offset_mean_rad": stat(yaws, np.mean),
         "pick_wall_s_median": float(np.median([r["wall_s"] for r in rows])) if n else None,
-        "pick_note": "start pose and vision pick only (the task after the pick is not run); "
-        f"placement jitter +-{JITTER_XY_M} m, +-{JITTER_YAW_DEG} deg, light "
+        "task_runs": len(tasks),
+        "task_success_rate": float(np.mean([r["task_held"] for r in tasks])) if tasks else None,
+        "task_pivot_rcm_mean_m": stat(means, np.mean),
+        "task_pivot_rcm_mean_max_m": stat(means, np.max),
+        "task_pivot_rcm_max_m": stat(peaks, np.max),
+        "task_slip_max_m": stat(slips, np.max),
+        "task_mujoco_warnings": sum(r["mujoco_warnings"] for r in tasks) if tasks else None,
+        "ground_truth_status": ground.get("status"),
+        "ground_truth_pivot_rcm_mean_m": ground.get("pivot_rcm_mean_m"),
+        "ground_truth_pivot_rcm_max_m": ground.get("pivot_rcm_max_m"),
+        "pick_note": (
+            "the whole task after the pick on each placement (task_*); ground_truth_*: the base "
+            "scenario's own placement picked on the true pose"
+            if tasks
+            else "start pose and vision pick only (the task after the pick is not run)"
+        )
+        + f"; placement jitter +-{JITTER_XY_M} m, +-{JITTER_YAW_DEG} deg, light "
         f"{LIGHT_RANGE[0]}-{LIGHT_RANGE[1]}, instruments in turn",
         "pick_runs": rows,
     }
 
 
-__all__ = ["pick_scenario", "run_dynamic_vision_bench", "run_pick", "summarise"]
+def _pick_status(row: dict[str, Any]) -> str:
+    """The pick phase's status of a row (rows of pick-only runs: the run's)."""
+    status = row.get("pick_status")
+    return str(row["status"] if status is None else status)
+
+
+__all__ = [
+    "pick_scenario",
+    "reference_task",
+    "run_dynamic_vision_bench",
+    "run_pick",
+    "summarise",
+    "task_figures",
+]
