@@ -16,9 +16,10 @@ placement, gives the RCM figures to compare with.
 Keys (all from simulated ground truth): ``ibvs_success_rate``, ``ibvs_time_median_s``,
 ``ibvs_time_p95_s`` (over the converged servos), ``ibvs_final_error_max_px``,
 ``pick_success_rate`` (the pick phase succeeded: grasped and lifted), ``grasp_offset_mean_m``,
-``grasp_offset_max_m``, ``grasp_yaw_offset_mean_rad``, ``pick_wall_s_median``; for the whole
-task ``task_success_rate`` (the task succeeded and held the instrument to the end),
-``task_pivot_rcm_mean_m`` (the mean over the runs of each run's pivoting mean),
+``grasp_offset_max_m``, ``grasp_yaw_offset_mean_rad``, ``pick_wall_s_median`` (the wall time
+of each run, the whole task if it ran); for the whole task ``task_runs``, ``task_success_rate``
+(the task succeeded and held the instrument to the end), ``task_pivot_rcm_mean_m`` (the mean over
+the runs of each run's pivoting mean) and ``task_pivot_rcm_mean_max_m`` (the largest of them),
 ``task_pivot_rcm_max_m`` (the largest pivoting error of any run), ``task_mujoco_warnings`` (summed),
 ``task_slip_max_m`` (largest slip up to the retraction), ``ground_truth_pivot_rcm_mean_m`` /
 ``_max_m`` and ``ground_truth_status`` (the reference task); and, per run, ``pick_runs``.
