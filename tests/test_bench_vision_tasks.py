@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from trocar.bench.vision_dynamic import summarise
+from trocar.bench.vision_tasks import summarise
 
 
 def _row(seed: int, **values: Any) -> dict[str, Any]:
@@ -66,3 +66,22 @@ def test_pick_only_rows_have_no_task_figures() -> None:
     assert result["task_success_rate"] is None
     assert result["task_pivot_rcm_mean_m"] is None
     assert result["ground_truth_pivot_rcm_mean_m"] is None
+
+
+def test_each_placement_is_compared_with_its_ground_truth_pick() -> None:
+    def truth(mean: float | None, held: bool = True) -> dict[str, Any]:
+        return {"task_held": held, "pivot_rcm_mean_m": mean, "pivot_rcm_max_m": 4e-7}
+
+    rows = [
+        _row(0, ground_truth=truth(5e-8)),
+        _row(1, pivot_rcm_mean_m=9e-8, ground_truth=truth(6e-8)),
+        _row(2, ground_truth=truth(None, held=False)),
+        _row(3),
+    ]
+    result = summarise(rows)
+    assert result["ground_truth_task_runs"] == 3
+    assert result["ground_truth_task_success_rate"] == pytest.approx(2 / 3)
+    assert result["ground_truth_task_pivot_rcm_mean_m"] == pytest.approx(5.5e-8)
+    assert result["ground_truth_task_pivot_rcm_max_m"] == pytest.approx(4e-7)
+    # 5e-8 / 5e-8 and 9e-8 / 6e-8; the placement whose ground-truth task did not pivot is left out.
+    assert result["task_pivot_rcm_mean_ratio_max"] == pytest.approx(1.5)

@@ -10,8 +10,8 @@ tolerance, final pixel error), whether the grasp held and lifted the instrument,
 offset from the grasp planned on the simulator's true pose at the same instant, and, for the
 whole task, whether it succeeded with the instrument held to the end (slip at most
 :attr:`~trocar.sim.grasp.GraspOptions.max_slip_m` up to the retraction) and its RCM error while
-pivoting. One more whole task, the base scenario with the ground-truth pick and its own
-placement, gives the RCM figures to compare with.
+pivoting. The same placements picked on the true pose (``ground_truth``) and the base
+scenario's own placement picked on it give the RCM figures to compare with.
 
 Keys (all from simulated ground truth): ``ibvs_success_rate``, ``ibvs_time_median_s``,
 ``ibvs_time_p95_s`` (over the converged servos), ``ibvs_final_error_max_px``,
@@ -21,8 +21,12 @@ of each run, the whole task if it ran); for the whole task ``task_runs``, ``task
 (the task succeeded and held the instrument to the end), ``task_pivot_rcm_mean_m`` (the mean over
 the runs of each run's pivoting mean) and ``task_pivot_rcm_mean_max_m`` (the largest of them),
 ``task_pivot_rcm_max_m`` (the largest pivoting error of any run), ``task_mujoco_warnings`` (summed),
-``task_slip_max_m`` (largest slip up to the retraction), ``ground_truth_pivot_rcm_mean_m`` /
-``_max_m`` and ``ground_truth_status`` (the reference task); and, per run, ``pick_runs``.
+``task_slip_max_m`` (largest slip up to the retraction); ``ground_truth_task_runs``,
+``ground_truth_task_success_rate``, ``ground_truth_task_pivot_rcm_mean_m`` / ``_max_m`` (the same
+placements picked on the true pose) and ``task_pivot_rcm_mean_ratio_max`` (the largest ratio of a
+placement's pivoting means, vision over ground truth); ``ground_truth_pivot_rcm_mean_m`` /
+``_max_m`` and ``ground_truth_status`` (the base scenario's placement picked on the true pose);
+and, per run, ``pick_runs``. The keys are computed by :func:`trocar.bench.vision_tasks.summarise`.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from trocar.bench.vision_tasks import summarise
 from trocar.results.metrics import rcm_summary
 from trocar.robots import scene
 from trocar.scenario import Scenario, load_scenario
@@ -53,6 +58,11 @@ JITTER_XY_M = 0.03
 JITTER_YAW_DEG = 25.0
 #: Range of the light scale.
 LIGHT_RANGE = (0.6, 1.4)
+#: What the picks are, for the result's ``pick_note``.
+NOTE = (
+    f"placement jitter +-{JITTER_XY_M} m, +-{JITTER_YAW_DEG} deg, light "
+    f"{LIGHT_RANGE[0]}-{LIGHT_RANGE[1]}, instruments in turn"
+)
 
 
 def pick_scenario(base: Scenario, seed: int) -> Scenario:
@@ -69,13 +79,17 @@ def pick_scenario(base: Scenario, seed: int) -> Scenario:
     )
 
 
-def run_pick(seed: int, base: str = "rp3b", whole_task: bool = True) -> dict[str, Any]:
+def run_pick(
+    seed: int, base: str = "rp3b", whole_task: bool = True, ground_truth: bool = False
+) -> dict[str, Any]:
     """One seeded task picked on vision: its servo, grasp, offsets and (whole task) RCM figures.
 
     Args:
         seed: The pick's seed (:func:`pick_scenario`).
         base: The base scenario (a shipped name or a file).
         whole_task: Run the whole physics task; False: the start pose and the pick only.
+        ground_truth: Also run the whole task on the same placement with the ground-truth pick
+            (:func:`reference_task`), as the row's ``ground_truth`` (whole task only).
     """
     from trocar.sim import SceneModel
 
@@ -114,6 +128,8 @@ def run_pick(seed: int, base: str = "rp3b", whole_task: bool = True) -> dict[str
     if whole_task:
         row.update(task_figures(record))
     row["wall_s"] = time.perf_counter() - start
+    if whole_task and ground_truth:
+        row["ground_truth"] = reference_task(seed, base)
     return row
 
 
@@ -147,11 +163,19 @@ def task_figures(record: RunRecord) -> dict[str, Any]:
     }
 
 
-def reference_task(base: str = "rp3b") -> dict[str, Any]:
-    """The base scenario's whole task with the ground-truth pick: the RCM figures to compare."""
+def reference_task(seed: int | None = None, base: str = "rp3b") -> dict[str, Any]:
+    """A whole task with the ground-truth pick: the RCM figures to compare with.
+
+    Args:
+        seed: The placement of pick ``seed`` (:func:`pick_scenario`); None: the base scenario's
+            own placement.
+        base: The base scenario.
+    """
     from trocar.sim import SceneModel
 
     scenario = load_scenario(resolve_scenario(base))
+    if seed is not None:
+        scenario = pick_scenario(scenario, seed)
     start = time.perf_counter()
     record = run_physics(
         scenario,
@@ -159,7 +183,9 @@ def reference_task(base: str = "rp3b") -> dict[str, Any]:
         fulcrum=true_fulcrum(SceneModel(), scenario),
     )
     return {
+        "seed": seed,
         "status": record.status,
+        "reason": "" if record.failure is None else record.failure.reason,
         **task_figures(record),
         "wall_s": time.perf_counter() - start,
     }
@@ -171,6 +197,7 @@ def run_dynamic_vision_bench(
     picks: int = 20,
     processes: int = 1,
     whole_task: bool = True,
+    ground_truth: bool = True,
     on_progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run ``picks`` seeded tasks picked on vision (seeds ``seed .. seed + picks - 1``), sum up.
@@ -181,13 +208,15 @@ def run_dynamic_vision_bench(
         processes: Worker processes (1: in this process).
         whole_task: Run each whole task and the ground-truth reference task (module
             docstring); False: the start pose and the pick only, no reference.
+        ground_truth: With ``whole_task``, also run each placement's whole task with the
+            ground-truth pick (twice the time).
         on_progress: Told each run's row as it finishes.
 
     Returns:
         The keys of the module docstring.
     """
     seeds = list(range(seed, seed + picks))
-    run = functools.partial(run_pick, whole_task=whole_task)
+    run = functools.partial(run_pick, whole_task=whole_task, ground_truth=ground_truth)
     rows: list[dict[str, Any]] = []
     if processes > 1:
         with ProcessPoolExecutor(processes) as pool:
@@ -203,71 +232,7 @@ def run_dynamic_vision_bench(
             if on_progress is not None:
                 on_progress(rows[-1])
         truth = reference_task() if whole_task else None
-    return summarise(rows, truth)
-
-
-def summarise(rows: list[dict[str, Any]], truth: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The bench keys of a list of rows (:func:`run_pick`) and the reference task's figures.
-
-    The task keys are None when no row ran the whole task; the ``ground_truth_`` keys are None
-    without ``truth`` (:func:`reference_task`).
-    """
-    n = len(rows)
-    times = np.array([r["ibvs_time_s"] for r in rows if r["ibvs_converged"]], dtype=float)
-    finals = np.array([r["ibvs_final_error_px"] for r in rows if r["ibvs_converged"]], dtype=float)
-    offsets = np.array([r["grasp_offset_m"] for r in rows if r["grasp_offset_m"] is not None])
-    yaws = np.array(
-        [r["grasp_yaw_offset_rad"] for r in rows if r["grasp_yaw_offset_rad"] is not None]
-    )
-    picked = [r["grasp_success"] and _pick_status(r) == "success" for r in rows]
-    tasks = [r for r in rows if r.get("whole_task")]
-    means = np.array([r["pivot_rcm_mean_m"] for r in tasks if r["pivot_rcm_mean_m"] is not None])
-    peaks = np.array([r["pivot_rcm_max_m"] for r in tasks if r["pivot_rcm_max_m"] is not None])
-    slips = np.array(
-        [r["slip_max_m_to_retraction"] for r in tasks if r["slip_max_m_to_retraction"] is not None]
-    )
-
-    def stat(values: np.ndarray, fn: Callable[[np.ndarray], Any]) -> float | None:
-        return float(fn(values)) if values.size else None
-
-    ground = truth or {}
-    return {
-        "picks": n,
-        "ibvs_success_rate": float(np.mean([r["ibvs_converged"] for r in rows])) if n else None,
-        "ibvs_time_median_s": stat(times, np.median),
-        "ibvs_time_p95_s": stat(times, lambda v: np.percentile(v, 95)),
-        "ibvs_final_error_max_px": stat(finals, np.max),
-        "pick_success_rate": float(np.mean(picked)) if n else None,
-        "grasp_offset_mean_m": stat(offsets, np.mean),
-        "grasp_offset_max_m": stat(offsets, np.max),
-        "grasp_yaw_offset_mean_rad": stat(yaws, np.mean),
-        "pick_wall_s_median": float(np.median([r["wall_s"] for r in rows])) if n else None,
-        "task_runs": len(tasks),
-        "task_success_rate": float(np.mean([r["task_held"] for r in tasks])) if tasks else None,
-        "task_pivot_rcm_mean_m": stat(means, np.mean),
-        "task_pivot_rcm_mean_max_m": stat(means, np.max),
-        "task_pivot_rcm_max_m": stat(peaks, np.max),
-        "task_slip_max_m": stat(slips, np.max),
-        "task_mujoco_warnings": sum(r["mujoco_warnings"] for r in tasks) if tasks else None,
-        "ground_truth_status": ground.get("status"),
-        "ground_truth_pivot_rcm_mean_m": ground.get("pivot_rcm_mean_m"),
-        "ground_truth_pivot_rcm_max_m": ground.get("pivot_rcm_max_m"),
-        "pick_note": (
-            "the whole task after the pick on each placement (task_*); ground_truth_*: the base "
-            "scenario's own placement picked on the true pose"
-            if tasks
-            else "start pose and vision pick only (the task after the pick is not run)"
-        )
-        + f"; placement jitter +-{JITTER_XY_M} m, +-{JITTER_YAW_DEG} deg, light "
-        f"{LIGHT_RANGE[0]}-{LIGHT_RANGE[1]}, instruments in turn",
-        "pick_runs": rows,
-    }
-
-
-def _pick_status(row: dict[str, Any]) -> str:
-    """The pick phase's status of a row (rows of pick-only runs: the run's)."""
-    status = row.get("pick_status")
-    return str(row["status"] if status is None else status)
+    return summarise(rows, truth, note=NOTE)
 
 
 __all__ = [
