@@ -49,7 +49,9 @@ MOVE_SETTLE_S = 0.3
 #: 0.09 m from it at the height of the handle tops (which the neighbours share); at 0.6 rad they
 #: reached 0.12 m below that height, and with a neighbour turned toward the handle (placement
 #: jitter) fingers 1 and 2 came down on the neighbour's top, counted its force as their contact
-#: and finger 3 pushed the instrument onto it (no force closure).
+#: and finger 3 pushed the instrument onto it (no force closure). The price: a grasp planned more
+#: than 18 mm beside the handle's centre line (55 mm at 0.6 rad) puts a fingertip on the handle's
+#: own top; the pose estimates that plan it are within 1.5 mm.
 PRESHAPE = 0.9
 
 
