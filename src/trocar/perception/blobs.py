@@ -33,26 +33,28 @@ COARSE = 4
 ROI_MIN_SATURATION = 40
 #: Margin of the region around what the coarse search finds [px] (a multiple of COARSE).
 ROI_MARGIN = 8 * COARSE
+#: The colour classes of the coarse search.
+_LOOSE = tuple(
+    HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
+    for cls in (BLUE, *CODES.values())
+)
 
 
 def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     """The box (x, y, w, h) [px] that holds every instrument's pixels, or None if none is seen.
 
-    The image is down-scaled by :data:`COARSE` (area average) and the pixels of the blue and code
-    hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept; their bounding box,
+    The image is sampled every :data:`COARSE` pixels (a shaft is wider than that) and the pixels
+    of the blue and code hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
+    their bounding box,
     grown by :data:`ROI_MARGIN` and aligned to the coarse grid (so that the blob steps see the
     same coarse pixels as on the whole image), clipped to the image.
     """
     h, w = image.shape[:2]
-    small = to_hsv(
-        np.asarray(
-            cv2.resize(image, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA), np.uint8
-        )
-    )
+    small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
+    small = small[:, : w // COARSE]
     found = np.zeros(small.shape[:2], dtype=bool)
-    for cls in (BLUE, *CODES.values()):
-        loose = HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
-        found |= loose.mask(small)
+    for cls in _LOOSE:
+        found |= cls.mask(small)
     if not found.any():
         return None
     x, y, bw, bh = bounds(found)
@@ -157,9 +159,7 @@ def handle_blobs(
         box = np.s_[y : y + bh, x : x + bw]
         # The coarse labels under the box's full-resolution pixels (pixel (i, j) lies in the
         # coarse pixel (i // COARSE, j // COARSE)).
-        rows = np.minimum(np.arange(y, y + bh) // COARSE, labels.shape[0] - 1)
-        cols = np.minimum(np.arange(x, x + bw) // COARSE, labels.shape[1] - 1)
-        labels_box = labels[rows[:, None], cols[None, :]]
+        labels_box = _upsampled(np.asarray(labels, np.int32), (x, y, bw, bh))
         near = cv2.dilate((labels_box == k).astype(np.uint8), disc(2 * COARSE + 1)) > 0
         blob[box] = near & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
         inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
@@ -171,6 +171,27 @@ def handle_blobs(
             cells = split_blob(blob, {name: bands[name][0] for name in inside})
             handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
     return handles
+
+
+def _upsampled(labels: npt.NDArray[np.int32], box: Box) -> npt.NDArray[np.int32]:
+    """The coarse labels under the full-resolution pixels of ``box`` (nearest coarse pixel).
+
+    Full-resolution pixel (i, j) lies in coarse pixel (i // COARSE, j // COARSE), clipped to the
+    coarse image.
+    """
+    x, y, bw, bh = box
+    r0, c0 = y // COARSE, x // COARSE
+    r1 = min((y + bh - 1) // COARSE, labels.shape[0] - 1) + 1
+    c1 = min((x + bw - 1) // COARSE, labels.shape[1] - 1) + 1
+    sub = labels[r0:r1, c0:c1]
+    up = np.repeat(np.repeat(sub, COARSE, axis=0), COARSE, axis=1)
+    # Rows and columns past the coarse image repeat its last ones.
+    pad_r = max(0, y - r0 * COARSE + bh - up.shape[0])
+    pad_c = max(0, x - c0 * COARSE + bw - up.shape[1])
+    if pad_r or pad_c:
+        up = np.pad(up, ((0, pad_r), (0, pad_c)), mode="edge")
+    dy, dx = y - r0 * COARSE, x - c0 * COARSE
+    return np.asarray(up[dy : dy + bh, dx : dx + bw])
 
 
 def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:

@@ -7,8 +7,10 @@ axes (x right, y down, z forward) and the image size. ``trocar.sim.render.Camera
 
 Triangulation is the linear (DLT) method of Hartley and Zisserman (Multiple View Geometry,
 section 12.2): for views P_k and pixels x_k, the world point X minimises
-``sum_k |x_k x (P_k X)|^2`` with ``|X| = 1`` (the smallest right singular vector), here on
-normalised image coordinates, which makes it well conditioned.
+``sum_k |x_k x (P_k X)|^2`` over points ``X = (x, y, z, 1)`` (the inhomogeneous form: a 3x3
+linear system per point, solved for all points at once), here on normalised image coordinates,
+which makes it well conditioned. Pixels that correspond exactly (on each other's epipolar
+lines) give the exact point.
 """
 
 from __future__ import annotations
@@ -107,15 +109,20 @@ def triangulate(cameras: tuple[Calibration, ...], pixels: tuple[npt.ArrayLike, .
     rows = []
     for camera, uv in zip(cameras, pixels, strict=True):
         pix = np.atleast_2d(np.asarray(uv, dtype=float))
-        xn = np.linalg.solve(np.asarray(camera.K), np.column_stack([pix, np.ones(len(pix))]).T).T
+        K = np.asarray(camera.K)
+        # Normalised coordinates K^-1 (u, v, 1) of an upper-triangular K, in closed form.
+        xn = (pix[:, 0:1] - K[0, 2] - K[0, 1] * (pix[:, 1:2] - K[1, 2]) / K[1, 1]) / K[0, 0]
+        yn = (pix[:, 1:2] - K[1, 2]) / K[1, 1]
         R, p = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
         P = np.hstack([R.T, (-R.T @ p)[:, None]])  # normalised camera
-        rows.append(xn[:, 0:1] * P[2] - P[0])
-        rows.append(xn[:, 1:2] * P[2] - P[1])
+        rows.append(xn * P[2] - P[0])
+        rows.append(yn * P[2] - P[1])
     A = np.stack(rows, axis=1)  # (N, 2 views, 4)
-    _, _, vt = np.linalg.svd(A)
-    X = vt[:, -1, :]
-    return np.asarray(X[:, :3] / X[:, 3:4])
+    # The point with X_4 = 1 that minimises |A X|: the 3x3 normal equations, batched.
+    B, b = A[:, :, :3], -A[:, :, 3]
+    BtB = np.einsum("nki,nkj->nij", B, B)
+    Btb = np.einsum("nki,nk->ni", B, b)
+    return np.asarray(np.linalg.solve(BtB, Btb[..., None])[..., 0])
 
 
 def epipolar_lines(F: FloatArray, uv_left: npt.ArrayLike) -> FloatArray:

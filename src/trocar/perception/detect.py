@@ -18,6 +18,7 @@ code band (:mod:`trocar.perception.colour`). In one image:
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -108,7 +109,7 @@ class Detection2D:
 
 
 def _fit_shaft(
-    pixels: npt.NDArray[np.int64],
+    pixels: FloatArray,
     near: npt.NDArray[np.int64],
     tolerance: float,
     seed: int,
@@ -121,7 +122,7 @@ def _fit_shaft(
     axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
     """
     rng = np.random.default_rng(seed)
-    P = pixels.astype(float)
+    P = pixels
     if len(near) == 0 or len(P) < 2:
         return np.zeros(len(P), dtype=bool)
     score = P[rng.choice(len(P), size=min(len(P), 600), replace=False)]
@@ -140,11 +141,11 @@ def _fit_shaft(
     a, normal = a[through], normal[through]
     offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
     k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
-    return np.asarray(np.abs((P - a[k]) @ normal[k]) <= tolerance)
+    return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
 
 
 def _widen(
-    pixels: npt.NDArray[np.int64], inliers: npt.NDArray[np.bool_], shaft_width: float
+    pixels: FloatArray, inliers: npt.NDArray[np.bool_], shaft_width: float
 ) -> npt.NDArray[np.bool_]:
     """Grow RANSAC's core of the shaft to its full width.
 
@@ -156,7 +157,7 @@ def _widen(
             return inliers
         point, direction = fit_line(pixels[inliers])
         normal = np.array([-direction[1], direction[0]])
-        inliers = np.abs((pixels - point) @ normal) <= shaft_width / 2 + 2.0
+        inliers = np.abs(pixels @ normal - point @ normal) <= shaft_width / 2 + 2.0
     return inliers
 
 
@@ -213,7 +214,7 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
     for band_mask, (x, y, bw, bh) in bands.values():
         body[y : y + bh, x : x + bw] |= band_mask[y : y + bh, x : x + bw]
     areas = [float(b[y : y + bh, x : x + bw].sum()) for b, (x, y, bw, bh) in bands.values()]
-    side = float(np.median(np.sqrt(areas))) if bands else 40.0
+    side = statistics.median(np.sqrt(areas).tolist()) if bands else 40.0
     shaft_width = max(2.0, side / CODE_OVER_SHAFT)
     handles = handle_blobs(body, bands, shaft_width)
     taken = np.zeros(body.shape, dtype=np.uint8)
@@ -224,18 +225,22 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         )
         taken[box] |= grown
     shaft_px = pixels_of(blue & (taken == 0))
+    shaft_xy = shaft_px.astype(float)
+    sx, sy = shaft_px[:, 0], shaft_px[:, 1]
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
-        near = shaft_px[np.all((shaft_px >= lo) & (shaft_px <= hi), axis=1)]
+        near = shaft_px[(sx >= lo[0]) & (sx <= hi[0]) & (sy >= lo[1]) & (sy <= hi[1])]
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
-        inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
-        inliers = _widen(shaft_px, inliers, shaft_width)
-        found = _detection(name, (handle, hbox), shaft_px[inliers], band, shaft_width, blue, image)
+        inliers = _fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
+        inliers = _widen(shaft_xy, inliers, shaft_width)
+        found = _detection(
+            name, (handle, hbox), shaft_px[inliers], (band, anchor), shaft_width, blue, image
+        )
         detections.append(found)
     return detections
 
@@ -244,12 +249,13 @@ def _detection(
     name: str | None,
     handle_blob: tuple[BoolImage, Box],
     shaft: npt.NDArray[np.int64],
-    band: tuple[BoolImage, Box] | None,
+    band_and_centre: tuple[tuple[BoolImage, Box] | None, FloatArray],
     shaft_width: float,
     blue: BoolImage,
     image: npt.NDArray[np.uint8],
 ) -> Detection2D:
     handle, hbox = handle_blob
+    band, band_px = band_and_centre
     handle_px = centroid(handle, hbox)
     gap = np.zeros((0, 2), dtype=np.int64)
     if len(shaft) >= 2:
@@ -260,9 +266,9 @@ def _detection(
         grown = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), blue.shape)
         y0, x0 = grown[0].start, grown[1].start
         gy, gx = np.nonzero(blue[grown])
-        gap = np.column_stack([gx + x0, gy + y0])
-        normal = np.array([-direction[1], direction[0]])
-        gap = gap[np.abs((gap - point) @ normal) <= shaft_width / 2 + 1.0]
+        off = (gx + (x0 - point[0])) * -direction[1] + (gy + (y0 - point[1])) * direction[0]
+        near = np.abs(off) <= shaft_width / 2 + 1.0
+        gap = np.column_stack([gx[near] + x0, gy[near] + y0]).astype(np.int64)
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
     # The box of the handle and the shaft (the contour and the centre of mass are taken there)
@@ -285,11 +291,10 @@ def _detection(
         if len(pixels):
             mask[pixels[:, 1] - all_box[1], pixels[:, 0] - all_box[0]] = True
     inner = np.s_[y - all_box[1] : y - all_box[1] + h, x - all_box[0] : x - all_box[0] + w]
-    contours, _ = cv2.findContours(
-        mask[inner].astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
-    )
+    inner_u8 = mask[inner].view(np.uint8)
+    contours, _ = cv2.findContours(inner_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     contour = max(contours, key=len).reshape(-1, 2).astype(np.int64) + np.array([x, y])
-    m = cv2.moments(mask[inner].astype(np.uint8), binaryImage=True)
+    m = cv2.moments(inner_u8, binaryImage=True)
     return Detection2D(
         name=name,
         box=all_box,
@@ -299,7 +304,7 @@ def _detection(
         contour=contour,
         centroid_px=np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]]),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
-        code_px=centroid(*band) if band is not None else np.array([np.nan, np.nan]),
+        code_px=band_px if band is not None else np.array([np.nan, np.nan]),
         code_area_px=float(band[0][grown_box(band[1], 0, band[0].shape)].sum()) if band else 0.0,
         handle_px=handle_px,
         shaft_point=point,

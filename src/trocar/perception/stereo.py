@@ -122,6 +122,14 @@ def triangulate_centre_lines(
     return triangulate((left, right), (uv_l[ok], uv_r[ok]))
 
 
+def _principal(points: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Mean (3,) and principal direction (3,) of points (n, 3): the scatter's top eigenvector."""
+    mean = points.mean(axis=0)
+    d = points - mean
+    _, vectors = np.linalg.eigh(d.T @ d)
+    return mean, np.asarray(vectors[:, -1])
+
+
 def fit_line_3d(points: npt.ArrayLike) -> Line3D:
     """Robust 3-D line through points (n, 3) [m], n >= 2 (see the module docstring)."""
     P = np.asarray(points, dtype=float)
@@ -129,10 +137,7 @@ def fit_line_3d(points: npt.ArrayLike) -> Line3D:
     if keep.sum() < 2:
         raise ValueError("a 3-D line needs at least 2 finite points")
     for _ in range(LINE_ROUNDS):
-        Q = P[keep]
-        mean = Q.mean(axis=0)
-        _, _, vt = np.linalg.svd(Q - mean, full_matrices=False)
-        direction = vt[0]
+        mean, direction = _principal(P[keep])
         offset = P - mean
         distance = np.linalg.norm(offset - np.outer(offset @ direction, direction), axis=1)
         mad = float(np.median(distance[keep]))
@@ -142,9 +147,7 @@ def fit_line_3d(points: npt.ArrayLike) -> Line3D:
             break
         keep = new
     Q = P[keep]
-    mean = Q.mean(axis=0)
-    _, _, vt = np.linalg.svd(Q - mean, full_matrices=False)
-    direction = vt[0]
+    mean, direction = _principal(Q)
     offset = Q - mean
     along = offset @ direction
     distance = np.linalg.norm(offset - np.outer(along, direction), axis=1)

@@ -24,6 +24,10 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 
+#: Largest difference [levels] between the background pixels two and three pixels outside an
+#: edge for the row to be read (the table's shading changes a level or two over a pixel).
+FLAT_LEVELS = 12
+
 
 def edge_centre_points(
     image: npt.NDArray[np.uint8], pixels: npt.NDArray[np.int64], direction: FloatArray
@@ -48,8 +52,11 @@ def edge_centre_points(
     # Work in (along, across) = (row, column) for a steep strip, (column, row) otherwise.
     along, across = (pixels[:, 1], pixels[:, 0]) if steep else (pixels[:, 0], pixels[:, 1])
     img = image if steep else image.transpose(1, 0, 2)
-    order = np.lexsort((across, along))
-    along, across = along[order], across[order]
+    # Group the pixels by row (the order within a row does not matter): the pixels of a mask
+    # (cv2.findNonZero) come row by row already; a stable sort of the column index otherwise.
+    if len(along) > 1 and not bool(np.all(along[1:] >= along[:-1])):
+        order = np.argsort(along, kind="stable")
+        along, across = along[order], across[order]
     starts = np.flatnonzero(np.r_[True, along[1:] != along[:-1]])
     rows = along[starts]
     lo = np.minimum.reduceat(across, starts)
@@ -59,15 +66,20 @@ def edge_centre_points(
     run = hi - lo + 1
     # A run with a gap, or much wider than the strip's median run, holds another object's pixels.
     whole = (run == count) & (run <= 1.5 * np.median(run) + 1)
-    ok = whole & (lo >= 2) & (hi <= width - 3) & (hi - lo >= 2)
+    ok = whole & (lo >= 3) & (hi <= width - 4) & (hi - lo >= 2)
     rows, lo, hi = rows[ok], lo[ok], hi[ok]
     if len(rows) == 0:
         return np.zeros((0, 2))
-    # The colours of the eight pixels each row reads: lo - 2 .. lo + 1 and hi - 1 .. hi + 2;
+    # The colours of the ten pixels each row reads: lo - 3 .. lo + 1 and hi - 1 .. hi + 3;
     # column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]).
-    offsets = np.array([-2, -1, 0, 1])
-    v_lo = img[rows[:, None], lo[:, None] + offsets].astype(float)
-    v_hi = img[rows[:, None], hi[:, None] - offsets].astype(float)
+    offsets = np.array([-3, -2, -1, 0, 1])
+    raw_lo = img[rows[:, None], lo[:, None] + offsets]
+    raw_hi = img[rows[:, None], hi[:, None] - offsets]
+    # The background two and three pixels out must be one flat colour (the table): where another
+    # object's edge lies there (a neighbour's shaft close by, a finger), the row is not read.
+    flat = _flat(raw_lo[:, 0], raw_lo[:, 1]) & _flat(raw_hi[:, 0], raw_hi[:, 1])
+    v_lo = raw_lo[:, 1:].astype(np.float32)
+    v_hi = raw_hi[:, 1:].astype(np.float32)
 
     def coverage(v: FloatArray, i: int) -> FloatArray:
         c_in, c_out = v[:, 3], v[:, 0]
@@ -80,7 +92,7 @@ def edge_centre_points(
     left = lo + 0.5 - coverage(v_lo, 2) - coverage(v_lo, 1)
     right = hi - 0.5 + coverage(v_hi, 2) + coverage(v_hi, 1)
     mid = (left + right) / 2.0
-    keep = np.isfinite(mid)
+    keep = np.isfinite(mid) & flat
     points = np.column_stack([mid, rows]) if steep else np.column_stack([rows, mid])
     # Rows that cross an end of the strip (the tip's end face, the cut at the handle) are not
     # bounded by its two sides: drop a run's length of them at each end.
@@ -90,4 +102,9 @@ def edge_centre_points(
     return np.asarray(points[keep], dtype=float)
 
 
-__all__ = ["edge_centre_points"]
+def _flat(a: npt.NDArray[np.uint8], b: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+    """Whether two rows of colours (n, 3) agree within :data:`FLAT_LEVELS` in every channel."""
+    return np.asarray(np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=1) <= FLAT_LEVELS)
+
+
+__all__ = ["FLAT_LEVELS", "edge_centre_points"]
