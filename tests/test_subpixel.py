@@ -49,3 +49,34 @@ def test_the_centre_points_lie_on_the_strips_axis(angle_deg: float, shading: flo
     # Each point within 0.1 px of the axis, their mean (the line fit's) within 0.03 px.
     assert np.abs(offsets).max() < 0.1
     assert abs(offsets.mean()) < 0.03
+
+
+@pytest.mark.parametrize("side", [-3, 3])
+def test_rows_beside_another_object_are_not_read(side: int) -> None:
+    """Another object's edge where a row's background is read: that row gives no centre point.
+
+    A slanted strip; in the rows below the middle, the pixel three columns outside its mask's run
+    on one side is painted the strip's blue (a neighbour's edge). Coverage against that colour
+    would be wrong, so those rows are dropped; the other rows keep their points, on the axis.
+    """
+    image, point, d = strip_image(80.0, offset=0.3, width=9.0, shading=0.5)
+    n = np.array([-d[1], d[0]])
+    grid = np.argwhere(np.ones(image.shape[:2], dtype=bool))[:, ::-1]
+    pixels = grid[np.abs((grid - point) @ n) <= 4.0].astype(np.int64)
+    clean = edge_centre_points(image, pixels, d)
+    painted = image.copy()
+    middle = image.shape[0] // 2
+    for row in range(middle, image.shape[0]):
+        xs = pixels[pixels[:, 1] == row, 0]
+        if len(xs):
+            x = xs.min() + side if side < 0 else xs.max() + side
+            if 0 <= x < image.shape[1]:
+                painted[row, x] = SHAFT.astype(np.uint8)
+    found = edge_centre_points(painted, pixels, d)
+    assert len(clean) > 60
+    assert np.all(found[:, 1] < middle)
+    kept = clean[clean[:, 1] < middle]
+    np.testing.assert_allclose(found, kept[np.isin(kept[:, 1], found[:, 1])], atol=1e-9)
+    # The points end at the cut, which is trimmed like an end of the strip (a run and 2 px).
+    assert len(found) >= len(kept) - 12
+    assert np.abs((found - point) @ n).max() < 0.1

@@ -100,13 +100,22 @@ def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
     """
     h, w = hsv.shape[:2]
     coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
+    # One labelling of all the code colours' coarse pixels; each blob's pixels counted per colour
+    # (the bands of two instruments never touch: each sits inside its handle's blue frame).
+    classes = np.zeros(coarse.shape[:2], dtype=np.uint8)
+    for k, cls in enumerate(CODES.values(), start=1):
+        classes[cls.mask(coarse)] = k
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(
+        (classes > 0).view(np.uint8), connectivity=8
+    )
+    counts = np.bincount(
+        (labels * (len(CODES) + 1) + classes).ravel(), minlength=n * (len(CODES) + 1)
+    ).reshape(n, len(CODES) + 1)
     bands = {}
-    for name, cls in CODES.items():
-        small = cls.mask(coarse).astype(np.uint8)
-        n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
-        if n <= 1:
+    for c, (name, cls) in enumerate(CODES.items(), start=1):
+        if n <= 1 or counts[1:, c].max() == 0:
             continue
-        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        k = 1 + int(np.argmax(counts[1:, c]))
         x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
         x0, y0 = max(0, x - COARSE), max(0, y - COARSE)
         roi = cls.mask(hsv[y0 : y + bh + COARSE, x0 : x + bw + COARSE]).astype(np.uint8)
@@ -162,7 +171,11 @@ def handle_blobs(
         labels_box = _upsampled(np.asarray(labels, np.int32), (x, y, bw, bh))
         near = cv2.dilate((labels_box == k).astype(np.uint8), disc(2 * COARSE + 1)) > 0
         blob[box] = near & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
-        inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
+        inside = [
+            name
+            for name in names
+            if _overlap(bands[name][1], (x, y, bw, bh)) and (blob[box] & bands[name][0][box]).any()
+        ]
         if not inside:
             handles.append((None, blob, (x, y, bw, bh)))
         elif len(inside) == 1:
@@ -173,25 +186,23 @@ def handle_blobs(
     return handles
 
 
+def _overlap(a: Box, b: Box) -> bool:
+    """Whether two boxes (x, y, w, h) share a pixel."""
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
 def _upsampled(labels: npt.NDArray[np.int32], box: Box) -> npt.NDArray[np.int32]:
     """The coarse labels under the full-resolution pixels of ``box`` (nearest coarse pixel).
 
     Full-resolution pixel (i, j) lies in coarse pixel (i // COARSE, j // COARSE), clipped to the
-    coarse image.
+    coarse image (rows, then columns, taken one axis at a time).
     """
     x, y, bw, bh = box
-    r0, c0 = y // COARSE, x // COARSE
-    r1 = min((y + bh - 1) // COARSE, labels.shape[0] - 1) + 1
-    c1 = min((x + bw - 1) // COARSE, labels.shape[1] - 1) + 1
-    sub = labels[r0:r1, c0:c1]
-    up = np.repeat(np.repeat(sub, COARSE, axis=0), COARSE, axis=1)
-    # Rows and columns past the coarse image repeat its last ones.
-    pad_r = max(0, y - r0 * COARSE + bh - up.shape[0])
-    pad_c = max(0, x - c0 * COARSE + bw - up.shape[1])
-    if pad_r or pad_c:
-        up = np.pad(up, ((0, pad_r), (0, pad_c)), mode="edge")
-    dy, dx = y - r0 * COARSE, x - c0 * COARSE
-    return np.asarray(up[dy : dy + bh, dx : dx + bw])
+    rows = np.minimum(np.arange(y, y + bh) // COARSE, labels.shape[0] - 1)
+    cols = np.minimum(np.arange(x, x + bw) // COARSE, labels.shape[1] - 1)
+    r0, c0 = int(rows[0]), int(cols[0])
+    sub = labels[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]
+    return np.asarray(sub.take(rows - r0, axis=0).take(cols - c0, axis=1))
 
 
 def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:

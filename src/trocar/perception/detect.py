@@ -59,8 +59,8 @@ class Detection2D:
             (:attr:`mask` is the same in the whole image).
         box_handle_mask: The handle's pixels inside ``box`` (h, w) (code band included).
         image_shape: The image's (H, W).
-        contour: Its outer contour (N, 2) [px] (x, y).
-        centroid_px: Centre of mass of the mask (2,) [px].
+        inner_box: The box (x, y, w, h) [px] of the handle and the shaft's fitted pixels, where
+            :attr:`contour` and :attr:`centroid_px` (computed when first read) are taken.
         angle_rad: Direction of the shaft from the handle toward the tip in pixel coordinates
             (x right, y down), ``atan2(dy, dx)`` [rad].
         code_px: Centre of mass of the code band (2,) [px] (NaN when unidentified).
@@ -79,8 +79,7 @@ class Detection2D:
     box_mask: BoolImage
     box_handle_mask: BoolImage
     image_shape: tuple[int, int]
-    contour: npt.NDArray[np.int64]
-    centroid_px: FloatArray
+    inner_box: Box
     angle_rad: float
     code_px: FloatArray
     code_area_px: float
@@ -90,6 +89,29 @@ class Detection2D:
     shaft_pixels: npt.NDArray[np.int64]
     centre_points_px: FloatArray
     shaft_width_px: float
+
+    @cached_property
+    def _inner(self) -> npt.NDArray[np.uint8]:
+        x, y, w, h = self.inner_box
+        bx, by = self.box[0], self.box[1]
+        return np.ascontiguousarray(self.box_mask[y - by : y - by + h, x - bx : x - bx + w]).view(
+            np.uint8
+        )
+
+    @cached_property
+    def contour(self) -> npt.NDArray[np.int64]:
+        """Its outer contour (N, 2) [px] (x, y) (of the mask inside :attr:`inner_box`)."""
+        contours, _ = cv2.findContours(self._inner, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        x, y = self.inner_box[0], self.inner_box[1]
+        outer = np.asarray(max(contours, key=len), dtype=np.int64).reshape(-1, 2)
+        return np.asarray(outer + np.array([x, y], dtype=np.int64))
+
+    @cached_property
+    def centroid_px(self) -> FloatArray:
+        """Centre of mass (2,) [px] of the mask inside :attr:`inner_box`."""
+        m = cv2.moments(self._inner, binaryImage=True)
+        x, y = self.inner_box[0], self.inner_box[1]
+        return np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]])
 
     def _whole(self, part: BoolImage) -> BoolImage:
         x, y, w, h = self.box
@@ -195,8 +217,7 @@ def _shifted(d: Detection2D, x0: int, y0: int, shape: tuple[int, int]) -> Detect
         d,
         box=(x + x0, y + y0, w, h),
         image_shape=shape,
-        contour=d.contour + offset,
-        centroid_px=d.centroid_px + offset,
+        inner_box=(d.inner_box[0] + x0, d.inner_box[1] + y0, d.inner_box[2], d.inner_box[3]),
         code_px=d.code_px + offset,
         handle_px=d.handle_px + offset,
         shaft_point=d.shaft_point + offset,
@@ -290,19 +311,13 @@ def _detection(
     for pixels in (shaft, gap):
         if len(pixels):
             mask[pixels[:, 1] - all_box[1], pixels[:, 0] - all_box[0]] = True
-    inner = np.s_[y - all_box[1] : y - all_box[1] + h, x - all_box[0] : x - all_box[0] + w]
-    inner_u8 = mask[inner].view(np.uint8)
-    contours, _ = cv2.findContours(inner_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    contour = max(contours, key=len).reshape(-1, 2).astype(np.int64) + np.array([x, y])
-    m = cv2.moments(inner_u8, binaryImage=True)
     return Detection2D(
         name=name,
         box=all_box,
         box_mask=mask,
         box_handle_mask=box_handle,
         image_shape=(blue.shape[0], blue.shape[1]),
-        contour=contour,
-        centroid_px=np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]]),
+        inner_box=(x, y, w, h),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
         code_px=band_px if band is not None else np.array([np.nan, np.nan]),
         code_area_px=float(band[0][grown_box(band[1], 0, band[0].shape)].sum()) if band else 0.0,

@@ -165,10 +165,14 @@ def _project_many(camera: Calibration, points: FloatArray) -> FloatArray:
     return np.asarray(P[..., :2] / P[..., 2:3])
 
 
+#: The next corner of each of a quadrilateral's four.
+_NEXT = np.array([1, 2, 3, 0])
+
+
 def _centroids(uv: FloatArray) -> FloatArray:
     """Area centroids (n, 2) of quadrilaterals (n, 4, 2) (shoelace formula)."""
     x, y = uv[..., 0], uv[..., 1]
-    xn, yn = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    xn, yn = x[..., _NEXT], y[..., _NEXT]
     cross = x * yn - xn * y
     area = cross.sum(axis=-1) / 2.0
     cx = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
