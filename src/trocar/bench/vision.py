@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import cv2
 import numpy as np
 
 from trocar.perception.ports import estimate_ports
@@ -105,7 +106,8 @@ def run_static_vision_bench(
         ``detection_rate``, ``identification_rate``, ``position_error_mean_m`` / ``_max_m``,
         ``axis_error_mean_rad`` / ``_max_rad``, ``roll_error_mean_rad`` (of its magnitude),
         ``frame_ms_median`` (detection and stereo of one stereo pair, wall clock) and
-        ``frame_cpu_ms_median`` (the same in the process's CPU time), the port keys of
+        ``frame_cpu_ms_median`` (the same in the process's CPU time), ``opencv_threads`` (the
+        threads OpenCV may use, ``cv2.getNumThreads()``), the port keys of
         :func:`port_errors`, the sightings that failed, the :data:`WORST` with the largest
         position errors, and the settings.
     """
@@ -167,6 +169,7 @@ def run_static_vision_bench(
         "roll_error_mean_rad": float(np.mean(rolls)) if rolls else None,
         "frame_ms_median": float(np.median(frames)),
         "frame_cpu_ms_median": float(np.median(cpu_frames)),
+        "opencv_threads": cv2.getNumThreads(),
         **port_errors(width, height),
         "failures": failures,
         "worst": sorted(sightings_of, key=lambda row: -row["position_error_m"])[:WORST],

@@ -70,10 +70,10 @@ def fit_line(points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
     ``atan2(2 s_xy, s_xx - s_yy) / 2``.
     """
     P = np.asarray(points, dtype=float)
-    mean = P.mean(axis=0)
+    mean = P.sum(axis=0) / len(P)
     d = P - mean
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
-    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    S = d.T @ d
+    angle = 0.5 * np.arctan2(2.0 * S[0, 1], S[0, 0] - S[1, 1])
     return mean, np.array([np.cos(angle), np.sin(angle)])
 
 
