@@ -105,3 +105,36 @@ def test_a_projected_strip_gives_the_3d_line_it_came_from() -> None:
     assert abs(line.direction @ direction) > np.cos(np.deg2rad(0.2))
     offset = line.point - a
     assert np.linalg.norm(offset - (offset @ direction) * direction) < 3e-4
+
+
+def test_centre_line_points_lie_on_the_3d_line_whose_images_they_are() -> None:
+    """Points of one image's line, matched to the other image's line, triangulate onto the line.
+
+    Each left pixel's ray meets the plane of the right image line on the 3-D line itself (and
+    the other way round); the points agree with the linear triangulation of the pixel pairs.
+    """
+    left, right = stereo_pair()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = rng.uniform(-0.1, 0.1, 3)
+        direction = rng.normal(size=3)
+        direction[2] *= 0.2
+        direction /= np.linalg.norm(direction)
+        samples = a + np.outer(np.linspace(-0.1, 0.1, 50), direction)
+        lines, pixels = [], []
+        for camera in (left, right):
+            uv = project(camera, samples)
+            d = (uv[-1] - uv[0]) / np.linalg.norm(uv[-1] - uv[0])
+            lines.append((uv[0], d))
+            pixels.append(uv + rng.uniform(-3.0, 3.0, (len(uv), 1)) * d)  # slid along the line
+        points = triangulate_centre_lines(left, right, pixels[0], lines[0], pixels[1], lines[1])
+        assert len(points) == 100
+        offset = points - a
+        across = offset - np.outer(offset @ direction, direction)
+        assert np.abs(across).max() < 1e-9
+        # The same points by the linear triangulation of each pixel and its projection.
+        np.testing.assert_allclose(
+            triangulate((left, right), (project(left, points), project(right, points))),
+            points,
+            atol=1e-9,
+        )

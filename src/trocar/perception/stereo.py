@@ -3,7 +3,8 @@
 A shaft seen in two calibrated views: in each image its pixels are binned along its fitted 2-D
 line, 1 px per bin, and each bin's mean is a sub-pixel point of the image centre line. A left
 point's epipolar line meets the right image's centre line in its correspondence (and the other
-way round), so every bin gives one 3-D point by triangulation (:func:`camera.triangulate`). The
+way round), so every bin gives one 3-D point: where its ray meets the plane through the other
+camera's centre and that image's centre line (the two rays meet exactly there). The
 3-D line through those points is fitted robustly: least squares (the principal direction of the
 points) after the points farther than 3 scaled median absolute deviations from the line of the
 previous round are dropped, three rounds.
@@ -17,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.perception.camera import Calibration, epipolar_lines, fundamental, triangulate
+from trocar.perception.camera import Calibration, centre, projection, rays
 
 #: Rounds of the robust 3-D line fit and the outlier cut in scaled MADs.
 LINE_ROUNDS = 3
@@ -95,13 +96,28 @@ def robust_line_2d(points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArr
     return np.asarray(mean), np.asarray(direction), keep
 
 
-def _meet(lines: FloatArray, point: FloatArray, direction: FloatArray) -> FloatArray:
-    """Where lines (n, 3) ``a u + b v + c = 0`` meet the line ``point + s direction`` (n, 2)."""
-    ph = np.append(point, 1.0)
-    dh = np.append(direction, 0.0)
-    denom = lines @ dh
-    s = -(lines @ ph) / np.where(np.abs(denom) < 1e-12, np.nan, denom)
-    return np.asarray(point + s[:, None] * direction)
+def _line_plane(camera: Calibration, point: FloatArray, direction: FloatArray) -> FloatArray:
+    """The plane (4,) through the camera's centre and its image line ``point + s direction``.
+
+    ``pi = P^T l`` with ``P`` the camera's projection and ``l`` the homogeneous image line: a
+    world point X lies on the plane (``pi . (X, 1) = 0``) exactly when it projects onto the line.
+    """
+    line = np.cross(np.append(point, 1.0), np.append(point + direction, 1.0))
+    return np.asarray(projection(camera).T @ line)
+
+
+def _ray_hits(camera: Calibration, pixels: FloatArray, plane: FloatArray) -> FloatArray:
+    """Where the rays through pixels (n, 2) meet a plane (4,): world points (n, 3), NaN if none.
+
+    A ray parallel to the plane (within 1e-9 of its unit normal) has no meeting point.
+    """
+    c = centre(camera)
+    d = rays(camera, pixels)
+    normal = plane[:3] / np.linalg.norm(plane[:3])
+    offset = plane[3] / np.linalg.norm(plane[:3])
+    along = d @ normal
+    t = -(c @ normal + offset) / np.where(np.abs(along) < 1e-9, np.nan, along)
+    return np.asarray(c + t[:, None] * d)
 
 
 def triangulate_centre_lines(
@@ -112,14 +128,16 @@ def triangulate_centre_lines(
     right_points: FloatArray,
     right_line: tuple[FloatArray, FloatArray],
 ) -> FloatArray:
-    """3-D points (n, 3) [m] of two views' centre-line points matched through epipolar lines."""
-    F = fundamental(left, right)
-    to_right = _meet(epipolar_lines(F, left_points), *right_line)
-    to_left = _meet(epipolar_lines(F.T, right_points), *left_line)
-    uv_l = np.vstack([left_points, to_left])
-    uv_r = np.vstack([to_right, right_points])
-    ok = np.all(np.isfinite(uv_l), axis=1) & np.all(np.isfinite(uv_r), axis=1)
-    return triangulate((left, right), (uv_l[ok], uv_r[ok]))
+    """3-D points (n, 3) [m] of two views' centre-line points matched through epipolar lines.
+
+    A left point's epipolar line meets the right centre line in its correspondence; the two rays
+    then meet exactly where the left ray meets the plane through the right camera's centre and the
+    right centre line, which is how the point is computed (and the other way round).
+    """
+    from_left = _ray_hits(left, left_points, _line_plane(right, *right_line))
+    from_right = _ray_hits(right, right_points, _line_plane(left, *left_line))
+    points = np.vstack([from_left, from_right])
+    return np.asarray(points[np.all(np.isfinite(points), axis=1)])
 
 
 def _principal(points: FloatArray) -> tuple[FloatArray, FloatArray]:
