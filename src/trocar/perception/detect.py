@@ -38,14 +38,13 @@ from trocar.perception.blobs import (
     region_of_interest,
 )
 from trocar.perception.colour import BLUE, check_rgb, to_hsv
+from trocar.perception.shaft_line import fit_shaft, widen
 from trocar.perception.stereo import fit_line
 from trocar.perception.subpixel import edge_centre_points
 
 BoolImage = npt.NDArray[np.bool_]
 #: Code band width over shaft diameter in the model (0.08 m / 0.01 m).
 CODE_OVER_SHAFT = 8.0
-#: RANSAC draws of the shaft line.
-RANSAC_DRAWS = 128
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,59 +129,6 @@ class Detection2D:
         return self._whole(self.box_handle_mask)
 
 
-def _fit_shaft(
-    pixels: FloatArray,
-    near: npt.NDArray[np.int64],
-    tolerance: float,
-    seed: int,
-    anchor: FloatArray,
-    reach: float,
-) -> npt.NDArray[np.bool_]:
-    """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``.
-
-    Only lines that pass within ``reach`` [px] of ``anchor`` (the handle's centre: the shaft's
-    axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
-    """
-    rng = np.random.default_rng(seed)
-    P = pixels
-    if len(near) == 0 or len(P) < 2:
-        return np.zeros(len(P), dtype=bool)
-    score = P[rng.choice(len(P), size=min(len(P), 600), replace=False)]
-    a = near[rng.integers(len(near), size=RANSAC_DRAWS)].astype(float)
-    b = P[rng.integers(len(P), size=RANSAC_DRAWS)]
-    d = b - a
-    length = np.hypot(d[:, 0], d[:, 1])
-    usable = length >= 3.0 * tolerance
-    if not usable.any():
-        return np.zeros(len(P), dtype=bool)
-    a, d, length = a[usable], d[usable], length[usable]
-    normal = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
-    through = np.abs(np.einsum("ij,ij->i", anchor - a, normal)) <= reach
-    if not through.any():
-        return np.zeros(len(P), dtype=bool)
-    a, normal = a[through], normal[through]
-    offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
-    k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
-    return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
-
-
-def _widen(
-    pixels: FloatArray, inliers: npt.NDArray[np.bool_], shaft_width: float
-) -> npt.NDArray[np.bool_]:
-    """Grow RANSAC's core of the shaft to its full width.
-
-    Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
-    runs close is left out), twice.
-    """
-    for _ in range(2):
-        if inliers.sum() < 2:
-            return inliers
-        point, direction = fit_line(pixels[inliers])
-        normal = np.array([-direction[1], direction[0]])
-        inliers = np.abs(pixels @ normal - point @ normal) <= shaft_width / 2 + 2.0
-    return inliers
-
-
 def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[Detection2D, ...]:
     """Every instrument seen in an RGB image (H, W, 3) uint8, identified ones first by name.
 
@@ -257,8 +203,8 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
-        inliers = _fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
-        inliers = _widen(shaft_xy, inliers, shaft_width)
+        inliers = fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
+        inliers = widen(shaft_xy, inliers, shaft_width)
         found = _detection(
             name, (handle, hbox), shaft_px[inliers], (band, anchor), shaft_width, blue, image
         )

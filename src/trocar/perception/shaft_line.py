@@ -1,0 +1,74 @@
+"""The line of a shaft among an image's blue pixels: RANSAC anchored at its handle, then widened.
+
+:func:`fit_shaft` draws lines through one pixel near the handle and one anywhere and keeps the
+line, passing near the handle's centre, that holds the most pixels within a tolerance;
+:func:`widen` grows that core to the shaft's full width by refitting (see
+:mod:`trocar.perception.detect`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.perception.stereo import fit_line
+
+#: RANSAC draws of the shaft line.
+RANSAC_DRAWS = 128
+
+
+def fit_shaft(
+    pixels: FloatArray,
+    near: npt.NDArray[np.int64],
+    tolerance: float,
+    seed: int,
+    anchor: FloatArray,
+    reach: float,
+) -> npt.NDArray[np.bool_]:
+    """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``.
+
+    Only lines that pass within ``reach`` [px] of ``anchor`` (the handle's centre: the shaft's
+    axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
+    """
+    rng = np.random.default_rng(seed)
+    P = pixels
+    if len(near) == 0 or len(P) < 2:
+        return np.zeros(len(P), dtype=bool)
+    score = P[rng.choice(len(P), size=min(len(P), 600), replace=False)]
+    a = near[rng.integers(len(near), size=RANSAC_DRAWS)].astype(float)
+    b = P[rng.integers(len(P), size=RANSAC_DRAWS)]
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    usable = length >= 3.0 * tolerance
+    if not usable.any():
+        return np.zeros(len(P), dtype=bool)
+    a, d, length = a[usable], d[usable], length[usable]
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
+    through = np.abs(np.einsum("ij,ij->i", anchor - a, normal)) <= reach
+    if not through.any():
+        return np.zeros(len(P), dtype=bool)
+    a, normal = a[through], normal[through]
+    offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
+    k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
+    return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
+
+
+def widen(
+    pixels: FloatArray, inliers: npt.NDArray[np.bool_], shaft_width: float
+) -> npt.NDArray[np.bool_]:
+    """Grow RANSAC's core of the shaft to its full width.
+
+    Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
+    runs close is left out), twice.
+    """
+    for _ in range(2):
+        if inliers.sum() < 2:
+            return inliers
+        point, direction = fit_line(pixels[inliers])
+        normal = np.array([-direction[1], direction[0]])
+        inliers = np.abs(pixels @ normal - point @ normal) <= shaft_width / 2 + 2.0
+    return inliers
+
+
+__all__ = ["RANSAC_DRAWS", "fit_shaft", "widen"]
