@@ -33,26 +33,28 @@ COARSE = 4
 ROI_MIN_SATURATION = 40
 #: Margin of the region around what the coarse search finds [px] (a multiple of COARSE).
 ROI_MARGIN = 8 * COARSE
+#: The colour classes of the coarse search.
+_LOOSE = tuple(
+    HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
+    for cls in (BLUE, *CODES.values())
+)
 
 
 def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     """The box (x, y, w, h) [px] that holds every instrument's pixels, or None if none is seen.
 
-    The image is down-scaled by :data:`COARSE` (area average) and the pixels of the blue and code
-    hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept; their bounding box,
+    The image is sampled every :data:`COARSE` pixels (a shaft is wider than that) and the pixels
+    of the blue and code hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
+    their bounding box,
     grown by :data:`ROI_MARGIN` and aligned to the coarse grid (so that the blob steps see the
     same coarse pixels as on the whole image), clipped to the image.
     """
     h, w = image.shape[:2]
-    small = to_hsv(
-        np.asarray(
-            cv2.resize(image, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA), np.uint8
-        )
-    )
+    small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
+    small = small[:, : w // COARSE]
     found = np.zeros(small.shape[:2], dtype=bool)
-    for cls in (BLUE, *CODES.values()):
-        loose = HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
-        found |= loose.mask(small)
+    for cls in _LOOSE:
+        found |= cls.mask(small)
     if not found.any():
         return None
     x, y, bw, bh = bounds(found)
@@ -98,13 +100,22 @@ def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
     """
     h, w = hsv.shape[:2]
     coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
+    # One labelling of all the code colours' coarse pixels; each blob's pixels counted per colour
+    # (the bands of two instruments never touch: each sits inside its handle's blue frame).
+    classes = np.zeros(coarse.shape[:2], dtype=np.uint8)
+    for k, cls in enumerate(CODES.values(), start=1):
+        classes[cls.mask(coarse)] = k
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(
+        (classes > 0).view(np.uint8), connectivity=8
+    )
+    counts = np.bincount(
+        (labels * (len(CODES) + 1) + classes).ravel(), minlength=n * (len(CODES) + 1)
+    ).reshape(n, len(CODES) + 1)
     bands = {}
-    for name, cls in CODES.items():
-        small = cls.mask(coarse).astype(np.uint8)
-        n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
-        if n <= 1:
+    for c, (name, cls) in enumerate(CODES.items(), start=1):
+        if n <= 1 or counts[1:, c].max() == 0:
             continue
-        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        k = 1 + int(np.argmax(counts[1:, c]))
         x, y, bw, bh = (int(v) * COARSE for v in stats[k, :4])
         x0, y0 = max(0, x - COARSE), max(0, y - COARSE)
         roi = cls.mask(hsv[y0 : y + bh + COARSE, x0 : x + bw + COARSE]).astype(np.uint8)
@@ -157,12 +168,14 @@ def handle_blobs(
         box = np.s_[y : y + bh, x : x + bw]
         # The coarse labels under the box's full-resolution pixels (pixel (i, j) lies in the
         # coarse pixel (i // COARSE, j // COARSE)).
-        rows = np.minimum(np.arange(y, y + bh) // COARSE, labels.shape[0] - 1)
-        cols = np.minimum(np.arange(x, x + bw) // COARSE, labels.shape[1] - 1)
-        labels_box = labels[rows[:, None], cols[None, :]]
+        labels_box = _upsampled(np.asarray(labels, np.int32), (x, y, bw, bh))
         near = cv2.dilate((labels_box == k).astype(np.uint8), disc(2 * COARSE + 1)) > 0
         blob[box] = near & (filled[box] > 0) & ((labels_box == 0) | (labels_box == k))
-        inside = [name for name in names if (blob[box] & bands[name][0][box]).any()]
+        inside = [
+            name
+            for name in names
+            if _overlap(bands[name][1], (x, y, bw, bh)) and (blob[box] & bands[name][0][box]).any()
+        ]
         if not inside:
             handles.append((None, blob, (x, y, bw, bh)))
         elif len(inside) == 1:
@@ -171,6 +184,25 @@ def handle_blobs(
             cells = split_blob(blob, {name: bands[name][0] for name in inside})
             handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
     return handles
+
+
+def _overlap(a: Box, b: Box) -> bool:
+    """Whether two boxes (x, y, w, h) share a pixel."""
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def _upsampled(labels: npt.NDArray[np.int32], box: Box) -> npt.NDArray[np.int32]:
+    """The coarse labels under the full-resolution pixels of ``box`` (nearest coarse pixel).
+
+    Full-resolution pixel (i, j) lies in coarse pixel (i // COARSE, j // COARSE), clipped to the
+    coarse image (rows, then columns, taken one axis at a time).
+    """
+    x, y, bw, bh = box
+    rows = np.minimum(np.arange(y, y + bh) // COARSE, labels.shape[0] - 1)
+    cols = np.minimum(np.arange(x, x + bw) // COARSE, labels.shape[1] - 1)
+    r0, c0 = int(rows[0]), int(cols[0])
+    sub = labels[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]
+    return np.asarray(sub.take(rows - r0, axis=0).take(cols - c0, axis=1))
 
 
 def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:

@@ -18,6 +18,7 @@ code band (:mod:`trocar.perception.colour`). In one image:
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -37,14 +38,13 @@ from trocar.perception.blobs import (
     region_of_interest,
 )
 from trocar.perception.colour import BLUE, check_rgb, to_hsv
+from trocar.perception.shaft_line import fit_shaft, widen
 from trocar.perception.stereo import fit_line
 from trocar.perception.subpixel import edge_centre_points
 
 BoolImage = npt.NDArray[np.bool_]
 #: Code band width over shaft diameter in the model (0.08 m / 0.01 m).
 CODE_OVER_SHAFT = 8.0
-#: RANSAC draws of the shaft line.
-RANSAC_DRAWS = 128
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,8 +58,8 @@ class Detection2D:
             (:attr:`mask` is the same in the whole image).
         box_handle_mask: The handle's pixels inside ``box`` (h, w) (code band included).
         image_shape: The image's (H, W).
-        contour: Its outer contour (N, 2) [px] (x, y).
-        centroid_px: Centre of mass of the mask (2,) [px].
+        inner_box: The box (x, y, w, h) [px] of the handle and the shaft's fitted pixels, where
+            :attr:`contour` and :attr:`centroid_px` (computed when first read) are taken.
         angle_rad: Direction of the shaft from the handle toward the tip in pixel coordinates
             (x right, y down), ``atan2(dy, dx)`` [rad].
         code_px: Centre of mass of the code band (2,) [px] (NaN when unidentified).
@@ -78,8 +78,7 @@ class Detection2D:
     box_mask: BoolImage
     box_handle_mask: BoolImage
     image_shape: tuple[int, int]
-    contour: npt.NDArray[np.int64]
-    centroid_px: FloatArray
+    inner_box: Box
     angle_rad: float
     code_px: FloatArray
     code_area_px: float
@@ -89,6 +88,29 @@ class Detection2D:
     shaft_pixels: npt.NDArray[np.int64]
     centre_points_px: FloatArray
     shaft_width_px: float
+
+    @cached_property
+    def _inner(self) -> npt.NDArray[np.uint8]:
+        x, y, w, h = self.inner_box
+        bx, by = self.box[0], self.box[1]
+        return np.ascontiguousarray(self.box_mask[y - by : y - by + h, x - bx : x - bx + w]).view(
+            np.uint8
+        )
+
+    @cached_property
+    def contour(self) -> npt.NDArray[np.int64]:
+        """Its outer contour (N, 2) [px] (x, y) (of the mask inside :attr:`inner_box`)."""
+        contours, _ = cv2.findContours(self._inner, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        x, y = self.inner_box[0], self.inner_box[1]
+        outer = np.asarray(max(contours, key=len), dtype=np.int64).reshape(-1, 2)
+        return np.asarray(outer + np.array([x, y], dtype=np.int64))
+
+    @cached_property
+    def centroid_px(self) -> FloatArray:
+        """Centre of mass (2,) [px] of the mask inside :attr:`inner_box`."""
+        m = cv2.moments(self._inner, binaryImage=True)
+        x, y = self.inner_box[0], self.inner_box[1]
+        return np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]])
 
     def _whole(self, part: BoolImage) -> BoolImage:
         x, y, w, h = self.box
@@ -105,59 +127,6 @@ class Detection2D:
     def handle_mask(self) -> BoolImage:
         """The handle's pixels in the whole image (H, W) (code band included)."""
         return self._whole(self.box_handle_mask)
-
-
-def _fit_shaft(
-    pixels: npt.NDArray[np.int64],
-    near: npt.NDArray[np.int64],
-    tolerance: float,
-    seed: int,
-    anchor: FloatArray,
-    reach: float,
-) -> npt.NDArray[np.bool_]:
-    """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``.
-
-    Only lines that pass within ``reach`` [px] of ``anchor`` (the handle's centre: the shaft's
-    axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
-    """
-    rng = np.random.default_rng(seed)
-    P = pixels.astype(float)
-    if len(near) == 0 or len(P) < 2:
-        return np.zeros(len(P), dtype=bool)
-    score = P[rng.choice(len(P), size=min(len(P), 600), replace=False)]
-    a = near[rng.integers(len(near), size=RANSAC_DRAWS)].astype(float)
-    b = P[rng.integers(len(P), size=RANSAC_DRAWS)]
-    d = b - a
-    length = np.hypot(d[:, 0], d[:, 1])
-    usable = length >= 3.0 * tolerance
-    if not usable.any():
-        return np.zeros(len(P), dtype=bool)
-    a, d, length = a[usable], d[usable], length[usable]
-    normal = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
-    through = np.abs(np.einsum("ij,ij->i", anchor - a, normal)) <= reach
-    if not through.any():
-        return np.zeros(len(P), dtype=bool)
-    a, normal = a[through], normal[through]
-    offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
-    k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
-    return np.asarray(np.abs((P - a[k]) @ normal[k]) <= tolerance)
-
-
-def _widen(
-    pixels: npt.NDArray[np.int64], inliers: npt.NDArray[np.bool_], shaft_width: float
-) -> npt.NDArray[np.bool_]:
-    """Grow RANSAC's core of the shaft to its full width.
-
-    Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
-    runs close is left out), twice.
-    """
-    for _ in range(2):
-        if inliers.sum() < 2:
-            return inliers
-        point, direction = fit_line(pixels[inliers])
-        normal = np.array([-direction[1], direction[0]])
-        inliers = np.abs((pixels - point) @ normal) <= shaft_width / 2 + 2.0
-    return inliers
 
 
 def detect_instruments(image: npt.NDArray[np.uint8], *, seed: int = 0) -> tuple[Detection2D, ...]:
@@ -194,8 +163,7 @@ def _shifted(d: Detection2D, x0: int, y0: int, shape: tuple[int, int]) -> Detect
         d,
         box=(x + x0, y + y0, w, h),
         image_shape=shape,
-        contour=d.contour + offset,
-        centroid_px=d.centroid_px + offset,
+        inner_box=(d.inner_box[0] + x0, d.inner_box[1] + y0, d.inner_box[2], d.inner_box[3]),
         code_px=d.code_px + offset,
         handle_px=d.handle_px + offset,
         shaft_point=d.shaft_point + offset,
@@ -213,7 +181,7 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
     for band_mask, (x, y, bw, bh) in bands.values():
         body[y : y + bh, x : x + bw] |= band_mask[y : y + bh, x : x + bw]
     areas = [float(b[y : y + bh, x : x + bw].sum()) for b, (x, y, bw, bh) in bands.values()]
-    side = float(np.median(np.sqrt(areas))) if bands else 40.0
+    side = statistics.median(np.sqrt(areas).tolist()) if bands else 40.0
     shaft_width = max(2.0, side / CODE_OVER_SHAFT)
     handles = handle_blobs(body, bands, shaft_width)
     taken = np.zeros(body.shape, dtype=np.uint8)
@@ -224,18 +192,22 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         )
         taken[box] |= grown
     shaft_px = pixels_of(blue & (taken == 0))
+    shaft_xy = shaft_px.astype(float)
+    sx, sy = shaft_px[:, 0], shaft_px[:, 1]
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
-        near = shaft_px[np.all((shaft_px >= lo) & (shaft_px <= hi), axis=1)]
+        near = shaft_px[(sx >= lo[0]) & (sx <= hi[0]) & (sy >= lo[1]) & (sy <= hi[1])]
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
-        inliers = _fit_shaft(shaft_px, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
-        inliers = _widen(shaft_px, inliers, shaft_width)
-        found = _detection(name, (handle, hbox), shaft_px[inliers], band, shaft_width, blue, image)
+        inliers = fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
+        inliers = widen(shaft_xy, inliers, shaft_width)
+        found = _detection(
+            name, (handle, hbox), shaft_px[inliers], (band, anchor), shaft_width, blue, image
+        )
         detections.append(found)
     return detections
 
@@ -244,12 +216,13 @@ def _detection(
     name: str | None,
     handle_blob: tuple[BoolImage, Box],
     shaft: npt.NDArray[np.int64],
-    band: tuple[BoolImage, Box] | None,
+    band_and_centre: tuple[tuple[BoolImage, Box] | None, FloatArray],
     shaft_width: float,
     blue: BoolImage,
     image: npt.NDArray[np.uint8],
 ) -> Detection2D:
     handle, hbox = handle_blob
+    band, band_px = band_and_centre
     handle_px = centroid(handle, hbox)
     gap = np.zeros((0, 2), dtype=np.int64)
     if len(shaft) >= 2:
@@ -260,9 +233,9 @@ def _detection(
         grown = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), blue.shape)
         y0, x0 = grown[0].start, grown[1].start
         gy, gx = np.nonzero(blue[grown])
-        gap = np.column_stack([gx + x0, gy + y0])
-        normal = np.array([-direction[1], direction[0]])
-        gap = gap[np.abs((gap - point) @ normal) <= shaft_width / 2 + 1.0]
+        off = (gx + (x0 - point[0])) * -direction[1] + (gy + (y0 - point[1])) * direction[0]
+        near = np.abs(off) <= shaft_width / 2 + 1.0
+        gap = np.column_stack([gx[near] + x0, gy[near] + y0]).astype(np.int64)
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
     # The box of the handle and the shaft (the contour and the centre of mass are taken there)
@@ -284,22 +257,15 @@ def _detection(
     for pixels in (shaft, gap):
         if len(pixels):
             mask[pixels[:, 1] - all_box[1], pixels[:, 0] - all_box[0]] = True
-    inner = np.s_[y - all_box[1] : y - all_box[1] + h, x - all_box[0] : x - all_box[0] + w]
-    contours, _ = cv2.findContours(
-        mask[inner].astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
-    )
-    contour = max(contours, key=len).reshape(-1, 2).astype(np.int64) + np.array([x, y])
-    m = cv2.moments(mask[inner].astype(np.uint8), binaryImage=True)
     return Detection2D(
         name=name,
         box=all_box,
         box_mask=mask,
         box_handle_mask=box_handle,
         image_shape=(blue.shape[0], blue.shape[1]),
-        contour=contour,
-        centroid_px=np.array([x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]]),
+        inner_box=(x, y, w, h),
         angle_rad=float(np.arctan2(direction[1], direction[0])),
-        code_px=centroid(*band) if band is not None else np.array([np.nan, np.nan]),
+        code_px=band_px if band is not None else np.array([np.nan, np.nan]),
         code_area_px=float(band[0][grown_box(band[1], 0, band[0].shape)].sum()) if band else 0.0,
         handle_px=handle_px,
         shaft_point=point,
