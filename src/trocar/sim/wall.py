@@ -25,6 +25,7 @@ substeps), like the arm torques of :class:`~trocar.sim.world.World`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -121,7 +122,7 @@ class AbdominalWall:
         self._data: mujoco.MjData | None = None
         self._site_xpos = self._site_xmat = self._xipos = self._qfrc_applied = self._zero3
 
-    def apply(self, data: mujoco.MjData) -> WallForce:
+    def apply(self, data: mujoco.MjData, *, refresh: bool = True) -> WallForce:
         """Compute the wall force for the current state and apply it for the next steps.
 
         Refreshes the position-dependent quantities (``mj_kinematics``, ``mj_comPos``) so the
@@ -131,45 +132,80 @@ class AbdominalWall:
         Args:
             data: The simulation data of :attr:`model`; its ``qfrc_applied`` entries of the
                 instrument's free joint are overwritten.
+            refresh: False where the caller has just computed the position stage of the
+                current state (``mj_step1``), which the refresh would repeat bit for bit.
 
         Returns:
             The applied force, its point and torque, and ``e_s``.
         """
+        active, crossing, e_s, depth, force = self._apply(data, refresh)
+        torque = single.cross(crossing - self._xipos[self._body], force) if active else np.zeros(3)
+        return WallForce(
+            active=active, crossing=crossing, e_s=e_s, depth=depth, force=force, torque=torque
+        )
+
+    def apply_force(
+        self, data: mujoco.MjData, *, refresh: bool = True
+    ) -> tuple[bool, FloatArray, float]:
+        """:meth:`apply` for the tick loop: only whether it acts, the force (3,) [N] and ``|f|``.
+
+        The same force as :meth:`apply` (bit for bit), without the parts only a log of the
+        wall's geometry needs (the torque, the crossing's depth).
+        """
+        active, _, _, _, force = self._apply(data, refresh)
+        return active, force, single.norm(force) if active else 0.0
+
+    def _apply(
+        self, data: mujoco.MjData, refresh: bool
+    ) -> tuple[bool, FloatArray, float, float, FloatArray]:
+        """Apply the force; (active, crossing, e_s, depth, force) as :class:`WallForce` has them."""
         m = self.model
-        mujoco.mj_kinematics(m, data)
-        mujoco.mj_comPos(m, data)
+        if refresh:
+            mujoco.mj_kinematics(m, data)
+            mujoco.mj_comPos(m, data)
         if self._data is not data:  # numpy views of its arrays, made once per MjData
             self._data = data
             self._site_xpos, self._site_xmat = data.site_xpos, data.site_xmat
             self._xipos, self._qfrc_applied = data.xipos, data.qfrc_applied
         # The arithmetic of trocar.rcm.metrics.wall_contact on one shaft, operation for operation
-        # (a test checks both give the same bits), without its validation and broadcasting.
-        p = self._site_xpos[self._axis].copy()
-        x_raw = self._site_xmat[self._axis].reshape(3, 3).copy()[:, 2]
-        x = x_raw / single.norm_last(x_raw)
-        shaft = float((self._site_xpos[self._tip] - p) @ x_raw)
+        # (a test checks both give the same bits), without its validation and broadcasting: the
+        # element-wise steps on Python floats (the same IEEE operations as numpy's), the two dot
+        # products that reach the force with numpy's einsum, as there.
+        p0, p1, p2 = self._site_xpos[self._axis].tolist()
+        _, _, r0, _, _, r1, _, _, r2 = self._site_xmat[self._axis].tolist()
+        length = math.sqrt((r0 * r0 + r1 * r1) + r2 * r2)
+        x = np.array((r0 / length, r1 / length, r2 / length))
         along = float(np.einsum("...i,...i->...", x, self._n))
         if abs(along) > 1e-12:
-            t = float(np.einsum("...i,...i->...", self.O_F - p, self._n)) / along
-            crossing = p + t * x
+            o0, o1, o2 = self.O_F.tolist()
+            t = float(np.einsum("...i,...i->...", self.O_F - (p0, p1, p2), self._n)) / along
+            x0, x1, x2 = x.tolist()
+            c0, c1, c2 = p0 + t * x0, p1 + t * x1, p2 + t * x2
+            d0, d1, d2 = o0 - c0, o1 - c1, o2 - c2
+            e_s = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+            # Where the crossing lies along the shaft, and the shaft's length (projections on
+            # the unnormalised axis): only compared with each other.
+            t0, t1, t2 = self._site_xpos[self._tip].tolist()
+            shaft = ((t0 - p0) * r0 + (t1 - p1) * r1) + (t2 - p2) * r2
+            depth = ((c0 - p0) * r0 + (c1 - p1) * r1) + (c2 - p2) * r2
+            finite = math.isfinite(c0) and math.isfinite(c1) and math.isfinite(c2)
+            active = finite and 0.0 <= depth <= shaft and e_s <= self.capture_radius
+            crossing = np.array((c0, c1, c2))
         else:
             crossing = np.full(3, np.nan)
-        offset = self.O_F - crossing
-        e_s = single.norm_last(offset)
-        depth = float((crossing - p) @ x_raw)
-        active = bool(
-            np.isfinite(crossing).all() and 0.0 <= depth <= shaft and e_s <= self.capture_radius
-        )
-        force = self.stiffness * offset if active else np.zeros(3)
+            e_s = depth = math.nan
+            active = False
+        dofs = self._dofs
+        if not active:
+            self._qfrc_applied[dofs] = 0.0
+            return False, crossing, e_s, depth, np.zeros(3)
+        k = self.stiffness
+        force = np.array((k * d0, k * d1, k * d2))
         qfrc = self._qfrc
         qfrc[:] = 0.0
-        if active:
-            mujoco.mj_applyFT(m, data, force, self._zero3, crossing, self._body, qfrc)
-        self._qfrc_applied[self._dofs] = qfrc[self._dofs]
-        torque = single.cross(crossing - self._xipos[self._body], force) if active else np.zeros(3)
-        return WallForce(
-            active=active, crossing=crossing, e_s=e_s, depth=depth, force=force, torque=torque
-        )
+        mujoco.mj_applyFT(m, data, force, self._zero3, crossing, self._body, qfrc)
+        self._qfrc_applied[dofs] = qfrc[dofs]
+        return True, crossing, e_s, depth, force
 
     def release(self, data: mujoco.MjData) -> None:
         """Remove the wall force from ``data`` (zero the instrument's ``qfrc_applied``)."""

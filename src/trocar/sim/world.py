@@ -16,6 +16,7 @@ at the start of the last physics step (at most one physics step old).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -140,6 +141,7 @@ class World:
         self._tracked_q = self._instrument_q[self.scene.instrument_name]
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
+        self._pose_buffers = tuple(np.eye(4) for _ in range(4))
         self._views = _Views(self.data, self)
         # The instrument's and the phantom's geoms, for the rim force: 1 and 2 (else 0), so that a
         # contact of the two has codes multiplying to 2.
@@ -279,22 +281,29 @@ class World:
         d = self._live()
         v = self._views if self._views.data is d else self._refresh(d)
         tau = np.asarray(tau_arm, dtype=np.float64)
-        if tau.shape != (iiwa14.N_JOINTS,) or not np.isfinite(tau).all():
+        # A sum is finite only if every term is (one that overflows is checked term by term).
+        if tau.shape != (iiwa14.N_JOINTS,) or not (
+            math.isfinite(tau.sum()) or np.isfinite(tau).all()
+        ):
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
         if self.faults is not None:
             tau = self.faults.torque(tau)
-        tau_c = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
-        clipped = bool((tau_c != tau).any())
-        v.ctrl[v.arm_u] = tau_c
+        # The limits are symmetric: a torque is clipped exactly where |tau| exceeds its limit.
+        clipped = bool((np.abs(tau) > self._tau_max).any())
+        v.ctrl[v.arm_u] = (
+            np.minimum(np.maximum(tau, self._tau_min), self._tau_max) if clipped else tau
+        )
         if hand_ctrl is None:
             v.ctrl[v.hand_u] = 0.0
         else:
             hand = np.asarray(hand_ctrl, dtype=np.float64)
-            if hand.shape != (len(self._hand_u),) or not np.isfinite(hand).all():
+            if hand.shape != (len(self._hand_u),) or not (
+                math.isfinite(hand.sum()) or np.isfinite(hand).all()
+            ):
                 raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
             v.ctrl[v.hand_u] = np.minimum(np.maximum(hand, self._hand_lo), self._hand_hi)
-        mujoco.mj_step(self.model, d, nstep=self.substeps)
-        self.clipped_steps += int(clipped)
+        mujoco.mj_step(self.model, d, self.substeps)
+        self.clipped_steps += clipped
         return clipped
 
     def attach_wall(self, wall: AbdominalWall | None) -> None:
@@ -333,27 +342,23 @@ class World:
         Contact forces and touch cells are those of the last step.
         """
         d = self._live()
-        offset = np.zeros(3) if self.faults is None else self.faults.before_sense(self)
-        wall_vec = np.zeros(3)
+        faults = self.faults
+        offset = np.zeros(3) if faults is None else faults.before_sense(self)
         if self.wall is not None:
-            force = self.wall.apply(d)
-            wall_force, wall_active, wall_vec = force.magnitude, force.active, force.force
+            wall_active, wall_vec, wall_force = self.wall.apply_force(d)
         else:
             mujoco.mj_kinematics(self.model, d)
-            wall_force, wall_active = 0.0, False
+            wall_active, wall_vec, wall_force = False, np.zeros(3), 0.0
         v = self._views if self._views.data is d else self._refresh(d)
         t = float(d.time)
         tracked, tracker_ok, tracker_age = self._tracked(v.qpos), True, 0.0
-        if self.faults is not None:
-            tracked, tracker_ok, tracker_age = self.faults.track(t, tracked)
+        if faults is not None:
+            tracked, tracker_ok, tracker_age = faults.track(t, tracked)
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
         if self._grip is not None:
-            X_HI = single.inverse(self._body_pose(v, self._palm)) @ self._body_pose(
-                v, self._instrument
-            )
-            slip_m, slip_rad = slip(self._grip, X_HI)
+            slip_m, slip_rad = slip(self._grip, self._grasp_pose(v))
         return WorldSample(
             t=t,
             q=v.qpos[v.arm_q].copy(),
@@ -377,16 +382,25 @@ class World:
             tracker_age_s=tracker_age,
         )
 
+    def _grasp_pose(self, v: _Views) -> FloatArray:
+        """The instrument in the palm frame ``X_HI`` (4, 4), in buffers kept for every tick.
+
+        The arithmetic of ``single.inverse(X_WH) @ X_WI`` on the poses as 4x4 arrays, step for
+        step (the same products on arrays of the same layout), without making them anew.
+        """
+        X_WH, X_WI, X_HW, X_HI = self._pose_buffers
+        X_WH[:3, :3] = v.xmat[self._palm].reshape(3, 3)
+        X_WH[:3, 3] = v.xpos[self._palm]
+        X_WI[:3, :3] = v.xmat[self._instrument].reshape(3, 3)
+        X_WI[:3, 3] = v.xpos[self._instrument]
+        Rt = X_WH[:3, :3].T
+        X_HW[:3, :3] = Rt
+        X_HW[:3, 3] = -(Rt @ X_WH[:3, 3:])[:, 0]
+        return np.matmul(X_HW, X_WI, out=X_HI)
+
     def _refresh(self, d: mujoco.MjData) -> _Views:
         self._views = _Views(d, self)
         return self._views
-
-    @staticmethod
-    def _body_pose(v: _Views, index: int) -> FloatArray:
-        X = np.eye(4)
-        X[:3, :3] = v.xmat[index].reshape(3, 3)
-        X[:3, 3] = v.xpos[index]
-        return X
 
     def _rim_force(self, d: mujoco.MjData) -> float:
         """``contact_force(instrument, phantom)`` with the geoms' codes looked up once."""
