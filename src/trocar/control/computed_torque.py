@@ -25,6 +25,7 @@ integration) and is clamped to ``|z| <= integral_limit``.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -34,6 +35,7 @@ import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError
 from trocar.geometry.arrays import FloatArray
+from trocar.kinematics.compiled import compiled
 from trocar.robots import iiwa14
 
 BoolArray = npt.NDArray[np.bool_]
@@ -122,12 +124,19 @@ class ControlOutput:
         tau_unsaturated: ``M v + h`` before saturation (7,) [N m].
         saturated: Joints whose unsaturated torque exceeded its limit (7,).
         error: Position error ``q_r - q`` (7,) [rad].
+        error_max: Largest ``|q_r - q|`` [rad] (NaN if an error is NaN).
     """
 
     tau: FloatArray
     tau_unsaturated: FloatArray
     saturated: BoolArray
     error: FloatArray
+    error_max: float = math.nan
+
+    def __post_init__(self) -> None:
+        """Fill in ``error_max`` from ``error`` where it was not given."""
+        if math.isnan(self.error_max) and self.error.size:
+            object.__setattr__(self, "error_max", float(np.abs(self.error).max()))
 
     @property
     def any_saturated(self) -> bool:
@@ -166,12 +175,13 @@ def computed_torque(
     Returns:
         The saturated and unsaturated torques, the saturation flags and the error.
     """
-    e = q_ref - q
-    v = qdd_ref + gains.kp * e + gains.kd * (qd_ref - qd) + gains.ki * integral
+    e, v, error_max = _law(q, qd, q_ref, qd_ref, qdd_ref, integral, gains.kp, gains.kd, gains.ki)
     tau_c = dynamics.inverse_dynamics(q, qd, v)
-    saturated = np.abs(tau_c) > tau_max
-    if not saturated.any():
-        return ControlOutput(tau=tau_c, tau_unsaturated=tau_c, saturated=saturated, error=e)
+    saturated, any_saturated = _over(tau_c, tau_max)
+    if not any_saturated:
+        return ControlOutput(
+            tau=tau_c, tau_unsaturated=tau_c, saturated=saturated, error=e, error_max=error_max
+        )
     # Scale the commanded acceleration, not each torque: tau = alpha M v + h keeps the direction
     # of v (so the joints stay decoupled) with the largest alpha in [0, 1] inside the limits.
     h = dynamics.bias(q, qd)
@@ -180,7 +190,74 @@ def computed_torque(
         room = np.where(Mv != 0.0, (tau_max - np.sign(Mv) * h) / np.abs(Mv), np.inf)
     alpha = float(np.clip(room.min(), 0.0, 1.0))
     tau = np.clip(alpha * Mv + h, -tau_max, tau_max)
-    return ControlOutput(tau=tau, tau_unsaturated=tau_c, saturated=saturated, error=e)
+    return ControlOutput(
+        tau=tau, tau_unsaturated=tau_c, saturated=saturated, error=e, error_max=error_max
+    )
+
+
+# The per-joint arithmetic of the law on one tick's vectors, compiled: the same IEEE operations
+# in the same order as the numpy expressions they replace (a test checks the bits), one call
+# instead of a dozen numpy calls on 7 values.
+
+
+@compiled
+def _law(
+    q: FloatArray,
+    qd: FloatArray,
+    q_ref: FloatArray,
+    qd_ref: FloatArray,
+    qdd_ref: FloatArray,
+    z: FloatArray,
+    kp: FloatArray,
+    kd: FloatArray,
+    ki: FloatArray,
+) -> tuple[FloatArray, FloatArray, float]:
+    """``e = q_r - q``, ``v = qdd_r + Kp e + Kd (qd_r - qd) + Ki z`` and ``max |e|``."""
+    n = q.shape[0]
+    e = np.empty(n)
+    v = np.empty(n)
+    error_max = 0.0
+    nan = False
+    for i in range(n):
+        ei = q_ref[i] - q[i]
+        e[i] = ei
+        v[i] = ((qdd_ref[i] + kp[i] * ei) + kd[i] * (qd_ref[i] - qd[i])) + ki[i] * z[i]
+        size = abs(ei)
+        if size != size:
+            nan = True
+        elif size > error_max:
+            error_max = size
+    return e, v, math.nan if nan else error_max
+
+
+@compiled
+def _over(tau: FloatArray, tau_max: FloatArray) -> tuple[BoolArray, bool]:
+    """``|tau| > tau_max`` per joint, and whether any is."""
+    n = tau.shape[0]
+    over = np.empty(n, dtype=np.bool_)
+    any_over = False
+    for i in range(n):
+        over[i] = abs(tau[i]) > tau_max[i]
+        any_over = any_over or over[i]
+    return over, any_over
+
+
+@compiled
+def _integrate(
+    z: FloatArray, e: FloatArray, period: float, limit: FloatArray, frozen: BoolArray
+) -> FloatArray:
+    """``clip(z + period e, -limit, limit)``, ``z`` kept on the ``frozen`` joints."""
+    n = z.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        grown = z[i] if frozen[i] else z[i] + period * e[i]
+        low = -limit[i]
+        if grown < low:
+            grown = low
+        if grown > limit[i]:
+            grown = limit[i]
+        out[i] = grown
+    return out
 
 
 @dataclass(slots=True)
@@ -250,12 +327,10 @@ class ComputedTorqueController:
             gains=self.gains,
             tau_max=self.tau_max,
         )
-        limit = self.gains.integral_limit
-        grown = self._integral + self.period * out.error
         saturated = out.any_saturated
-        if saturated:
-            grown = np.where(out.saturated, self._integral, grown)
-        self._integral = np.minimum(np.maximum(grown, -limit), limit)
+        self._integral = _integrate(
+            self._integral, out.error, self.period, self.gains.integral_limit, out.saturated
+        )
         self._tick_ns.append(time.perf_counter_ns() - start)
         self._saturated_ticks += int(saturated)
         return out

@@ -215,7 +215,7 @@ class JointTracker:
             phase=self._phases[k],
             q_ref=q_ref,
             tip_ref=r.tip_ref[k],
-            q_error_max=float(np.abs(out.error).max()),
+            q_error_max=out.error_max,
             rcm_correction=correction,
             saturated=out.any_saturated,
             ik_failed=ik_failed,

@@ -28,6 +28,7 @@ import numpy.typing as npt
 from trocar.errors import ModelError, ShapeError, TrocarError
 from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.so3 import quaternion_from_matrix
+from trocar.kinematics.compiled import compiled
 from trocar.robots import asset_path, bh282, iiwa14, instrument, scene
 
 #: Name of the payload body the controller model adds at the flange.
@@ -165,9 +166,9 @@ class ArmDynamicsModel:
         self.set_payload(instrument.MASS, p_EC=X[:3, :3] @ instrument.P_I_COM + X[:3, 3])
 
     def _kinematics(self, q: FloatArray, qd: FloatArray) -> None:
+        # Only the arm's entries of qvel (and qacc) are ever written: the hand's stay zero.
         d = self.data
         self._qpos[self._arm_qs] = q
-        self._qvel[:] = 0.0
         self._qvel[self._arm_vs] = qd
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
@@ -187,8 +188,18 @@ class ArmDynamicsModel:
         """``M(q) qdd + h(q, qd)`` (7,) [N m], hand joints locked (zero hand acceleration)."""
         self._kinematics(q, qd)
         mujoco.mj_comVel(self.model, self.data)
-        self._qacc[:] = 0.0
         self._qacc[self._arm_vs] = qdd
         mujoco.mj_rne(self.model, self.data, 1, self._rne)
-        tau: FloatArray = self._rne[self._arm_vs] + self._armature * qdd + self._damping * qd
-        return tau
+        return _joint_torque(self._rne[self._arm_vs], self._armature, qdd, self._damping, qd)
+
+
+@compiled
+def _joint_torque(
+    rne: FloatArray, armature: FloatArray, qdd: FloatArray, damping: FloatArray, qd: FloatArray
+) -> FloatArray:
+    """``rne + armature qdd + damping qd`` per joint (numpy's operations in numpy's order)."""
+    n = rne.shape[0]
+    tau = np.empty(n)
+    for i in range(n):
+        tau[i] = (rne[i] + armature[i] * qdd[i]) + damping[i] * qd[i]
+    return tau

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
 from trocar.rcm.metrics import rcm_error
 from trocar.results.metrics import RCM_PHASES
@@ -95,6 +94,11 @@ class SafetyMonitor:
         self.fulcrum = np.asarray(fulcrum, dtype=np.float64)
         self.normal = np.asarray(normal, dtype=np.float64)
         self._margin = float(np.deg2rad(spec.joint_margin_deg))
+        # The same values as floats, for the checks of every tick.
+        self._fulcrum: list[float] = self.fulcrum.tolist()
+        self._normal: list[float] = self.normal.tolist()
+        self._q_min: list[float] = np.asarray(iiwa14.Q_MIN, dtype=np.float64).tolist()
+        self._q_max: list[float] = np.asarray(iiwa14.Q_MAX, dtype=np.float64).tolist()
         self._saturated = 0
         self._lost = 0
         #: The first trip (None while none has happened) and the sample it tripped on.
@@ -130,18 +134,27 @@ class SafetyMonitor:
     def _in_port(self, sample: WorldSample, previous: Command | None) -> bool:
         return (
             previous is not None
-            and previous.phase in RCM_PHASES
-            and tip_depth(self.fulcrum, self.normal, sample) > self.spec.port_depth_m
+            and previous.phase in _RCM_PHASES
+            and self._depth(_true_fulcrum(self._fulcrum, sample), sample.tip.tolist())
+            > self.spec.port_depth_m
         )
+
+    def _depth(self, fulcrum: list[float], tip: list[float]) -> float:
+        """:func:`tip_depth` on floats."""
+        n0, n1, n2 = self._normal
+        return ((fulcrum[0] - tip[0]) * n0 + (fulcrum[1] - tip[1]) * n1) + (
+            fulcrum[2] - tip[2]
+        ) * n2
 
     def _first(
         self, sample: WorldSample, previous: Command | None
     ) -> tuple[str, float, float] | None:
         s = self.spec
-        if not _finite(sample, previous):
+        if not self._finite(sample, previous):
             return "nan", float("nan"), 0.0
-        q = sample.q
-        margin = float(np.minimum(q - iiwa14.Q_MIN, iiwa14.Q_MAX - q).min())
+        margin = math.inf
+        for q, low, high in zip(sample.q.tolist(), self._q_min, self._q_max, strict=True):
+            margin = min(margin, q - low, high - q)
         if margin < self._margin:
             # Reported as how far inside the margin the joint is [deg].
             return "joint_margin_deg", float(np.rad2deg(self._margin - margin)), 0.0
@@ -151,36 +164,63 @@ class SafetyMonitor:
             return "saturation_max_s", self._saturated * CONTROL_PERIOD, s.saturation_max_s
         if self._lost * CONTROL_PERIOD > s.tracker_lost_max_s:
             return "tracker_lost_max_s", self._lost * CONTROL_PERIOD, s.tracker_lost_max_s
-        if previous is None or not self._in_port(sample, previous):
+        if previous is None or previous.phase not in _RCM_PHASES:
             return None
-        e = single.rcm_error(true_fulcrum(self.fulcrum, sample), sample.tip, sample.axis)
+        fulcrum = _true_fulcrum(self._fulcrum, sample)
+        tip = sample.tip.tolist()
+        if not self._depth(fulcrum, tip) > s.port_depth_m:
+            return None
+        e = _rcm_error(fulcrum, tip, sample.axis.tolist())
         if e > s.rcm_max:
             return "rcm_max", e, s.rcm_max
         if sample.wall_force > s.wall_force_max:
             return "wall_force_max", sample.wall_force, s.wall_force_max
         if sample.rim_force > s.rim_force_max:
             return "rim_force_max", sample.rim_force, s.rim_force_max
-        if np.isfinite(previous.tip_ref).all():
-            off = single.norm(sample.tip - previous.tip_ref)
+        r0, r1, r2 = previous.tip_ref.tolist()
+        if math.isfinite(r0) and math.isfinite(r1) and math.isfinite(r2):
+            d0, d1, d2 = tip[0] - r0, tip[1] - r1, tip[2] - r2
+            off = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
             if off > s.path_max_m:
                 return "path_max_m", off, s.path_max_m
         return None
 
+    def _finite(self, sample: WorldSample, previous: Command | None) -> bool:
+        """Whether the sensed state and the last command hold only finite values."""
+        values = [sample.q, sample.qd, sample.tip, sample.axis, sample.X_WI.ravel()]
+        values.append(sample.wall_force_vec)
+        if previous is not None:
+            values += [previous.tau, previous.q_ref]
+        flat = np.concatenate(values)
+        # A sum is finite only if every term is (a finite sum that overflows is checked term by
+        # term): one reduction instead of a check per array, every tick.
+        if math.isfinite(float(flat.sum()) + sample.wall_force + sample.rim_force):
+            return True
+        return bool(
+            np.isfinite(flat).all()
+            and math.isfinite(sample.wall_force)
+            and math.isfinite(sample.rim_force)
+        )
 
-def _finite(sample: WorldSample, previous: Command | None) -> bool:
-    values = [sample.q, sample.qd, sample.tip, sample.axis, sample.X_WI, sample.wall_force_vec]
-    if previous is not None:
-        values += [previous.tau, previous.q_ref]
-    flat = np.concatenate([v.ravel() for v in values])
-    # A sum is finite only if every term is (a finite sum that overflows is checked term by
-    # term): one reduction instead of a check per array, every tick.
-    if math.isfinite(float(flat.sum()) + sample.wall_force + sample.rim_force):
-        return True
-    return bool(
-        np.isfinite(flat).all()
-        and math.isfinite(sample.wall_force)
-        and math.isfinite(sample.rim_force)
-    )
+
+#: The RCM phases, for a membership test every tick.
+_RCM_PHASES = frozenset(RCM_PHASES)
+
+
+def _true_fulcrum(fulcrum: list[float], sample: WorldSample) -> list[float]:
+    """:func:`true_fulcrum` on floats."""
+    o0, o1, o2 = sample.patient_offset.tolist()
+    return [fulcrum[0] + o0, fulcrum[1] + o1, fulcrum[2] + o2]
+
+
+def _rcm_error(fulcrum: list[float], tip: list[float], axis: list[float]) -> float:
+    """``single.rcm_error(fulcrum, tip, axis)`` on floats (the same operations, the same bits)."""
+    a0, a1, a2 = axis
+    length = math.sqrt((a0 * a0 + a1 * a1) + a2 * a2)
+    x0, x1, x2 = a0 / length, a1 / length, a2 / length
+    d0, d1, d2 = fulcrum[0] - tip[0], fulcrum[1] - tip[1], fulcrum[2] - tip[2]
+    c0, c1, c2 = d1 * x2 - d2 * x1, d2 * x0 - d0 * x2, d0 * x1 - d1 * x0
+    return math.sqrt((c0 * c0 + c1 * c1) + c2 * c2)
 
 
 __all__ = ["SAFETY", "SafetyMonitor", "Trip", "tip_depth", "true_fulcrum"]
