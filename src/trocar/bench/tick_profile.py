@@ -50,18 +50,21 @@ from trocar.task.record import RunRecord
 from trocar.task.run import true_fulcrum
 from trocar.task.writer import write_run
 
-#: The timed parts: name -> (module, attribute path of the function or method). ``mj_step`` is
-#: MuJoCo's own step (contacts and constraint solver included), timed where ``World.step``
-#: calls it.
+#: The timed parts: name -> (module, attribute path of the function or method). MuJoCo's own step
+#: (contacts and constraint solver included) is ``mj_step1`` (its position and velocity stage,
+#: run by ``World.sense``) plus ``mj_step2`` (the rest and the integration, run by
+#: ``World.step``); ``mj_step`` is a whole step where there was no sense before it.
 PARTS: dict[str, tuple[str, str]] = {
     "tick_loop": ("trocar.sim.loop", "run_loop"),
     "world_sense": ("trocar.sim.world", "World.sense"),
-    "wall_model": ("trocar.sim.wall", "AbdominalWall.apply"),
+    "wall_model": ("trocar.sim.wall", "AbdominalWall.apply_force"),
     "contact_force": ("trocar.sim.world", "World.contact_force"),
     "tracker": ("trocar.sim.world", "World.tracker_pose"),
     "slip": ("trocar.sim.world", "slip"),
     "world_step": ("trocar.sim.world", "World.step"),
     "mj_step": ("mujoco", "mj_step"),
+    "mj_step1": ("mujoco", "mj_step1"),
+    "mj_step2": ("mujoco", "mj_step2"),
     "controller": ("trocar.sim.controllers", "JointTracker.command"),
     "rcm_loop": ("trocar.control.rcm_loop", "RcmLoop.step"),
     "finger_control": ("trocar.sim.grasp", "_FingerLoop.__call__"),

@@ -203,6 +203,9 @@ def run_loop(
             ik_failed += int(command.ik_failed)
             previous = command
     finally:
+        # A loop that ends after a sense (a monitor stopped it) leaves a state with contacts
+        # but no contact forces yet (see World.sense): finish it for whoever reads the world.
+        world.complete()
         # Also on an exception or an interrupt: the ticks that ran are kept in the world's
         # journal (a row is one list append: a tick is logged whole or not at all). A Ctrl-C
         # that lands while they are being kept keeps them first, then stops the run.

@@ -12,6 +12,13 @@ tracker noise, drawn from a :class:`numpy.random.Generator` seeded by ``seed``.
 Sensor timing: joint positions, velocities and the tracker read the state after the last step;
 applied torques are those of the last step; tactile cells are MuJoCo ``touch`` sensors, evaluated
 at the start of the last physics step (at most one physics step old).
+
+A sense and the step after it split MuJoCo's step in two: :meth:`World.sense` computes the
+position and velocity stage of the current state (``mj_step1``: the kinematics the sensors and
+the wall need, the contacts and constraints the next step uses) and :meth:`World.step` finishes it
+(``mj_step2``: actuation, constraint forces, integration), so that the kinematics are computed
+once per tick; together they give the bits of ``mj_step``. Between the two nothing may write the
+state (``qpos``, ``qvel``); a step without a sense before it is a whole ``mj_step``.
 """
 
 from __future__ import annotations
@@ -156,6 +163,10 @@ class World:
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
         self._grip: FloatArray | None = None
+        # Whether a sense has run mj_step1 on the current state (the step finishes it), and the
+        # rim force it read from the contacts of the step before.
+        self._primed = False
+        self._rim = 0.0
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
         self.reset(np.zeros(iiwa14.N_JOINTS))
@@ -182,6 +193,7 @@ class World:
             d.qpos[self._arm_q] = q
             d.qvel[self._arm_v] = 0.0
         d.ctrl[:] = 0.0
+        self._primed = False
 
     def place_instrument(self, name: str, X_WI: npt.ArrayLike) -> FloatArray:
         """Move an instrument's resting pose: put it at ``X_WI`` and let it settle there.
@@ -260,6 +272,7 @@ class World:
         for i, number in enumerate(warnings):
             d.warning[i].number = number
         mujoco.mj_forward(self.model, d)
+        self._primed = False
         self.clipped_steps = 0
         self._grip = None
         self.journal = []
@@ -302,7 +315,13 @@ class World:
             ):
                 raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
             v.ctrl[v.hand_u] = np.minimum(np.maximum(hand, self._hand_lo), self._hand_hi)
-        mujoco.mj_step(self.model, d, self.substeps)
+        if self._primed:  # the sense computed the first half of this step
+            self._primed = False
+            mujoco.mj_step2(self.model, d)
+            if self.substeps > 1:
+                mujoco.mj_step(self.model, d, self.substeps - 1)
+        else:
+            mujoco.mj_step(self.model, d, self.substeps)
         self.clipped_steps += clipped
         return clipped
 
@@ -336,18 +355,22 @@ class World:
     def sense(self) -> WorldSample:
         """Read every sensor of the current state into one :class:`WorldSample`.
 
-        Refreshes the position-dependent quantities first (an attached wall does, and computes
-        and applies its force for the next steps; without one ``mj_kinematics`` runs), so that
-        sites and bodies describe the current state rather than the start of the last step.
-        Contact forces and touch cells are those of the last step.
+        Computes the position and velocity stage of the current state first (``mj_step1``, the
+        first half of the next :meth:`step`), so that sites and bodies describe the current
+        state rather than the start of the last step; an attached wall then computes and applies
+        its force for the next steps. Contact forces and touch cells are those of the last step.
         """
         d = self._live()
         faults = self.faults
         offset = np.zeros(3) if faults is None else faults.before_sense(self)
+        if not self._primed:
+            # The contacts of the last step, before mj_step1 makes those of the current state.
+            self._rim = self._rim_force(d)
+        mujoco.mj_step1(self.model, d)
+        self._primed = True
         if self.wall is not None:
-            wall_active, wall_vec, wall_force = self.wall.apply_force(d)
+            wall_active, wall_vec, wall_force = self.wall.apply_force(d, refresh=False)
         else:
-            mujoco.mj_kinematics(self.model, d)
             wall_active, wall_vec, wall_force = False, np.zeros(3), 0.0
         v = self._views if self._views.data is d else self._refresh(d)
         t = float(d.time)
@@ -371,7 +394,7 @@ class World:
             X_WI=tracked,
             wall_force=wall_force,
             wall_active=wall_active,
-            rim_force=self._rim_force(d),
+            rim_force=self._rim,
             slip_m=slip_m,
             slip_rad=slip_rad,
             tactile=v.sensordata[v.tactile].copy(),
@@ -397,6 +420,18 @@ class World:
         X_HW[:3, :3] = Rt
         X_HW[:3, 3] = -(Rt @ X_WH[:3, 3:])[:, 0]
         return np.matmul(X_HW, X_WI, out=X_HI)
+
+    def complete(self) -> None:
+        """Finish the forward dynamics of a state a sense has begun and no step has advanced.
+
+        After a sense the contacts are those of the current state but their forces are not
+        computed yet; a tick loop that a monitor stops there calls this, so that whoever reads
+        the world next finds the contacts of its current state with their forces (and the
+        actuator forces of the last command), as ``mj_forward`` would leave them. The touch
+        cells and the next step stay as they are. Nothing to do after a step.
+        """
+        if self._primed and self.data is not None:
+            mujoco.mj_forwardSkip(self.model, self.data, mujoco.mjtStage.mjSTAGE_VEL, 1)
 
     def _refresh(self, d: mujoco.MjData) -> _Views:
         self._views = _Views(d, self)
