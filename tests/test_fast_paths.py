@@ -215,13 +215,21 @@ def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed
             self.world = world
             self.samples: list[object] = []
             self.commands: list[object] = []
-            self.rim: list[tuple[float, float]] = []
+            # The rim force of the contacts before each tick's sense: those of the step before.
+            self.contacts: list[float] = []
+            step = world.step
+
+            def stepped(tau: object, hand: object = None) -> bool:
+                clipped = step(tau, hand)  # type: ignore[arg-type]
+                self.contacts.append(world.contact_force("instrument_1", "phantom"))
+                return clipped
+
+            world.step = stepped  # type: ignore[method-assign]
 
         def check(self, k: int, sample: object, previous: object) -> None:
             self.samples.append(sample)
             if previous is not None:
                 self.commands.append(previous)
-            self.rim.append((sample.rim_force, self.world.contact_force("instrument_1", "phantom")))  # type: ignore[attr-defined]
             return None
 
     with World() as world:
@@ -241,6 +249,7 @@ def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed
             qdd=np.zeros((n, 7)),
         )
         watch = Watch(world)
+        watch.contacts.append(world.contact_force("instrument_1", "phantom"))
         tracker = JointTracker(
             JointReference.from_sampled(sampled, hand=np.zeros(4)), arm_controller(None)
         )
@@ -253,9 +262,9 @@ def test_the_tick_log_holds_every_sample_and_command_and_the_rim_force_is_sensed
         stacked = np.asarray([getattr(c, name) for c in watch.commands])
         assert _same(log[name][:-1], stacked), name
     assert log["phase"].tolist() == ["hold"] * n
-    rim = np.array(watch.rim)
-    assert _same(rim[:, 0], rim[:, 1])
-    assert rim[:, 0].max() > 0.01
+    rim = np.array([s.rim_force for s in watch.samples])  # type: ignore[attr-defined]
+    assert _same(rim, np.array(watch.contacts[:n]))
+    assert rim.max() > 0.01
 
 
 def test_joining_logs_at_once_equals_adding_them_one_by_one() -> None:
@@ -314,3 +323,112 @@ def test_the_finger_ik_of_one_point_equals_the_batched_one() -> None:
             assert _same(finger_ik_one(p, finger), batched), (finger, p)
             solved += int(np.isfinite(batched).all())
     assert solved > N // 2
+
+
+def test_a_sense_before_each_step_gives_the_bits_of_whole_mujoco_steps() -> None:
+    from trocar.sim.world import World
+
+    rng = np.random.default_rng(7)
+    with World() as split, World() as whole:
+        q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
+        split.reset(q0)
+        whole.reset(q0)
+        for k in range(200):
+            tau = rng.normal(scale=5.0, size=7)
+            hand = rng.uniform(0.0, 1.0, size=4)
+            split.sense()
+            if k % 50 == 7:
+                split.sense()  # a second sense of the same state changes nothing
+            split.step(tau, hand)
+            whole.step(tau, hand)
+            ds, dw = split.data, whole.data
+            assert ds is not None
+            assert dw is not None
+            for name in ("qpos", "qvel", "sensordata", "actuator_force", "qacc_warmstart"):
+                assert _same(getattr(ds, name), getattr(dw, name)), (k, name)
+        # A loop stopped after a sense: completing it leaves the next step as it was.
+        split.sense()
+        split.complete()
+        split.step(np.zeros(7))
+        whole.step(np.zeros(7))
+        assert split.data is not None
+        assert whole.data is not None
+        assert _same(split.data.qpos, whole.data.qpos)
+        assert split.mujoco_warnings == whole.mujoco_warnings == 0
+
+
+def test_the_walls_tick_force_equals_its_full_result() -> None:
+    from trocar.sim.wall import AbdominalWall
+    from trocar.sim.world import World
+
+    rng = np.random.default_rng(8)
+    with World() as world:
+        d = world.data
+        assert d is not None
+        X_WF = world.scene.fulcrum_pose("F2")
+        wall = AbdominalWall(world.model, instrument="instrument_1", X_WF=X_WF, capture_radius=1.0)
+        a = world.scene.instrument_qpos
+        active = 0
+        for _ in range(200):
+            d.qpos[a : a + 3] = X_WF[:3, 3] + rng.normal(scale=0.05, size=3)
+            quaternion = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
+            d.qpos[a + 3 : a + 7] = quaternion / np.linalg.norm(quaternion)
+            full = wall.apply(d)
+            applied = np.array(d.qfrc_applied)
+            on, force, size = wall.apply_force(d)
+            assert on == full.active
+            assert _same(force, full.force)
+            assert size == full.magnitude
+            assert _same(d.qfrc_applied, applied)
+            active += on
+        assert active > 20
+
+
+def test_the_compiled_control_arithmetic_equals_the_numpy_expressions() -> None:
+    import importlib
+
+    ct = importlib.import_module("trocar.control.computed_torque")
+    from trocar.sim.dynamics_model import _joint_torque
+
+    rng = np.random.default_rng(9)
+    gains = ct.Gains.from_bandwidth()
+    for _ in range(N):
+        q, qd, q_ref, qd_ref, qdd_ref = rng.normal(size=(5, 7)) * rng.uniform(0.01, 10.0)
+        z = rng.normal(scale=1e-4, size=7)
+        e, v, e_max = ct._law(q, qd, q_ref, qd_ref, qdd_ref, z, gains.kp, gains.kd, gains.ki)
+        assert _same(e, q_ref - q)
+        expected = qdd_ref + gains.kp * (q_ref - q) + gains.kd * (qd_ref - qd) + gains.ki * z
+        assert _same(v, expected)
+        assert e_max == float(np.abs(q_ref - q).max())
+        frozen = rng.uniform(size=7) < 0.3
+        limit = gains.integral_limit
+        grown = np.where(frozen, z, z + 1e-3 * e)
+        assert _same(ct._integrate(z, e, 1e-3, limit, frozen), np.clip(grown, -limit, limit))
+        tau_max = rng.uniform(0.5, 2.0, size=7)
+        over, any_over = ct._over(v, tau_max)
+        assert _same(over, np.abs(v) > tau_max)
+        assert any_over == bool((np.abs(v) > tau_max).any())
+        rne, arm, damp = rng.normal(size=(3, 7))
+        assert _same(_joint_torque(rne, arm, qdd_ref, damp, qd), rne + arm * qdd_ref + damp * qd)
+    nan = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert np.isnan(ct._law(nan, nan, nan * 0, nan, nan, nan, nan, nan, nan)[2])
+
+
+def test_the_safety_monitors_float_geometry_equals_the_array_functions() -> None:
+    from trocar.sim.sample import WorldSample
+    from trocar.task import safety
+
+    rng = np.random.default_rng(10)
+    for _ in range(N):
+        fulcrum, tip, axis, offset = rng.normal(size=(4, 3))
+        axis *= rng.uniform(0.5, 2.0)
+        sample = WorldSample(
+            t=0.0, q=np.zeros(7), qd=np.zeros(7), hand_qpos=np.zeros(8), tip=tip, axis=axis,
+            flange=np.zeros(3), R_WT=np.eye(3), X_WI=np.eye(4), wall_force=0.0,
+            wall_active=False, rim_force=0.0, slip_m=0.0, slip_rad=0.0, tactile=np.zeros(96),
+            patient_offset=offset,
+        )  # fmt: skip
+        moved = safety._true_fulcrum(fulcrum.tolist(), sample)
+        assert _same(moved, safety.true_fulcrum(fulcrum, sample))
+        e = safety._rcm_error(moved, tip.tolist(), axis.tolist())
+        assert e == single.rcm_error(safety.true_fulcrum(fulcrum, sample), tip, axis)

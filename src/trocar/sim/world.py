@@ -497,8 +497,10 @@ class World:
         """Sum of the normal forces [N] of the current contacts between two bodies' geoms.
 
         Reads the contacts of the last step (MuJoCo's ``efc_force`` for elliptic cones, where
-        each contact's first row is its normal force; ``mj_contactForce`` otherwise).
+        each contact's first row is its normal force; ``mj_contactForce`` otherwise); between a
+        sense and its step, those of the current state (:meth:`complete`).
         """
+        self.complete()
         m, d = self.model, self._live()
         n = int(d.ncon)
         if n == 0:
