@@ -26,6 +26,9 @@ reference line."""
 PAPER_PIVOTING_MEAN_M = PAPER_TABLE_I["pivoting_mean_m"]
 """The paper's mean RCM error while pivoting [m] (its Table I, Section IV)."""
 DPI = 150
+#: zlib level of the PNG files: 3 writes the figures of a run in about 80 % of the CPU time of
+#: PIL's default 6, for files about 10 % larger (lossless either way).
+PNG_COMPRESS_LEVEL = 3
 
 PHASE_COLOURS: Mapping[str, str] = {
     "approach": "#d6e6f5",
@@ -209,7 +212,9 @@ def write_figures(
         path = out_dir / f"{spec.name}.png"
         try:
             fig, caption = spec.draw(ts, options)
-            fig.savefig(path, dpi=DPI, format="png")
+            fig.savefig(
+                path, dpi=DPI, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL}
+            )
         except Exception as exc:  # the report of a broken run must still be written: say why
             why = f"drawing failed: {type(exc).__name__}: {exc}"
             files.append(FigureFile(spec.name, spec.title, "", reason=why))

@@ -298,8 +298,13 @@ class _Rows:
         out: dict[str, npt.NDArray[np.generic]] = {}
         for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS):
             values = columns[name]
-            if isinstance(values[0], str):
+            first = values[0]
+            if isinstance(first, str):
                 out[name] = np.asarray(values, dtype=np.str_)
+            elif isinstance(first, np.ndarray) and first.ndim:
+                # Arrays of one shape: joined end to end, then shaped (n, ...); the same array
+                # as numpy.array of the list, made faster.
+                out[name] = np.concatenate(values).reshape(len(values), *first.shape)
             else:
                 out[name] = np.array(values)
         return out
