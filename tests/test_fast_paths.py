@@ -432,3 +432,24 @@ def test_the_safety_monitors_float_geometry_equals_the_array_functions() -> None
         assert _same(moved, safety.true_fulcrum(fulcrum, sample))
         e = safety._rcm_error(moved, tip.tolist(), axis.tolist())
         assert e == single.rcm_error(safety.true_fulcrum(fulcrum, sample), tip, axis)
+
+
+def test_the_compiled_clip_writes_numpys_clip_and_rejects_non_finite_commands() -> None:
+    from trocar.sim.actuation import clip_into
+
+    rng = np.random.default_rng(11)
+    index = np.array([3, 0, 5, 1, 2, 6, 4], dtype=np.intp)
+    for _ in range(N):
+        values = rng.normal(scale=2.0, size=7)
+        high = rng.uniform(0.5, 2.0, size=7)
+        out = np.full(9, 7.0)
+        finite, clipped = clip_into(values, -high, high, out, index)
+        expected = np.minimum(np.maximum(values, -high), high)
+        assert finite
+        assert clipped == bool((expected != values).any())
+        assert _same(out[index], expected)
+        assert _same(out[7:], [7.0, 7.0])
+    bad = np.array([0.0, 1.0, np.inf, 0.0, 0.0, 0.0, 0.0])
+    out = np.zeros(7)
+    assert clip_into(bad, -np.ones(7), np.ones(7), out, index) == (False, False)
+    assert _same(out, np.zeros(7))

@@ -23,7 +23,6 @@ state (``qpos``, ``qvel``); a step without a sense before it is a whole ``mj_ste
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -37,6 +36,7 @@ from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
+from trocar.sim.actuation import clip_into
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
 from trocar.sim.wall import AbdominalWall
@@ -129,9 +129,9 @@ class World:
         m = self.model
         self._arm_q = np.array(self.scene.arm_qpos)
         self._arm_v = np.array([m.joint(n).dofadr[0] for n in iiwa14.JOINT_NAMES])
-        self._arm_u = np.array([m.actuator(n).id for n in ARM_MOTORS])
+        self._arm_u = np.array([m.actuator(n).id for n in ARM_MOTORS], dtype=np.intp)
         self._hand_q = np.array([m.joint(n).qposadr[0] for n in bh282.JOINT_NAMES])
-        self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES])
+        self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES], dtype=np.intp)
         self._hand_range = np.array(m.actuator_ctrlrange[self._hand_u])
         self._tau_max = np.array(m.actuator_ctrlrange[self._arm_u, 1])
         self._tau_min = -self._tau_max
@@ -294,27 +294,22 @@ class World:
         d = self._live()
         v = self._views if self._views.data is d else self._refresh(d)
         tau = np.asarray(tau_arm, dtype=np.float64)
-        # A sum is finite only if every term is (one that overflows is checked term by term).
-        if tau.shape != (iiwa14.N_JOINTS,) or not (
-            math.isfinite(tau.sum()) or np.isfinite(tau).all()
-        ):
+        if tau.shape != (iiwa14.N_JOINTS,):
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
-        if self.faults is not None:
+        if self.faults is not None and np.isfinite(tau).all():
             tau = self.faults.torque(tau)
-        # The limits are symmetric: a torque is clipped exactly where |tau| exceeds its limit.
-        clipped = bool((np.abs(tau) > self._tau_max).any())
-        v.ctrl[v.arm_u] = (
-            np.minimum(np.maximum(tau, self._tau_min), self._tau_max) if clipped else tau
-        )
+        finite, clipped = clip_into(tau, self._tau_min, self._tau_max, v.ctrl, self._arm_u)
+        if not finite:
+            raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
         if hand_ctrl is None:
             v.ctrl[v.hand_u] = 0.0
         else:
             hand = np.asarray(hand_ctrl, dtype=np.float64)
-            if hand.shape != (len(self._hand_u),) or not (
-                math.isfinite(hand.sum()) or np.isfinite(hand).all()
+            if (
+                hand.shape != (len(self._hand_u),)
+                or not clip_into(hand, self._hand_lo, self._hand_hi, v.ctrl, self._hand_u)[0]
             ):
                 raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
-            v.ctrl[v.hand_u] = np.minimum(np.maximum(hand, self._hand_lo), self._hand_hi)
         if self._primed:  # the sense computed the first half of this step
             self._primed = False
             mujoco.mj_step2(self.model, d)
