@@ -18,7 +18,9 @@ position and velocity stage of the current state (``mj_step1``: the kinematics t
 the wall need, the contacts and constraints the next step uses) and :meth:`World.step` finishes it
 (``mj_step2``: actuation, constraint forces, integration), so that the kinematics are computed
 once per tick; together they give the bits of ``mj_step``. Between the two nothing may write the
-state (``qpos``, ``qvel``); a step without a sense before it is a whole ``mj_step``.
+state (``qpos``, ``qvel``); a step without a sense before it is a whole ``mj_step``. The cameras
+and lights are placed for the current state too (a controller that renders the hand's stereo
+cameras between a sense and its step sees from where the hand is now).
 """
 
 from __future__ import annotations
