@@ -203,6 +203,9 @@ def run_loop(
             ik_failed += int(command.ik_failed)
             previous = command
     finally:
+        # A loop that ends after a sense (a monitor stopped it) leaves a state with contacts
+        # but no contact forces yet (see World.sense): finish it for whoever reads the world.
+        world.complete()
         # Also on an exception or an interrupt: the ticks that ran are kept in the world's
         # journal (a row is one list append: a tick is logged whole or not at all). A Ctrl-C
         # that lands while they are being kept keeps them first, then stops the run.
@@ -295,8 +298,13 @@ class _Rows:
         out: dict[str, npt.NDArray[np.generic]] = {}
         for name in (*SAMPLE_FIELDS, *COMMAND_FIELDS):
             values = columns[name]
-            if isinstance(values[0], str):
+            first = values[0]
+            if isinstance(first, str):
                 out[name] = np.asarray(values, dtype=np.str_)
+            elif isinstance(first, np.ndarray) and first.ndim:
+                # Arrays of one shape: joined end to end, then shaped (n, ...); the same array
+                # as numpy.array of the list, made faster.
+                out[name] = np.concatenate(values).reshape(len(values), *first.shape)
             else:
                 out[name] = np.array(values)
         return out

@@ -12,6 +12,15 @@ tracker noise, drawn from a :class:`numpy.random.Generator` seeded by ``seed``.
 Sensor timing: joint positions, velocities and the tracker read the state after the last step;
 applied torques are those of the last step; tactile cells are MuJoCo ``touch`` sensors, evaluated
 at the start of the last physics step (at most one physics step old).
+
+A sense and the step after it split MuJoCo's step in two: :meth:`World.sense` computes the
+position and velocity stage of the current state (``mj_step1``: the kinematics the sensors and
+the wall need, the contacts and constraints the next step uses) and :meth:`World.step` finishes it
+(``mj_step2``: actuation, constraint forces, integration), so that the kinematics are computed
+once per tick; together they give the bits of ``mj_step``. Between the two nothing may write the
+state (``qpos``, ``qvel``); a step without a sense before it is a whole ``mj_step``. The cameras
+and lights are placed for the current state too (a controller that renders the hand's stereo
+cameras between a sense and its step sees from where the hand is now).
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
+from trocar.sim.actuation import clip_into
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
 from trocar.sim.wall import AbdominalWall
@@ -121,9 +131,9 @@ class World:
         m = self.model
         self._arm_q = np.array(self.scene.arm_qpos)
         self._arm_v = np.array([m.joint(n).dofadr[0] for n in iiwa14.JOINT_NAMES])
-        self._arm_u = np.array([m.actuator(n).id for n in ARM_MOTORS])
+        self._arm_u = np.array([m.actuator(n).id for n in ARM_MOTORS], dtype=np.intp)
         self._hand_q = np.array([m.joint(n).qposadr[0] for n in bh282.JOINT_NAMES])
-        self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES])
+        self._hand_u = np.array([m.actuator(n).id for n in bh282.ACTUATOR_NAMES], dtype=np.intp)
         self._hand_range = np.array(m.actuator_ctrlrange[self._hand_u])
         self._tau_max = np.array(m.actuator_ctrlrange[self._arm_u, 1])
         self._tau_min = -self._tau_max
@@ -140,6 +150,7 @@ class World:
         self._tracked_q = self._instrument_q[self.scene.instrument_name]
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
+        self._pose_buffers = tuple(np.eye(4) for _ in range(4))
         self._views = _Views(self.data, self)
         # The instrument's and the phantom's geoms, for the rim force: 1 and 2 (else 0), so that a
         # contact of the two has codes multiplying to 2.
@@ -154,6 +165,10 @@ class World:
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
         self._grip: FloatArray | None = None
+        # Whether a sense has run mj_step1 on the current state (the step finishes it), and the
+        # rim force it read from the contacts of the step before.
+        self._primed = False
+        self._rim = 0.0
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
         self.reset(np.zeros(iiwa14.N_JOINTS))
@@ -180,6 +195,7 @@ class World:
             d.qpos[self._arm_q] = q
             d.qvel[self._arm_v] = 0.0
         d.ctrl[:] = 0.0
+        self._primed = False
 
     def place_instrument(self, name: str, X_WI: npt.ArrayLike) -> FloatArray:
         """Move an instrument's resting pose: put it at ``X_WI`` and let it settle there.
@@ -258,6 +274,7 @@ class World:
         for i, number in enumerate(warnings):
             d.warning[i].number = number
         mujoco.mj_forward(self.model, d)
+        self._primed = False
         self.clipped_steps = 0
         self._grip = None
         self.journal = []
@@ -279,22 +296,30 @@ class World:
         d = self._live()
         v = self._views if self._views.data is d else self._refresh(d)
         tau = np.asarray(tau_arm, dtype=np.float64)
-        if tau.shape != (iiwa14.N_JOINTS,) or not np.isfinite(tau).all():
+        if tau.shape != (iiwa14.N_JOINTS,):
             raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
-        if self.faults is not None:
+        if self.faults is not None and np.isfinite(tau).all():
             tau = self.faults.torque(tau)
-        tau_c = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
-        clipped = bool((tau_c != tau).any())
-        v.ctrl[v.arm_u] = tau_c
+        finite, clipped = clip_into(tau, self._tau_min, self._tau_max, v.ctrl, self._arm_u)
+        if not finite:
+            raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
         if hand_ctrl is None:
             v.ctrl[v.hand_u] = 0.0
         else:
             hand = np.asarray(hand_ctrl, dtype=np.float64)
-            if hand.shape != (len(self._hand_u),) or not np.isfinite(hand).all():
+            if (
+                hand.shape != (len(self._hand_u),)
+                or not clip_into(hand, self._hand_lo, self._hand_hi, v.ctrl, self._hand_u)[0]
+            ):
                 raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
-            v.ctrl[v.hand_u] = np.minimum(np.maximum(hand, self._hand_lo), self._hand_hi)
-        mujoco.mj_step(self.model, d, nstep=self.substeps)
-        self.clipped_steps += int(clipped)
+        if self._primed:  # the sense computed the first half of this step
+            self._primed = False
+            mujoco.mj_step2(self.model, d)
+            if self.substeps > 1:
+                mujoco.mj_step(self.model, d, self.substeps - 1)
+        else:
+            mujoco.mj_step(self.model, d, self.substeps)
+        self.clipped_steps += clipped
         return clipped
 
     def attach_wall(self, wall: AbdominalWall | None) -> None:
@@ -327,33 +352,33 @@ class World:
     def sense(self) -> WorldSample:
         """Read every sensor of the current state into one :class:`WorldSample`.
 
-        Refreshes the position-dependent quantities first (an attached wall does, and computes
-        and applies its force for the next steps; without one ``mj_kinematics`` runs), so that
-        sites and bodies describe the current state rather than the start of the last step.
-        Contact forces and touch cells are those of the last step.
+        Computes the position and velocity stage of the current state first (``mj_step1``, the
+        first half of the next :meth:`step`), so that sites and bodies describe the current
+        state rather than the start of the last step; an attached wall then computes and applies
+        its force for the next steps. Contact forces and touch cells are those of the last step.
         """
         d = self._live()
-        offset = np.zeros(3) if self.faults is None else self.faults.before_sense(self)
-        wall_vec = np.zeros(3)
+        faults = self.faults
+        offset = np.zeros(3) if faults is None else faults.before_sense(self)
+        if not self._primed:
+            # The contacts of the last step, before mj_step1 makes those of the current state.
+            self._rim = self._rim_force(d)
+        mujoco.mj_step1(self.model, d)
+        self._primed = True
         if self.wall is not None:
-            force = self.wall.apply(d)
-            wall_force, wall_active, wall_vec = force.magnitude, force.active, force.force
+            wall_active, wall_vec, wall_force = self.wall.apply_force(d, refresh=False)
         else:
-            mujoco.mj_kinematics(self.model, d)
-            wall_force, wall_active = 0.0, False
+            wall_active, wall_vec, wall_force = False, np.zeros(3), 0.0
         v = self._views if self._views.data is d else self._refresh(d)
         t = float(d.time)
         tracked, tracker_ok, tracker_age = self._tracked(v.qpos), True, 0.0
-        if self.faults is not None:
-            tracked, tracker_ok, tracker_age = self.faults.track(t, tracked)
+        if faults is not None:
+            tracked, tracker_ok, tracker_age = faults.track(t, tracked)
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
         if self._grip is not None:
-            X_HI = single.inverse(self._body_pose(v, self._palm)) @ self._body_pose(
-                v, self._instrument
-            )
-            slip_m, slip_rad = slip(self._grip, X_HI)
+            slip_m, slip_rad = slip(self._grip, self._grasp_pose(v))
         return WorldSample(
             t=t,
             q=v.qpos[v.arm_q].copy(),
@@ -366,7 +391,7 @@ class World:
             X_WI=tracked,
             wall_force=wall_force,
             wall_active=wall_active,
-            rim_force=self._rim_force(d),
+            rim_force=self._rim,
             slip_m=slip_m,
             slip_rad=slip_rad,
             tactile=v.sensordata[v.tactile].copy(),
@@ -377,16 +402,37 @@ class World:
             tracker_age_s=tracker_age,
         )
 
+    def _grasp_pose(self, v: _Views) -> FloatArray:
+        """The instrument in the palm frame ``X_HI`` (4, 4), in buffers kept for every tick.
+
+        The arithmetic of ``single.inverse(X_WH) @ X_WI`` on the poses as 4x4 arrays, step for
+        step (the same products on arrays of the same layout), without making them anew.
+        """
+        X_WH, X_WI, X_HW, X_HI = self._pose_buffers
+        X_WH[:3, :3] = v.xmat[self._palm].reshape(3, 3)
+        X_WH[:3, 3] = v.xpos[self._palm]
+        X_WI[:3, :3] = v.xmat[self._instrument].reshape(3, 3)
+        X_WI[:3, 3] = v.xpos[self._instrument]
+        Rt = X_WH[:3, :3].T
+        X_HW[:3, :3] = Rt
+        X_HW[:3, 3] = -(Rt @ X_WH[:3, 3:])[:, 0]
+        return np.matmul(X_HW, X_WI, out=X_HI)
+
+    def complete(self) -> None:
+        """Finish the forward dynamics of a state a sense has begun and no step has advanced.
+
+        After a sense the contacts are those of the current state but their forces are not
+        computed yet; a tick loop that a monitor stops there calls this, so that whoever reads
+        the world next finds the contacts of its current state with their forces (and the
+        actuator forces of the last command), as ``mj_forward`` would leave them. The touch
+        cells and the next step stay as they are. Nothing to do after a step.
+        """
+        if self._primed and self.data is not None:
+            mujoco.mj_forwardSkip(self.model, self.data, mujoco.mjtStage.mjSTAGE_VEL, 1)
+
     def _refresh(self, d: mujoco.MjData) -> _Views:
         self._views = _Views(d, self)
         return self._views
-
-    @staticmethod
-    def _body_pose(v: _Views, index: int) -> FloatArray:
-        X = np.eye(4)
-        X[:3, :3] = v.xmat[index].reshape(3, 3)
-        X[:3, 3] = v.xpos[index]
-        return X
 
     def _rim_force(self, d: mujoco.MjData) -> float:
         """``contact_force(instrument, phantom)`` with the geoms' codes looked up once."""
@@ -448,8 +494,10 @@ class World:
         """Sum of the normal forces [N] of the current contacts between two bodies' geoms.
 
         Reads the contacts of the last step (MuJoCo's ``efc_force`` for elliptic cones, where
-        each contact's first row is its normal force; ``mj_contactForce`` otherwise).
+        each contact's first row is its normal force; ``mj_contactForce`` otherwise); between a
+        sense and its step, those of the current state (:meth:`complete`).
         """
+        self.complete()
         m, d = self.model, self._live()
         n = int(d.ncon)
         if n == 0:
