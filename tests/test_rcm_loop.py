@@ -12,7 +12,7 @@ from trocar.geometry.se3 import make_pose
 from trocar.geometry.so3 import axis_angle
 from trocar.kinematics import fk
 from trocar.planning.pivot_task import plan_pivot_task
-from trocar.rcm.metrics import rcm_error
+from trocar.rcm.metrics import rcm_error, rcm_error_vector
 from trocar.rcm.motion import ToolMotion
 from trocar.rcm.pivot import JointPath, PortSetup
 from trocar.robots import scene
@@ -382,14 +382,61 @@ def test_the_kinematic_error_source_keeps_the_tracker_noise_out_of_the_pi_law(ta
         RcmLoopOptions(error_source="camera")  # type: ignore[arg-type]
 
 
+def test_the_adaptive_error_source_weights_the_tracker_by_its_trust(task) -> None:  # type: ignore[no-untyped-def]
+    """``error_source = "adaptive"``: the error is ``e_kin + f (e_tracker - e_kin)`` with the
+    estimate's trust ``f`` (a noisy tracker: f well below 1), and with a noise-free tracker it is
+    the tracked shaft's error, bit for bit as ``"tracker"``."""
+    paths, X_WF, X_ET = task
+    path = paths["pivot"]
+    rng = np.random.default_rng(5)
+    options = {"tool_bandwidth": 4.0, "error_source": "adaptive"}
+    noisy = loop_for(X_WF, X_ET, **options)
+    clean = loop_for(X_WF, X_ET, **options)
+    reference = loop_for(X_WF, X_ET, tool_bandwidth=4.0, error_source="tracker")
+    trusts = []
+    for k in range(len(path.q)):
+        q_now = path.q[k] + 0.001
+        X = real_tool(q_now, X_ET)
+        X_noisy = X.copy()
+        X_noisy[:3, 3] += rng.normal(0.0, 5e-4, 3)
+        common = {"psi": path.psi[k], "gc": path.gc, "q_measured": q_now, "q_now": q_now}
+        out = noisy.step(
+            path.q[k],
+            axis_point=X_noisy[:3, 3],
+            axis_direction=X_noisy[:3, 2],
+            tool_pose=X_noisy,
+            **common,
+        )
+        if out.updated:
+            f = min(noisy.tool.trust)
+            shaft = X_WB @ fk(q_now) @ noisy.tool_in_hand
+            e_kin = rcm_error_vector(X_WF[:3, 3], shaft[:3, 3], shaft[:3, 2])
+            e_trk = rcm_error_vector(X_WF[:3, 3], X_noisy[:3, 3], X_noisy[:3, 2])
+            expected = e_trk if f >= 1.0 else e_kin + f * (e_trk - e_kin)
+            np.testing.assert_allclose(out.error, expected, rtol=1e-9, atol=1e-15)
+            trusts.append(f)
+        a = clean.step(
+            path.q[k], axis_point=X[:3, 3], axis_direction=X[:3, 2], tool_pose=X, **common
+        )
+        b = reference.step(
+            path.q[k], axis_point=X[:3, 3], axis_direction=X[:3, 2], tool_pose=X, **common
+        )
+        assert clean.tool.trust == (1.0, 1.0)
+        np.testing.assert_array_equal(a.error, b.error)
+    assert trusts[0] == 1.0  # no noise measured before the first change of the residuals
+    assert max(trusts[10:]) < 0.05  # 0.5 mm of noise against the 6 um floor
+
+
 def test_the_first_order_tool_estimate_closes_the_gap_by_one_minus_its_pole(task) -> None:  # type: ignore[no-untyped-def]
     """``tool_filter = "first_order"``: per update the estimate moves ``(1 - exp(-w T))`` of the
-    way to a fixed measured offset (position only, no rate)."""
+    way to a fixed measured offset (position only, no rate; a fixed bandwidth)."""
     paths, X_WF, X_ET = task
     path = paths["pivot"]
     w = 2.0
     gains = RcmGains(kp=0.0, ki=0.0)
-    loop = loop_for(X_WF, X_ET, gains=gains, tool_bandwidth=w, tool_filter="first_order")
+    loop = loop_for(
+        X_WF, X_ET, gains=gains, tool_bandwidth=w, tool_filter="first_order", tool_noise_floor=None
+    )
     offset = np.array([4e-4, -2e-4, 1e-4])  # the tip 0.46 mm off in E, inside the rate clamp
     X_ET_real = X_ET.copy()
     X_ET_real[:3, 3] += offset

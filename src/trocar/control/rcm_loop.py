@@ -67,21 +67,12 @@ the commanded pivot onto the real one when the incision is not exactly where it 
 error; a compliant grasp keeps changing (the instrument creeps and turns between the fingers), so
 the integral chases a moving target and its clamp ends the correction. With this option the loop
 also re-measures the tool-in-hand transform at every update from the measured tool pose
-``X_WT`` (a tracker) and the measured joints ``q_m`` (the arm's own kinematics),
-
-    X_ET,m = (X_WB fk(q_m))^-1 X_WT,
-
-and tracks it with a rate-limited alpha-beta estimate ``X_ET^`` (position and rate, so a grasp
-that creeps at a steady rate is followed without lag): per update, with the prediction
-``X_ET^- = X_ET^ exp(v T)`` and the residual ``r = log(X_ET^-^-1 X_ET,m)`` (tip position in E and
-rotation vector in T, taken separately),
-
-    X_ET^ <- X_ET^ exp(clamp(v T + a r)),   v <- clamp(v + b r / T),
-    a = 1 - p^2,   b = (1 - p)^2,   p = exp(-w T),
-
-a double pole at ``p`` (``w = tool_bandwidth`` [rad/s]); the clamps are ``tool_rate = (tip speed
-[m/s], angular speed [rad/s])`` on the rate and on each update's step. The corrected flange
-target is then solved with the estimate instead of the planner's transform,
+``X_WT`` (a tracker) and the joints ``q_m`` measured when the tracker measured (the arm's own
+kinematics, so the tracker's latency does not enter), ``X_ET,m = (X_WB fk(q_m))^-1 X_WT``, and
+tracks it with :class:`~trocar.control.tool_estimate.ToolEstimate` (a rate-limited alpha-beta
+filter of bandwidth ``tool_bandwidth``, run on the tracked frame, whose bandwidth falls with the
+tracker's measured noise above ``tool_noise_floor``). The corrected flange target is then solved
+with the estimate instead of the planner's transform,
 
     X_BE' = X_WB^-1 X_WT' X_ET^^-1,
 
@@ -95,6 +86,18 @@ arm's tracking bandwidth. What remains is the arm's tracking error and the estim
 creep that changes its rate; the PI law (best integral only, ``kp = 0``, on a compliant grasp)
 removes the slow part of it.
 
+**Error source.** The PI law measures the RCM error of the tracked shaft (``"tracker"``), of the
+shaft that the joints measured at the tick and the estimate put in place, ``X_WB fk(q) X_ET^``
+(``"kinematics"``: the tracker's noise then enters only through the estimate, and the PI law
+corrects the arm's tracking error from its noise-free joint sensors), or (``"adaptive"``) of
+both, weighted by the estimate's trust ``f = min(f_p, f_r)`` in the tracker
+(:attr:`~trocar.control.tool_estimate.ToolEstimate.trust`),
+
+    e = e_kin + f (e_tracker - e_kin),
+
+which is the tracked shaft's error, operation for operation, while the tracker's residuals stay
+below the noise floor (``f = 1``), and mostly the kinematic one for a noisy tracker.
+
 Switched off (``enabled=False``) the loop returns the planned reference unchanged and only logs
 the measured error.
 """
@@ -102,168 +105,20 @@ the measured error.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from trocar.control.rcm_options import RcmGains, RcmLoopOptions
+from trocar.control.tool_estimate import ToolEstimate
 from trocar.errors import TrocarError
 from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.se3 import invert_pose
-from trocar.geometry.so3 import rotation_vector
 from trocar.kinematics import fk, ik_configuration
 from trocar.rcm.frames import DirectionError
 from trocar.rcm.fulcrum import estimate_fulcrum
-
-
-@dataclass(frozen=True, slots=True)
-class RcmGains:
-    """Gains of the PI law on the RCM error vector.
-
-    Attributes:
-        kp: Proportional gain [-] (metres of aim offset per metre of error).
-        ki: Integral gain [1/s].
-        max_correction: Clamp of the integral and of the output ``|u|`` [m].
-    """
-
-    kp: float = 0.0
-    ki: float = 10.0
-    max_correction: float = 0.005
-
-    def __post_init__(self) -> None:
-        """Reject negative or non-finite gains."""
-        for name in ("kp", "ki", "max_correction"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise TrocarError(f"RCM gain {name} must be a finite value >= 0, got {value}")
-
-    def poles(self, period: float) -> FloatArray:
-        """Closed-loop poles of ``z^2 - (1 - kp - ki T) z - kp`` for an update period T [s]."""
-        return np.asarray(np.roots([1.0, -(1.0 - self.kp - self.ki * period), -self.kp]))
-
-    def decay(self, period: float) -> float:
-        """Predicted error ratio per update, the largest pole modulus [-] (< 1: stable)."""
-        return float(np.max(np.abs(self.poles(period))))
-
-
-@dataclass(frozen=True, slots=True)
-class RcmLoopOptions:
-    """Everything that configures an :class:`RcmLoop`; the defaults are the running values.
-
-    The defaults are what the physics task runs with, measured on rp3b and port_F2 (seed 0,
-    torque-controlled arm, instrument held by the fingers' friction): pivoting RCM mean / max and
-    still mean [um] were rp3b 0.104 / 0.62 / 0.15 with a 4 rad/s tool estimate, 0.056 / 0.32 /
-    0.049 at 8 rad/s and 0.041 / 0.22 / 0.026 at 12; port_F2 1.68 / 6.9 / 2.2 at 4, 0.92 / 5.0 /
-    1.0 at 8, 0.74 / 5.3 / 0.75 at 12. Gains ``kp 0.2, ki 40/s`` diverge in the first 0.1 s of the
-    insertion; any proportional path (kp 0.1) feeds the updates into the ~16 Hz wobble of the
-    instrument in the compliant grasp near the elbow singularity at the start of the insertion;
-    ki 20/s swung port_F2's shaft 3 mm off the port there and ki 5/s doubles the pivoting error.
-    With the 0.02 m lever a 1 mm error at the start of the insertion (tip 0.05 m above the port)
-    turned the tool by 0.05 rad and swung the flange 25 mm.
-
-    Attributes:
-        gains: PI gains (default :class:`RcmGains`: integral only, 10/s, 5 mm clamp).
-        enabled: Whether the loop corrects the reference (False: it only logs the error).
-        fulcrum_source: ``"known"`` or ``"estimated"`` (see the module docstring).
-        decimation: Control ticks per outer update (>= 1); 10 at 1 kHz is a 100 Hz loop.
-        control_period: Control tick period [s].
-        window: Number of recent axes the fulcrum is estimated from (>= 2).
-        min_spread: Angular spread of those axes the estimate needs [rad].
-        lever: Smallest distance ``L`` of the rotation centre past the fulcrum [m] (> 0).
-        tool_bandwidth: Bandwidth of the measured tool-in-hand estimate [rad/s] (>= 0; 0: the
-            planner's ``X_ET`` is used throughout). See the module docstring. 8 rad/s is a fifth
-            of the arm's tracking bandwidth.
-        tool_rate: Largest speed of that estimate, (tip [m/s], rotation [rad/s]) (> 0).
-        tool_lead: How far ahead the correction extrapolates the estimate with its rate [s]
-            (>= 0), on top of the time since its update (e.g. the arm's tracking lag).
-        wall_normal: Normal of the wall plane for ``fulcrum_source = "wall_force"`` (3,).
-        wall_stiffness: The wall's stiffness lambda [N/m] for that source (> 0).
-        smoothing_s: Time constant of that estimate's filter [s] (>= 0; 0: none).
-        error_source: Which shaft the PI law measures the RCM error of: ``"tracker"`` (the
-            tracked axis, default) or ``"kinematics"`` (the shaft that the measured joints of
-            the tick and the tool-in-hand estimate put in place, ``X_WB fk(q) X_ET^``). With a
-            noisy tracker the latter keeps the tracker's noise out of the PI law: the noise
-            then passes only through the tool-in-hand estimate, whose ``tool_bandwidth`` sets
-            how much, while the PI law corrects the arm's tracking error from its noise-free
-            joint sensors at its full gain.
-        tool_filter: The tool-in-hand estimate's filter: ``"alpha_beta"`` (position and rate,
-            default; follows a steady creep without lag) or ``"first_order"`` (position only,
-            ``X_ET^ <- X_ET^ exp((1 - p) r)``, a single pole at ``p``: for the same bandwidth
-            it passes about 2.5 times less of a noisy tracker's variance, ``w T / 2`` against
-            ``1.25 w T`` per sample, and lags a creep of rate ``c`` by ``c / w``).
-        hold_offset: True (default): the IK is solved at the updates only, for that tick's
-            planned reference, and the joint offset ``q_ref - q_plan`` it gives is added to the
-            planned references until the next update (a 100 Hz outer loop handing a correction
-            to the 1 kHz joint controller; 10 times less work). Between updates the held offset
-            differs from a fresh solve by about the offset times the plan's progress over the
-            lever (0.2 mm per 10 ms at 20 mm/s): negligible for the micrometre corrections of a
-            good grasp. False: every tick's planned reference is corrected by its own IK solve.
-
-    Raises:
-        TrocarError: Invalid decimation, period, window, spread, lever or tool options.
-    """
-
-    gains: RcmGains = field(default_factory=RcmGains)
-    enabled: bool = True
-    fulcrum_source: Literal["known", "estimated", "wall_force"] = "known"
-    decimation: int = 10
-    control_period: float = 1e-3
-    window: int = 50
-    min_spread: float = float(np.deg2rad(2.0))
-    lever: float = 0.1
-    tool_bandwidth: float = 8.0
-    tool_rate: tuple[float, float] = (0.01, 0.05)
-    tool_lead: float = 0.0
-    hold_offset: bool = True
-    wall_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    wall_stiffness: float = 500.0
-    smoothing_s: float = 0.0
-    error_source: Literal["tracker", "kinematics"] = "tracker"
-    tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
-
-    @property
-    def period_s(self) -> float:
-        """Period of the outer updates, ``decimation * control_period`` [s]."""
-        return self.decimation * self.control_period
-
-    def __post_init__(self) -> None:
-        """Validate every option (one message naming the option and what is allowed)."""
-        if self.decimation < 1 or self.window < 2:
-            raise TrocarError(
-                f"need decimation >= 1 and window >= 2, got {self.decimation}, {self.window}"
-            )
-        if not (np.isfinite(self.tool_lead) and self.tool_lead >= 0.0):
-            raise TrocarError(f"tool_lead must be a finite value >= 0 [s], got {self.tool_lead}")
-        for name in ("control_period", "lever"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise TrocarError(f"{name} must be a finite value > 0, got {value}")
-        if not (np.isfinite(self.tool_bandwidth) and self.tool_bandwidth >= 0.0):
-            raise TrocarError(
-                f"tool_bandwidth must be a finite value >= 0, got {self.tool_bandwidth}"
-            )
-        rate = self.tool_rate
-        if len(rate) != 2 or not all(np.isfinite(r) and r > 0.0 for r in rate):
-            raise TrocarError(f"tool_rate must be two finite values > 0, got {rate}")
-        if not (np.isfinite(self.min_spread) and self.min_spread > 0.0):
-            raise TrocarError(f"min_spread must be a finite angle > 0 [rad], got {self.min_spread}")
-        if self.fulcrum_source not in ("known", "estimated", "wall_force"):
-            raise TrocarError(
-                "fulcrum_source must be 'known', 'estimated' or 'wall_force', got "
-                f"{self.fulcrum_source}"
-            )
-        if not (np.isfinite(self.smoothing_s) and self.smoothing_s >= 0.0):
-            raise TrocarError(f"smoothing_s must be a finite value >= 0, got {self.smoothing_s}")
-        if self.tool_filter not in ("alpha_beta", "first_order"):
-            raise TrocarError(
-                f"tool_filter must be 'alpha_beta' or 'first_order', got {self.tool_filter}"
-            )
-        if self.error_source not in ("tracker", "kinematics"):
-            raise TrocarError(
-                f"error_source must be 'tracker' or 'kinematics', got {self.error_source}"
-            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -301,6 +156,8 @@ class RcmLoop:
         X_ET: Tool-in-hand transform the planner used (4, 4) (tip frame, z along the shaft).
         fulcrum: Known (or prior) fulcrum in W (3,) [m].
         options: Gains, rates and switches; default :class:`RcmLoopOptions` (the running values).
+        X_TM: The frame the tracker measures (its noise is about its origin) in the tool frame
+            (4, 4); default the tool frame. The tool-in-hand estimate filters that frame.
     """
 
     def __init__(
@@ -310,6 +167,7 @@ class RcmLoop:
         X_ET: npt.ArrayLike,
         fulcrum: npt.ArrayLike,
         options: RcmLoopOptions | None = None,
+        X_TM: npt.ArrayLike | None = None,
     ) -> None:
         """Take the options and start with zero correction."""
         o = options or RcmLoopOptions()
@@ -331,7 +189,7 @@ class RcmLoop:
         self.control_period = float(o.control_period)
         self.error_source = o.error_source
         self.tool_filter = o.tool_filter
-        self._ab = self._coefficients(self.period)
+        self.tool = ToolEstimate(self.X_ET, o.tool_options(), self.period, X_TM)
         self._X_BW = invert_pose(self.X_WB)
         self._X_TE = invert_pose(self.X_ET)
         self._axes: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=o.window)
@@ -352,14 +210,13 @@ class RcmLoop:
         self._e_rcm = 0.0
         self._fulcrum = self.prior.copy()
         self._axes.clear()
-        self._X_ET_hat = self.X_ET.copy()
-        self._tool_v = np.zeros(6)
+        self.tool.reset()
         self._dq = np.zeros(7)
 
     @property
     def tool_in_hand(self) -> FloatArray:
         """The tool-in-hand transform the correction uses (4, 4): the estimate, else ``X_ET``."""
-        return self._X_ET_hat.copy()
+        return self.tool.X_ET
 
     @property
     def fulcrum(self) -> FloatArray:
@@ -417,19 +274,29 @@ class RcmLoop:
                 _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
                 _checked(wall_force, "wall_force", (3,)),
             )
-        if updated and self.error_source == "kinematics":
+        if updated:
             self._update_tool_from(tool_pose, q_measured)
-            now = q_measured if q_now is None else q_now
-            if now is None:
-                raise TrocarError("error_source 'kinematics' needs q_now or q_measured")
-            X_WT = self.X_WB @ fk(_checked(now, "q_now", (7,))) @ self._X_ET_hat
-            self._update(X_WT[:3, 3], X_WT[:3, 2])
-        elif updated:
-            self._update(
-                _checked(axis_point, "axis_point", (3,)),
-                _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
-            )
-            self._update_tool_from(tool_pose, q_measured)
+            trust = min(self.tool.trust) if self.error_source == "adaptive" else 0.0
+            if self.error_source == "tracker" or trust >= 1.0:
+                self._update(
+                    _checked(axis_point, "axis_point", (3,)),
+                    _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
+                )
+            else:
+                now = q_measured if q_now is None else q_now
+                if now is None:
+                    raise TrocarError(
+                        f"error_source {self.error_source!r} needs q_now or q_measured"
+                    )
+                X_WT = self.X_WB @ fk(_checked(now, "q_now", (7,))) @ self.tool.X_ET
+                blend = None
+                if self.error_source == "adaptive":
+                    blend = (
+                        trust,
+                        _checked(axis_point, "axis_point", (3,)),
+                        _unit(_checked(axis_direction, "axis_direction", (3,)), "axis_direction"),
+                    )
+                self._update(X_WT[:3, 3], X_WT[:3, 2], blend)
         success = True
         if self.enabled and self.hold_offset:
             if updated:
@@ -472,7 +339,17 @@ class RcmLoop:
         self._last_update, self._last_stamp = self._tick, stamp
         return True
 
-    def _update(self, p: FloatArray, x: FloatArray) -> None:
+    def _update(
+        self,
+        p: FloatArray,
+        x: FloatArray,
+        blend: tuple[float, FloatArray, FloatArray] | None = None,
+    ) -> None:
+        """Measure the error of the shaft ``(p, x)`` and run the PI law on it.
+
+        ``blend = (f, p', x')``: the error measured is ``e + f (e' - e)``, with ``e'`` that of the
+        shaft ``(p', x')``.
+        """
         if self.fulcrum_source == "estimated":
             self._axes.append((p, x))
             directions = np.array([d for _, d in self._axes])
@@ -483,6 +360,11 @@ class RcmLoop:
         x = x / single.norm_last(x)
         v = self._fulcrum - p
         self._error = v - float(np.einsum("...i,...i->...", v, x)) * x
+        if blend is not None:
+            f, p2, x2 = blend
+            v2 = self._fulcrum - p2
+            other = v2 - float(v2 @ x2) * x2
+            self._error = self._error + f * (other - self._error)
         self._e_rcm = single.norm(self._error)
         if self.enabled:
             g = self.gains
@@ -510,35 +392,12 @@ class RcmLoop:
             )
 
     def _update_tool(self, X_WT: FloatArray, q: FloatArray) -> None:
-        X_ET = single.inverse(self.X_WB @ fk(q)) @ X_WT
-        hat, v, T = self._X_ET_hat, self._tool_v, self._T
-        a, b = self._ab if self.period == T else self._coefficients(T)
-        limits = self.tool_rate
-        R_pred = _exp(hat[:3, :3], v[3:] * T)
-        residual = np.concatenate(
-            [X_ET[:3, 3] - (hat[:3, 3] + v[:3] * T), rotation_vector(R_pred.T @ X_ET[:3, :3])]
-        )
-        step = v * T + a * residual
-        for part, limit in zip((slice(0, 3), slice(3, 6)), limits, strict=True):
-            step[part] = _clamp(step[part], limit * T)
-            v[part] = _clamp(v[part] + b * residual[part] / T, limit)
-        self._X_ET_hat = single.pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
-
-    def _coefficients(self, T: float) -> tuple[float, float]:
-        """The estimate's gains ``(a, b)`` for an update period ``T`` [s]."""
-        pole = float(np.exp(-self.tool_bandwidth * T))
-        if self.tool_filter == "first_order":
-            return 1.0 - pole, 0.0
-        return 1.0 - pole**2, (1.0 - pole) ** 2
+        self.tool.update(single.inverse(self.X_WB @ fk(q)) @ X_WT, self._T)
 
     def _tool_ahead(self) -> FloatArray:
         """``X_ET^^-1`` extrapolated with its rate from its measurement to now plus the lead."""
-        if not np.any(self._tool_v):
-            return single.inverse(self._X_ET_hat)
         since = 0 if self._last_stamp is None else self._tick - 1 - self._last_stamp
-        dt = since * self.control_period + self.tool_lead
-        hat, v = self._X_ET_hat, self._tool_v
-        return single.inverse(single.pose(_exp(hat[:3, :3], v[3:] * dt), hat[:3, 3] + v[:3] * dt))
+        return self.tool.ahead(since * self.control_period + self.tool_lead)
 
     def _correct(self, q: FloatArray, psi: float, gc: npt.ArrayLike) -> FloatArray:
         X_WT = self.X_WB @ fk(q) @ self.X_ET
@@ -549,12 +408,6 @@ class RcmLoop:
         S = _swing(d, _unit(c - (self._fulcrum + self._u), "shaft direction"))
         X_WT_new = single.pose(S @ R, c + S @ (tip - c))
         return ik_configuration(self._X_BW @ X_WT_new @ self._tool_ahead(), psi, gc)
-
-
-def _exp(R: FloatArray, w: FloatArray) -> FloatArray:
-    """``R exp([w]x)``: ``R`` turned by the rotation vector ``w`` [rad] in its own frame."""
-    angle = single.norm(w)
-    return R @ single.axis_angle(w / angle, angle) if angle > 0.0 else R.copy()
 
 
 def _clamp(v: FloatArray, limit: float) -> FloatArray:
@@ -586,3 +439,6 @@ def _swing(u: FloatArray, d: FloatArray) -> FloatArray:
         raise DirectionError("the swing rotation is undefined for opposite directions")
     K = single.skew(single.cross(u, d))
     return np.asarray(np.eye(3) + K + (K @ K) / (1.0 + c))
+
+
+__all__ = ["RcmGains", "RcmLoop", "RcmLoopOptions", "RcmStep"]

@@ -18,12 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
+from trocar.control.tool_estimate import NOISE_FLOOR
 from trocar.scenario import fields as f
 
 #: Ways of estimating the trocar point online.
 FULCRUM_METHODS = ("wall_force", "lines")
 #: What the RCM loop measures its error of (``rcm_loop.error_source``).
-ERROR_SOURCES = ("tracker", "kinematics")
+ERROR_SOURCES = ("tracker", "kinematics", "adaptive")
 #: Filters of the RCM loop's tool-in-hand estimate (``rcm_loop.tool_filter``).
 TOOL_FILTERS = ("alpha_beta", "first_order")
 
@@ -122,13 +123,20 @@ class RcmLoopSpec:
             with a perfect tracker; a noisy tracker needs less of both (its noise passes through
             both filters).
         error_source: What the PI law measures the RCM error of: ``"tracker"`` (the tracked
-            shaft, default) or ``"kinematics"`` (the shaft that the measured joints and the
-            tool-in-hand estimate put in place: the tracker's noise then passes only through
-            that estimate, at ``tool_bandwidth``, and ``ki`` corrects the arm's tracking error
-            from the joint sensors).
+            shaft), ``"kinematics"`` (the shaft that the measured joints and the tool-in-hand
+            estimate put in place: the tracker's noise then passes only through that estimate,
+            and ``ki`` corrects the arm's tracking error from the joint sensors) or
+            ``"adaptive"`` (default: the tracked shaft while the tracker's measured noise stays
+            below the noise floor, else mostly the kinematic one, weighted by the trust in the
+            tracker).
         tool_filter: The tool-in-hand estimate's filter: ``"alpha_beta"`` (position and rate,
             default) or ``"first_order"`` (position only: less of a noisy tracker's noise for
             the same bandwidth, a lag behind a steady creep).
+        tool_noise_floor_m: Tracker noise of the tracked frame's position per axis [m], in
+            [0, 0.01], up to which the tool-in-hand estimate runs at ``tool_bandwidth``; above
+            it (a noisy tracker, measured from the estimate's own residuals) the bandwidth falls
+            in inverse proportion to the noise. 0 (either floor): a fixed bandwidth.
+        tool_noise_floor_rad: The same for the tracked frame's rotation [rad], in [0, 0.1].
     """
 
     estimate_fulcrum: bool = False
@@ -136,8 +144,10 @@ class RcmLoopSpec:
     smoothing_s: float = 0.0
     ki: float = 10.0
     tool_bandwidth: float = 8.0
-    error_source: Literal["tracker", "kinematics"] = "tracker"
+    error_source: Literal["tracker", "kinematics", "adaptive"] = "adaptive"
     tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
+    tool_noise_floor_m: float = NOISE_FLOOR[0]
+    tool_noise_floor_rad: float = NOISE_FLOOR[1]
 
     def __post_init__(self) -> None:
         """Validate (the message names ``rcm_loop.<key>``)."""
@@ -155,6 +165,12 @@ class RcmLoopSpec:
         f.assign(self, "error_source", source)
         kind = f.choice(self.tool_filter, "rcm_loop.tool_filter", TOOL_FILTERS)
         f.assign(self, "tool_filter", kind)
+        for name, unit, high in (
+            ("tool_noise_floor_m", "m", 0.01),
+            ("tool_noise_floor_rad", "rad", 0.1),
+        ):
+            value = f.real(getattr(self, name), f"rcm_loop.{name}", unit=unit, low=0.0, high=high)
+            f.assign(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[rcm_loop]`` table."""

@@ -148,6 +148,7 @@ def follow(
             X_ET=setup.X_ET,
             fulcrum=setup.X_WF[:3, 3],
             options=rcm_loop_options(ctx, setup),
+            X_TM=invert_pose(tip_frame(ctx.roll)),
         )
     tracker = JointTracker(
         reference,
@@ -178,6 +179,11 @@ def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
         smoothing_s=spec.smoothing_s,
         error_source=spec.error_source,
         tool_filter=spec.tool_filter,
+        tool_noise_floor=(
+            (spec.tool_noise_floor_m, spec.tool_noise_floor_rad)
+            if spec.tool_noise_floor_m > 0.0 and spec.tool_noise_floor_rad > 0.0
+            else None
+        ),
     )
 
 
