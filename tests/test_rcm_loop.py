@@ -383,7 +383,7 @@ def test_the_kinematic_error_source_keeps_the_tracker_noise_out_of_the_pi_law(ta
 
 
 def test_the_adaptive_error_source_weights_the_tracker_by_its_trust(task) -> None:  # type: ignore[no-untyped-def]
-    """``error_source = "adaptive"``: the error is ``e_kin + f (e_tracker - e_kin)`` with the
+    """``error_source = "adaptive"``: the error is ``e_kin + f^2 (e_tracker - e_kin)`` with the
     estimate's trust ``f`` (a noisy tracker: f well below 1), and with a noise-free tracker it is
     the tracked shaft's error, bit for bit as ``"tracker"``."""
     paths, X_WF, X_ET = task
@@ -408,7 +408,7 @@ def test_the_adaptive_error_source_weights_the_tracker_by_its_trust(task) -> Non
             **common,
         )
         if out.updated:
-            f = min(noisy.tool.trust)
+            f = min(noisy.tool.trust) ** 2
             shaft = X_WB @ fk(q_now) @ noisy.tool_in_hand
             e_kin = rcm_error_vector(X_WF[:3, 3], shaft[:3, 3], shaft[:3, 2])
             e_trk = rcm_error_vector(X_WF[:3, 3], X_noisy[:3, 3], X_noisy[:3, 2])
@@ -424,7 +424,7 @@ def test_the_adaptive_error_source_weights_the_tracker_by_its_trust(task) -> Non
         assert clean.tool.trust == (1.0, 1.0)
         np.testing.assert_array_equal(a.error, b.error)
     assert trusts[0] == 1.0  # no noise measured before the first change of the residuals
-    assert max(trusts[10:]) < 0.05  # 0.5 mm of noise against the 6 um floor
+    assert max(trusts[10:]) < 0.05**2  # 0.5 mm of noise against the 6 um floor
 
 
 def test_the_first_order_tool_estimate_closes_the_gap_by_one_minus_its_pole(task) -> None:  # type: ignore[no-untyped-def]

@@ -273,7 +273,13 @@ BAD_VALUES = [
         "path",
         ["path: the circle path is 6.28319e+300 m long; allowed are tip paths up to 100 m"],
     ),
-    ('[rcm_loop]\nerror_source = "camera"', "rcm_loop.error_source", ["'tracker'", "'kinematics'"]),
+    (
+        '[rcm_loop]\nerror_source = "camera"',
+        "rcm_loop.error_source",
+        ["'tracker'", "'kinematics'", "'adaptive'"],
+    ),
+    ("[rcm_loop]\ntool_noise_floor_m = -1e-6", "rcm_loop.tool_noise_floor_m", ["m"]),
+    ("[rcm_loop]\ntool_noise_floor_rad = 0.5", "rcm_loop.tool_noise_floor_rad", ["rad"]),
     (
         '[rcm_loop]\ntool_filter = "kalman"',
         "rcm_loop.tool_filter",

@@ -22,9 +22,11 @@ largest wall force of the RCM phases and the safety retraction, the port's entry
 level: the totals, ``false_trips`` (aborts of the shipped scenarios without faults, ``--shipped``),
 and the RCM error while pivoting with breathing of 5 mm at 0.25 Hz with fulcrum tracking
 (``breathing_rcm_*``) and without (``..._no_tracking``, the safety monitor off so that the run goes
-on), and with a tracker of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``). The
-runs with a tracker fault (the headline and the ``tracker`` rows of ``types``) configure the RCM
-loop for a noisy tracker, :data:`TRACKER_LOOP`; the other runs use the default loop.
+on), and with a tracker of 0.25 mm / 0.1 deg at 60 Hz and 20 ms latency (``tracker_rcm_*``).
+Every run uses the default RCM loop (``[rcm_loop]`` as shipped; the breathing runs switch on the
+fulcrum tracking): its tool-in-hand estimate measures the tracker's noise and lowers its own
+bandwidth for a noisy tracker (:mod:`trocar.control.tool_estimate`), so that the same loop serves
+a perfect and a noisy tracker.
 """
 
 from __future__ import annotations
@@ -58,19 +60,10 @@ TRACKER = {
     "rate_hz": 60.0,
     "latency_s": 0.02,
 }
-#: The RCM loop configured for a noisy tracker. The tracker's noise at the trocar point is about
-#: 0.58 mm per axis across the shaft (0.25 mm of position and 0.1 deg times the 0.3 m from the
-#: tracked frame to the trocar point); the loop passes a share of it that grows with its
-#: bandwidth (``sqrt(g / (2 - g))``, ``g = ki / 60 Hz``, for the integral). The defaults (10/s and
-#: 8 rad/s) pass 0.22 and 0.29 mm and abort; the measured best (rp3b, seed 0, pivoting RCM mean)
-#: was the integral alone at 0.3/s (49 um; 0.2/s: 53 um, the arm's lag then uncorrected) against
-#: 62 um for a 0.25 rad/s tool-in-hand estimate alone and 51-52 um for a joint-based error at
-#: 10/s with a first-order estimate at 0.3-0.6 rad/s (``error_source = "kinematics"``).
-TRACKER_LOOP = {"ki": 0.3, "tool_bandwidth": 0.0}
 #: Fault tables by type and size (the ``[faults.<type>]`` table of the run, plus extra tables).
 CASES: dict[str, dict[str, dict[str, Any]]] = {
     "tracker": {
-        "small": {"faults": {"tracker": TRACKER}, "rcm_loop": TRACKER_LOOP},
+        "small": {"faults": {"tracker": TRACKER}},
         "large": {
             "faults": {
                 "tracker": {
@@ -80,7 +73,6 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
                     "latency_s": 0.05,
                 }
             },
-            "rcm_loop": TRACKER_LOOP,
         },
     },
     "tracker_dropout": {
@@ -100,8 +92,16 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
     },
     "impulse": {
         "small": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 5.0, 0.0]}}},
-        # 20 N: of the pushes measured (10, 20, 50 N) the strongest that the grasp holds (50 N
-        # pushes the instrument out of the fingers, 5 cm of slip in 30 ms: no retraction helps).
+        # 20 N: the strongest push measured that the grasp holds. Above the force F_g the grasp
+        # can pass to the arm (fingers at 8 + 4 + 4 N, friction 1: 16 N, plus the wrap; 20 N
+        # held), the rest F - F_g drives the 0.2 kg instrument against the wall (500 N/m) alone,
+        # whatever the arm does: m x'' = F - F_g - k x gives x = (F - F_g) / k (1 - cos 50 t), and
+        # over the 50 ms push (50 t = 2.5 rad) a wall force k x up to 1.8 (F - F_g), above the
+        # 2 N limit for F - F_g > 1.1 N. Measured (rp3b, seed 0): 30 N passed 2 N 15 ms into the
+        # push (2.86 N at 22 ms, 7 mm of slip; the monitor tripped at 4 ms and the retraction
+        # brought the tip out: unsafe by the wall force); 50 N put the shaft 9 mm off against the
+        # port's rim (329 N) in 19 ms and the instrument out of the fingers (45 mm of slip in 31
+        # ms). Neither can be made safe by the monitor or the retraction.
         "large": {"faults": {"impulse": {"time_s": 0.5, "force_n": [0.0, 20.0, 0.0]}}},
     },
     "torque_noise": {
@@ -275,7 +275,7 @@ def fault_jobs(
             "rcm_loop": {"estimate_fulcrum": True},
         },
         "breathing_untracked": {"faults": {"breathing": BREATHING}, "safety": {"enabled": False}},
-        "tracker_headline": {"faults": {"tracker": TRACKER}, "rcm_loop": TRACKER_LOOP},
+        "tracker_headline": {"faults": {"tracker": TRACKER}},
     }
     kinds = {"breathing_tracked": "breathing", "breathing_untracked": "breathing"}
     for name, tables in headline.items():

@@ -90,13 +90,15 @@ removes the slow part of it.
 shaft that the joints measured at the tick and the estimate put in place, ``X_WB fk(q) X_ET^``
 (``"kinematics"``: the tracker's noise then enters only through the estimate, and the PI law
 corrects the arm's tracking error from its noise-free joint sensors), or (``"adaptive"``) of
-both, weighted by the estimate's trust ``f = min(f_p, f_r)`` in the tracker
+both, weighted by the square of the estimate's trust ``f = min(f_p, f_r)`` in the tracker
 (:attr:`~trocar.control.tool_estimate.ToolEstimate.trust`),
 
-    e = e_kin + f (e_tracker - e_kin),
+    e = e_kin + f^2 (e_tracker - e_kin),
 
-which is the tracked shaft's error, operation for operation, while the tracker's residuals stay
-below the noise floor (``f = 1``), and mostly the kinematic one for a noisy tracker.
+an inverse-variance weight (``f^2`` is the floor's variance over the tracker's): the tracked
+shaft's error, operation for operation, while the tracker's residuals stay below the noise floor
+(``f = 1``), and the kinematic one for a noisy tracker (0.25 mm / 0.1 deg: ``f^2 ~ 1e-4``, so the
+PI law's 10/s act on its noise at about 1e-3/s).
 
 Switched off (``enabled=False``) the loop returns the planned reference unchanged and only logs
 the measured error.
@@ -276,7 +278,7 @@ class RcmLoop:
             )
         if updated:
             self._update_tool_from(tool_pose, q_measured)
-            trust = min(self.tool.trust) if self.error_source == "adaptive" else 0.0
+            trust = min(self.tool.trust) ** 2 if self.error_source == "adaptive" else 0.0
             if self.error_source == "tracker" or trust >= 1.0:
                 self._update(
                     _checked(axis_point, "axis_point", (3,)),
