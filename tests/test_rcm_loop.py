@@ -424,7 +424,7 @@ def test_the_adaptive_error_source_weights_the_tracker_by_its_trust(task) -> Non
         assert clean.tool.trust == (1.0, 1.0)
         np.testing.assert_array_equal(a.error, b.error)
     assert trusts[0] == 1.0  # no noise measured before the first change of the residuals
-    assert max(trusts[10:]) < 0.05**2  # 0.5 mm of noise against the 6 um floor
+    assert max(trusts[10:]) < 0.05**2  # 0.5 mm of noise against the 12 um floor
 
 
 def test_the_first_order_tool_estimate_closes_the_gap_by_one_minus_its_pole(task) -> None:  # type: ignore[no-untyped-def]

@@ -50,7 +50,7 @@ def test_the_noise_of_the_rotation_does_not_enter_the_position_of_the_tracked_fr
     noisy_updates(estimate, 200, 0.0, np.deg2rad(0.1), seed=2)
     assert estimate.noise[0] < 1e-12
     assert estimate.trust[0] == 1.0
-    assert estimate.trust[1] < 0.05
+    assert estimate.trust[1] < 0.1
 
 
 def test_the_estimate_passes_the_variance_an_alpha_beta_filter_passes() -> None:

@@ -97,8 +97,8 @@ both, weighted by the square of the estimate's trust ``f = min(f_p, f_r)`` in th
 
 an inverse-variance weight (``f^2`` is the floor's variance over the tracker's): the tracked
 shaft's error, operation for operation, while the tracker's residuals stay below the noise floor
-(``f = 1``), and the kinematic one for a noisy tracker (0.25 mm / 0.1 deg: ``f^2 ~ 1e-4``, so the
-PI law's 10/s act on its noise at about 1e-3/s).
+(``f = 1``), and the kinematic one for a noisy tracker (0.25 mm / 0.1 deg: ``f^2 ~ 2e-3``, so the
+PI law's 10/s act on its noise at about 0.02/s).
 
 Switched off (``enabled=False``) the loop returns the planned reference unchanged and only logs
 the measured error.

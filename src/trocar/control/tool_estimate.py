@@ -44,7 +44,11 @@ estimate then runs at the bandwidths ``w f_i`` with the *trusts*
 
 the steady-state gain of a Kalman filter of a random walk in white noise (``K ~ sqrt(q / r)``, so a
 bandwidth inversely proportional to the noise's standard deviation) for noise above the floor,
-the full bandwidth below it. The filter runs on the tracked frame M (``X_EM = X_ET X_TM``),
+the full bandwidth below it. A part whose trust is below 1 runs as that random walk's filter, first
+order without a rate (``a = 1 - exp(-w f T)``, ``v = 0``): it passes 2.5 times less of the
+noise's variance than the alpha-beta filter at the same bandwidth (measured on rp3b with the
+0.25 mm / 0.1 deg tracker, 5 seeds: pivoting RCM mean 47 um against 54 um). The filter runs on
+the tracked frame M (``X_EM = X_ET X_TM``),
 whose position and rotation the tracker measures with independent noise (its rotation noise turns
 the frame about its own origin, and would move a tip 0.4 m away by 0.4 m times it), so that each
 part can have its own bandwidth. A tracker whose residuals stay below the floor (a perfect
@@ -70,7 +74,7 @@ from trocar.geometry.arrays import FloatArray, as_float_array
 from trocar.geometry.so3 import rotation_vector
 
 #: Default noise floor of the adaptive bandwidth: (tip position [m], rotation [rad]) per axis.
-NOISE_FLOOR = (6e-6, 2e-5)
+NOISE_FLOOR = (1.2e-5, 8e-5)
 
 
 @dataclass(frozen=True, slots=True)
@@ -213,9 +217,14 @@ class ToolEstimate:
         step = v * T
         parts = (slice(0, 3), slice(3, 6))
         for part, limit, trust in zip(parts, self.rate_limits, self._trust, strict=True):
-            a, b = nominal if trust >= 1.0 else self.coefficients(T, self.bandwidth * trust)
-            step[part] = _clamp(step[part] + a * residual[part], limit * T)
-            v[part] = _clamp(v[part] + b * residual[part] / T, limit)
+            if trust >= 1.0:
+                a, b = nominal
+                step[part] = _clamp(step[part] + a * residual[part], limit * T)
+                v[part] = _clamp(v[part] + b * residual[part] / T, limit)
+            else:  # a noisy tracker: first order at the lowered bandwidth, no rate
+                a = 1.0 - float(np.exp(-self.bandwidth * trust * T))
+                step[part] = _clamp(a * residual[part], limit * T)
+                v[part] = 0.0
         self._X = single.pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
 
     def _measure_noise(self, T: float) -> tuple[float, float]:
