@@ -430,7 +430,7 @@ def test_the_safety_monitors_float_geometry_equals_the_array_functions() -> None
         )  # fmt: skip
         moved = safety._true_fulcrum(fulcrum.tolist(), sample)
         assert _same(moved, safety.true_fulcrum(fulcrum, sample))
-        e = safety._rcm_error(moved, tip.tolist(), axis.tolist())
+        e = single.rcm_error_of_floats(moved, tip.tolist(), axis.tolist())
         assert e == single.rcm_error(safety.true_fulcrum(fulcrum, sample), tip, axis)
 
 

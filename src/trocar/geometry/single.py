@@ -13,6 +13,7 @@ A test checks each against its batched twin for equality on random inputs.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -24,7 +25,11 @@ def norm_last(v: FloatArray) -> float:
 
     numpy's reduction adds three terms left to right, ``(a0 + a1) + a2``, as done here.
     """
-    x, y, z = v.tolist()
+    return norm3(*v.tolist())
+
+
+def norm3(x: float, y: float, z: float) -> float:
+    """:func:`norm_last` of a 3-vector given as Python floats: ``sqrt((x x + y y) + z z)``."""
     return math.sqrt((x * x + y * y) + z * z)
 
 
@@ -95,6 +100,15 @@ def rcm_error(O_F: FloatArray, p: FloatArray, x_hat: FloatArray) -> float:
     return norm_last(cross(O_F - p, x_hat / norm_last(x_hat)))
 
 
+def rcm_error_of_floats(O_F: Sequence[float], p: Sequence[float], x_hat: Sequence[float]) -> float:
+    """:func:`rcm_error` on 3-vectors given as Python floats (the same operations and bits)."""
+    a0, a1, a2 = x_hat
+    length = norm3(a0, a1, a2)
+    x0, x1, x2 = a0 / length, a1 / length, a2 / length
+    d0, d1, d2 = O_F[0] - p[0], O_F[1] - p[1], O_F[2] - p[2]
+    return norm3(d1 * x2 - d2 * x1, d2 * x0 - d0 * x2, d0 * x1 - d1 * x0)
+
+
 def skew(v: FloatArray) -> FloatArray:
     """``so3.skew(v)`` of one vector (3,)."""
     x, y, z = float(v[0]), float(v[1]), float(v[2])
@@ -117,10 +131,12 @@ __all__ = [
     "cross",
     "inverse",
     "norm",
+    "norm3",
     "norm_last",
     "pose",
     "pose_of_qpos",
     "rcm_error",
+    "rcm_error_of_floats",
     "rotation_distance",
     "rotation_of_quaternion",
     "skew",

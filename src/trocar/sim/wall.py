@@ -173,7 +173,7 @@ class AbdominalWall:
         # products that reach the force with numpy's einsum, as there.
         p0, p1, p2 = self._site_xpos[self._axis].tolist()
         _, _, r0, _, _, r1, _, _, r2 = self._site_xmat[self._axis].tolist()
-        length = math.sqrt((r0 * r0 + r1 * r1) + r2 * r2)
+        length = single.norm3(r0, r1, r2)
         x = np.array((r0 / length, r1 / length, r2 / length))
         along = float(np.einsum("...i,...i->...", x, self._n))
         if abs(along) > 1e-12:
@@ -182,7 +182,7 @@ class AbdominalWall:
             x0, x1, x2 = x.tolist()
             c0, c1, c2 = p0 + t * x0, p1 + t * x1, p2 + t * x2
             d0, d1, d2 = o0 - c0, o1 - c1, o2 - c2
-            e_s = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+            e_s = single.norm3(d0, d1, d2)
             # Where the crossing lies along the shaft, and the shaft's length (projections on
             # the unnormalised axis): only compared with each other.
             t0, t1, t2 = self._site_xpos[self._tip].tolist()

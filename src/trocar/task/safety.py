@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
 from trocar.rcm.metrics import rcm_error
 from trocar.results.metrics import RCM_PHASES
@@ -170,7 +171,7 @@ class SafetyMonitor:
         tip = sample.tip.tolist()
         if not self._depth(fulcrum, tip) > s.port_depth_m:
             return None
-        e = _rcm_error(fulcrum, tip, sample.axis.tolist())
+        e = single.rcm_error_of_floats(fulcrum, tip, sample.axis.tolist())
         if e > s.rcm_max:
             return "rcm_max", e, s.rcm_max
         if sample.wall_force > s.wall_force_max:
@@ -180,7 +181,7 @@ class SafetyMonitor:
         r0, r1, r2 = previous.tip_ref.tolist()
         if math.isfinite(r0) and math.isfinite(r1) and math.isfinite(r2):
             d0, d1, d2 = tip[0] - r0, tip[1] - r1, tip[2] - r2
-            off = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+            off = single.norm3(d0, d1, d2)
             if off > s.path_max_m:
                 return "path_max_m", off, s.path_max_m
         return None
@@ -211,16 +212,6 @@ def _true_fulcrum(fulcrum: list[float], sample: WorldSample) -> list[float]:
     """:func:`true_fulcrum` on floats."""
     o0, o1, o2 = sample.patient_offset.tolist()
     return [fulcrum[0] + o0, fulcrum[1] + o1, fulcrum[2] + o2]
-
-
-def _rcm_error(fulcrum: list[float], tip: list[float], axis: list[float]) -> float:
-    """``single.rcm_error(fulcrum, tip, axis)`` on floats (the same operations, the same bits)."""
-    a0, a1, a2 = axis
-    length = math.sqrt((a0 * a0 + a1 * a1) + a2 * a2)
-    x0, x1, x2 = a0 / length, a1 / length, a2 / length
-    d0, d1, d2 = fulcrum[0] - tip[0], fulcrum[1] - tip[1], fulcrum[2] - tip[2]
-    c0, c1, c2 = d1 * x2 - d2 * x1, d2 * x0 - d0 * x2, d0 * x1 - d1 * x0
-    return math.sqrt((c0 * c0 + c1 * c1) + c2 * c2)
 
 
 __all__ = ["SAFETY", "SafetyMonitor", "Trip", "tip_depth", "true_fulcrum"]
