@@ -92,6 +92,30 @@ def test_bad_options_name_the_field() -> None:
         TeleopOptions(tremor_hz=float("nan"))
 
 
+def test_the_trace_measures_the_shafts_sideways_move_in_the_hand() -> None:
+    from types import SimpleNamespace
+
+    from trocar.teleop.latency import TipTrace
+
+    # The shaft in the flange frame: its tip at p_E, its direction a_E (along flange x).
+    p_E, a_E = np.array([0.0, 0.02, 0.3]), np.array([1.0, 0.0, 0.0])
+
+    def sample(q: np.ndarray, shift: np.ndarray) -> SimpleNamespace:
+        X_WE = fk(q)
+        tip = X_WE[:3, :3] @ (p_E + shift) + X_WE[:3, 3]
+        return SimpleNamespace(t=0.0, tip=tip, axis=X_WE[:3, :3] @ a_E, q=q)
+
+    q0 = np.array([0.1, 0.5, 0.0, -1.2, 0.0, 0.6, 0.0])
+    trace = TipTrace(np.array([0.4, 0.1, 0.9]), X_WB=np.eye(4))
+    for q in (q0, q0 + 0.05, q0 - 0.03):  # the arm moves, the instrument rigid in the hand
+        trace.check(0, sample(q, np.zeros(3)), None)
+    assert trace.give(0) < 1e-12
+    # 3 mm of slip along the shaft and 5 um sideways: only the sideways part counts.
+    trace.check(0, sample(q0, np.array([0.003, 0.0, 5e-6])), None)
+    assert trace.give(0) == pytest.approx(5e-6, rel=1e-6)
+    assert trace.give(3) == 0.0  # from the last row on: nothing moved
+
+
 @pytest.fixture(scope="module")
 def session() -> TeleopSession:
     s = TeleopSession(load_scenario(resolve_scenario("rp3b")))
@@ -154,9 +178,14 @@ def test_the_latency_of_a_press_is_the_commanders_plus_the_arms_tracking_lag(
     session.physics = replace(before, monitors=(*before.monitors, trace))
     try:
         session.run(0.5)  # at rest before the first press
+        first = len(session.logs)
         rows = api_trials(session, trace, 2, step)
     finally:
         session.physics = before
+    for i, row in enumerate(rows):  # each press's largest RCM error, from the logged shaft
+        log = session.logs[first + i]
+        errors = rcm_error(session.fulcrum, np.asarray(log["tip"]), np.asarray(log["axis"]))
+        assert row["e_rcm_max_m"] == pytest.approx(float(np.max(errors)), rel=1e-12)
     for row in rows:
         assert row["reference"] == pytest.approx(n * 1e-3, abs=1.5e-3)  # the same shaping
         assert row["onset"] < row["tip"]

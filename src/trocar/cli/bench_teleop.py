@@ -29,10 +29,10 @@ def bench_teleop(
     ] = 2.0,
     max_acceleration: Annotated[
         float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
-    ] = 0.002,  # TeleopOptions' default
+    ] = 0.005,  # TeleopOptions' default
     max_jerk: Annotated[
         float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
-    ] = 0.2,  # TeleopOptions' default
+    ] = 0.1,  # TeleopOptions' default
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,

@@ -16,7 +16,11 @@ it has moved :data:`THRESHOLD` of the commanded step along it. Two ways of givin
   ``shown`` to the end of the redraw after it (the pose sent to the browser).
 
 Each trial waits :data:`SETTLE_S` for the tip to come to rest; the presses go +x, -x, +y, -y,
-+z, -z in turn so that the tip stays where the insertion left it.
++z, -z in turn so that the tip stays where the insertion left it. Each API trial also gives what
+the press did to the shaft, from the press to the end of its wait: ``e_rcm_max_m`` (the largest
+true RCM error), ``give_max_m`` (the largest sideways move of the simulated shaft at the trocar
+point in the flange frame of the measured joints: the instrument's give in the fingers) and
+``q_error_max_rad`` (the arm's largest joint tracking error).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
+from trocar.kinematics import fk
 from trocar.rcm.metrics import rcm_error
 from trocar.scenario import Scenario
 from trocar.sim.loop import Command
@@ -54,16 +59,22 @@ PRESSES = ("+x", "-x", "+y", "-y", "+z", "-z")
 class TipTrace:
     """A monitor that keeps every tick's time, wall time, tip, tip reference and RCM error.
 
-    It never stops the loop. ``fulcrum`` is the true trocar point (3,) [m].
+    It never stops the loop. ``fulcrum`` is the true trocar point (3,) [m]. With the robot base
+    ``X_WB`` (4, 4) it also keeps the simulated shaft in the flange frame of the measured joints
+    (its point nearest the trocar point and its direction: how the instrument sits in the hand)
+    and the joint tracking error of every command.
     """
 
     fulcrum: FloatArray
+    X_WB: FloatArray | None = None
     name: str = "tip trace"
     t: list[float] = field(default_factory=list)
     wall: list[float] = field(default_factory=list)
     tip: list[FloatArray] = field(default_factory=list)
     ref: list[FloatArray] = field(default_factory=list)
     e_rcm: list[float] = field(default_factory=list)
+    grip: list[FloatArray] = field(default_factory=list)
+    q_error: list[float] = field(default_factory=list)
 
     def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
         """Keep this tick's values (the reference is the previous tick's command's)."""
@@ -75,7 +86,27 @@ class TipTrace:
         else:  # the first tick of a loop: the reference is still the last loop's last one
             self.ref.append(self.ref[-1] if self.ref else np.full(3, np.nan))
         self.e_rcm.append(float(rcm_error(self.fulcrum, sample.tip, sample.axis)))
+        self.q_error.append(np.nan if previous is None else float(previous.q_error_max))
+        if self.X_WB is not None:
+            X_WE = self.X_WB @ fk(sample.q)
+            nearest = sample.tip + float((self.fulcrum - sample.tip) @ sample.axis) * sample.axis
+            R = X_WE[:3, :3].T
+            self.grip.append(np.concatenate([R @ (nearest - X_WE[:3, 3]), R @ sample.axis]))
         return None
+
+    def give(self, start: int) -> float:
+        """Largest sideways move [m] of the shaft in the hand since row ``start`` (see above).
+
+        The move of the shaft's point nearest the trocar point in the flange frame, normal to
+        the shaft: what the instrument's give in the fingers alone does to the RCM error.
+        """
+        if len(self.grip) <= start:
+            return float("nan")
+        grip = np.array(self.grip[start:])
+        moved = grip[:, :3] - grip[0, :3]
+        axis = grip[0, 3:]
+        lateral = moved - np.outer(moved @ axis, axis)
+        return float(np.linalg.norm(lateral, axis=1).max())
 
     def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Times (n,) [s], wall times (n,) [s], tips (n, 3) and references (n, 3) [m]."""
@@ -128,6 +159,9 @@ def api_trials(
             start = first + 1 if key == "reference" else first
             hit = _crossing(path, start, d, distance)
             row[key] = np.nan if hit is None else float(t[hit] - t[first])
+        row["e_rcm_max_m"] = max(trace.e_rcm[first:], default=float("nan"))
+        row["give_max_m"] = trace.give(first)
+        row["q_error_max_rad"] = float(np.nanmax(trace.q_error[first + 1 :]))
         out.append(row)
     return out
 
@@ -222,7 +256,8 @@ def measure_latency(
         why = "a safety trip" if failed is None else f"{failed.name}: {failed.reason}"
         raise RuntimeError(f"the automatic part of the session failed ({why})")
     start_s = time.perf_counter() - start
-    trace = TipTrace(session.fulcrum)
+    controller = session.controller
+    trace = TipTrace(session.fulcrum, None if controller is None else controller.setup.X_WB)
     session.physics = replace(session.physics, monitors=(*session.physics.monitors, trace))
     step = NUDGE_M * session.options.scale
     api = api_trials(session, trace, trials, step)
