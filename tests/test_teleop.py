@@ -109,11 +109,11 @@ def test_the_trace_measures_the_shafts_sideways_move_in_the_hand() -> None:
     trace = TipTrace(np.array([0.4, 0.1, 0.9]), X_WB=np.eye(4))
     for q in (q0, q0 + 0.05, q0 - 0.03):  # the arm moves, the instrument rigid in the hand
         trace.check(0, sample(q, np.zeros(3)), None)
-    assert trace.give(0) < 1e-12
+    assert trace.give(0).max() < 1e-12
     # 3 mm of slip along the shaft and 5 um sideways: only the sideways part counts.
     trace.check(0, sample(q0, np.array([0.003, 0.0, 5e-6])), None)
-    assert trace.give(0) == pytest.approx(5e-6, rel=1e-6)
-    assert trace.give(3) == 0.0  # from the last row on: nothing moved
+    assert trace.give(0)[-1] == pytest.approx(5e-6, rel=1e-6)
+    assert trace.give(3).tolist() == [0.0]  # from the last row on: nothing moved
 
 
 @pytest.fixture(scope="module")

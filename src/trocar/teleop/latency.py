@@ -18,9 +18,9 @@ it has moved :data:`THRESHOLD` of the commanded step along it. Two ways of givin
 Each trial waits :data:`SETTLE_S` for the tip to come to rest; the presses go +x, -x, +y, -y,
 +z, -z in turn so that the tip stays where the insertion left it. Each API trial also gives what
 the press did to the shaft, from the press to the end of its wait: ``e_rcm_max_m`` (the largest
-true RCM error), ``give_max_m`` (the largest sideways move of the simulated shaft at the trocar
-point in the flange frame of the measured joints: the instrument's give in the fingers) and
-``q_error_max_rad`` (the arm's largest joint tracking error).
+true RCM error), ``give_at_e_rcm_max_m`` (at that tick, how far the simulated shaft had moved
+sideways at the trocar point in the flange frame of the measured joints since the press: the
+instrument's give in the fingers) and ``q_error_max_rad`` (the arm's largest joint error).
 """
 
 from __future__ import annotations
@@ -94,19 +94,16 @@ class TipTrace:
             self.grip.append(np.concatenate([R @ (nearest - X_WE[:3, 3]), R @ sample.axis]))
         return None
 
-    def give(self, start: int) -> float:
-        """Largest sideways move [m] of the shaft in the hand since row ``start`` (see above).
+    def give(self, start: int) -> FloatArray:
+        """Sideways move [m] of the shaft in the hand at each row since row ``start`` (n,).
 
         The move of the shaft's point nearest the trocar point in the flange frame, normal to
         the shaft: what the instrument's give in the fingers alone does to the RCM error.
         """
-        if len(self.grip) <= start:
-            return float("nan")
-        grip = np.array(self.grip[start:])
-        moved = grip[:, :3] - grip[0, :3]
-        axis = grip[0, 3:]
-        lateral = moved - np.outer(moved @ axis, axis)
-        return float(np.linalg.norm(lateral, axis=1).max())
+        grip = np.array(self.grip[start:]).reshape(-1, 6)
+        moved = grip[:, :3] - grip[:1, :3]
+        lateral = moved - np.outer(moved @ grip[0, 3:], grip[0, 3:]) if len(grip) else moved
+        return np.asarray(np.linalg.norm(lateral, axis=1))
 
     def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Times (n,) [s], wall times (n,) [s], tips (n, 3) and references (n, 3) [m]."""
@@ -160,7 +157,9 @@ def api_trials(
             hit = _crossing(path, start, d, distance)
             row[key] = np.nan if hit is None else float(t[hit] - t[first])
         row["e_rcm_max_m"] = max(trace.e_rcm[first:], default=float("nan"))
-        row["give_max_m"] = trace.give(first)
+        give = trace.give(first)
+        worst = int(np.argmax(trace.e_rcm[first:]))
+        row["give_at_e_rcm_max_m"] = float(give[worst]) if give.size > worst else np.nan
         row["q_error_max_rad"] = float(np.nanmax(trace.q_error[first + 1 :]))
         out.append(row)
     return out
