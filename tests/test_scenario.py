@@ -280,6 +280,8 @@ BAD_VALUES = [
     ),
     ("[rcm_loop]\ntool_noise_floor_m = -1e-6", "rcm_loop.tool_noise_floor_m", ["m"]),
     ("[rcm_loop]\ntool_noise_floor_rad = 0.5", "rcm_loop.tool_noise_floor_rad", ["rad"]),
+    ("[rcm_loop]\ntool_creep_m_s = -1e-6", "rcm_loop.tool_creep_m_s", ["m/s"]),
+    ("[rcm_loop]\ntool_creep_rad_s = 0.5", "rcm_loop.tool_creep_rad_s", ["rad/s"]),
     (
         '[rcm_loop]\ntool_filter = "kalman"',
         "rcm_loop.tool_filter",

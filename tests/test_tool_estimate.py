@@ -127,8 +127,89 @@ def test_the_tracked_frame_round_trips_and_the_first_measurements_start_the_resi
         ({"filter": "kalman"}, "tool_filter"),
         ({"noise_floor": (0.0, 1e-4)}, "tool_noise_floor"),
         ({"noise_time_s": 0.0}, "tool_noise_time_s"),
+        ({"creep": (1e-5, -1.0)}, "tool_creep"),
     ],
 )
 def test_bad_options_name_the_option(options: dict[str, object], match: str) -> None:
     with pytest.raises(TrocarError, match=match):
         ToolEstimateOptions(**options)  # type: ignore[arg-type]
+
+
+def drifting_errors(
+    creep: tuple[float, float] | None, rate: float, position_std: float, n: int, seed: int
+) -> tuple[ToolEstimate, np.ndarray]:
+    """A tracked frame creeping at ``rate`` [m/s] along each axis of E, with white position
+    noise: the estimate's errors of the tracked frame's position (n, 3) [m] and the estimate."""
+    rng = np.random.default_rng(seed)
+    options = ToolEstimateOptions(creep=creep, noise_time_s=1e6)
+    estimate = ToolEstimate(X_ET, options, T, X_TM)
+    M_inv = np.linalg.inv(X_TM)
+    X_EM = X_ET @ X_TM
+    errors = np.empty((n, 3))
+    for k in range(n):
+        true = X_EM.copy()
+        true[:3, 3] += rate * k * T
+        measured = perturb_pose(true.copy(), rng, position_std, 0.0) @ M_inv
+        estimate.update(measured, T)
+        errors[k] = estimate.X_EM[:3, 3] - true[:3, 3]
+    return estimate, errors
+
+
+def first_order_gain(w: float) -> float:
+    return 1.0 - float(np.exp(-w * T))
+
+
+def test_above_the_floor_a_part_runs_at_the_creep_optimal_bandwidth() -> None:
+    """The bandwidth of a noisy part is ``(4 c^2 / (s^2 T))^(1/3)`` with its measured noise, the
+    minimum over ``w`` of a first-order filter's lag ``c / w`` squared plus its noise variance
+    ``s^2 w T / 2``; capped at the full bandwidth; ``w f`` without a creep rate."""
+    sp, sr = 2.5e-4, np.deg2rad(0.1)
+    creep = (1e-5, 2e-5)
+    estimate = ToolEstimate(X_ET, ToolEstimateOptions(creep=creep), T, X_TM)
+    noisy_updates(estimate, 400, sp, sr, seed=4)
+    s = estimate.noise
+    for part in (0, 1):
+        expected = (4.0 * creep[part] ** 2 / (s[part] ** 2 * T)) ** (1.0 / 3.0)
+        assert estimate.noisy_bandwidth(part, T) == pytest.approx(expected, rel=1e-12)
+    fast = ToolEstimate(X_ET, ToolEstimateOptions(creep=(1.0, 1.0)), T, X_TM)
+    noisy_updates(fast, 10, sp, sr, seed=4)
+    assert fast.noisy_bandwidth(0, T) == fast.bandwidth
+    plain = ToolEstimate(X_ET, ToolEstimateOptions(creep=None), T, X_TM)
+    noisy_updates(plain, 10, sp, sr, seed=4)
+    assert plain.noisy_bandwidth(1, T) == pytest.approx(plain.bandwidth * plain.trust[1])
+
+
+def test_a_constant_grasp_in_white_noise_passes_the_first_order_variance() -> None:
+    """A still grasp and white noise of s per axis: the estimate's error variance per axis is a
+    first-order filter's ``a / (2 - a) s^2``, ``a = 1 - exp(-w T)`` at the bandwidth it runs."""
+    sp = 2.5e-4
+    estimate, errors = drifting_errors((1.2e-5, 1.4e-5), 0.0, sp, 30000, seed=5)
+    a = first_order_gain(estimate.noisy_bandwidth(0, T))
+    # ~30000 samples correlated over 1 / a ~ 70 updates: ~400 independent ones per axis, three
+    # axes: ~4 % sampling error on the variance (and ~2 % from the measured noise's own error).
+    np.testing.assert_allclose(errors[1000:].var(axis=0) / sp**2, a / (2.0 - a), rtol=0.15)
+    np.testing.assert_allclose(errors[1000:].mean(axis=0), 0.0, atol=0.2 * sp * np.sqrt(a))
+
+
+def test_a_creeping_grasp_is_followed_with_the_first_order_lag() -> None:
+    """A creep at the rate c per axis: the estimate lags by ``(1 - a) c T / a`` (a first-order
+    filter's steady-state lag behind a ramp), and its mean squared error is the smallest at the
+    creep rate it was given: half or twice the rate (bandwidth 0.63 or 1.59 times) pass ~20 %
+    more."""
+    c, sp = 1.2e-5, 2.5e-4
+    mse = {}
+    for factor in (0.5, 1.0, 2.0):
+        estimate, errors = drifting_errors((c * factor, 1.4e-5), c, sp, 40000, seed=6)
+        a = first_order_gain(estimate.noisy_bandwidth(0, T))
+        lag = (1.0 - a) * c * T / a
+        steady = errors[2000:]
+        if factor == 1.0:
+            # The lag (about c / w = 14 um) against a sampling error of the mean of about
+            # s sqrt(2 / (a n)) sqrt(a / 2) / sqrt(3 axes) ~ 0.8 um (measured spread 1 um on one
+            # axis over 6 seeds).
+            assert -steady.mean() == pytest.approx(lag, rel=0.15)
+            predicted = lag**2 + a / (2.0 - a) * sp**2
+            assert np.mean(steady**2) == pytest.approx(predicted, rel=0.15)
+        mse[factor] = float(np.mean(steady**2))
+    assert mse[1.0] < mse[0.5]
+    assert mse[1.0] < mse[2.0]

@@ -13,7 +13,7 @@ from typing import Literal
 
 import numpy as np
 
-from trocar.control.tool_estimate import NOISE_FLOOR, ToolEstimateOptions
+from trocar.control.tool_estimate import CREEP, NOISE_FLOOR, ToolEstimateOptions
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
 
@@ -105,6 +105,9 @@ class RcmLoopOptions:
             inverse proportion (:class:`~trocar.control.tool_estimate.ToolEstimate`); None: a
             fixed bandwidth.
         tool_noise_time_s: Time constant of the estimate's running noise measurement [s].
+        tool_creep: The grasp's creep rate per axis (position [m/s], rotation [rad/s]) that sets
+            the estimate's bandwidth above the noise floor; None: the floor over the noise
+            (:class:`~trocar.control.tool_estimate.ToolEstimateOptions`).
 
     Raises:
         TrocarError: Invalid decimation, period, window, spread, lever or tool options.
@@ -129,6 +132,7 @@ class RcmLoopOptions:
     tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
     tool_noise_floor: tuple[float, float] | None = NOISE_FLOOR
     tool_noise_time_s: float = 2.0
+    tool_creep: tuple[float, float] | None = CREEP
 
     @property
     def period_s(self) -> float:
@@ -171,6 +175,7 @@ class RcmLoopOptions:
             filter=self.tool_filter,
             noise_floor=self.tool_noise_floor,
             noise_time_s=self.tool_noise_time_s,
+            creep=self.tool_creep,
         )
 
 

@@ -38,17 +38,46 @@ where the bound (three standard deviations, or the floor's; none on the first ch
 single jump of the grasp from being taken for noise. The first two measurements only start the
 differences (the estimate stays at the prior; the trusts below stay 1 until the first difference
 is measured), so that a noisy tracker's first samples do not pass at the full bandwidth. The
-estimate then runs at the bandwidths ``w f_i`` with the *trusts*
+*trusts* of the parts are
 
-    f_p = min(1, floor_p / s_p),   f_r = min(1, floor_r / s_r),
+    f_p = min(1, floor_p / s_p),   f_r = min(1, floor_r / s_r):
 
-the steady-state gain of a Kalman filter of a random walk in white noise (``K ~ sqrt(q / r)``, so a
-bandwidth inversely proportional to the noise's standard deviation) for noise above the floor,
-the full bandwidth below it. A part whose trust is below 1 runs as that random walk's filter, first
-order without a rate (``a = 1 - exp(-w f T)``, ``v = 0``): it passes 2.5 times less of the
-noise's variance than the alpha-beta filter at the same bandwidth (measured on rp3b with the
-0.25 mm / 0.1 deg tracker, 5 seeds: pivoting RCM mean 47 um against 54 um). The filter runs on
-the tracked frame M (``X_EM = X_ET X_TM``),
+1 (the full bandwidth, the plain filter) below the floor; above it they weight the tracked
+against the kinematic RCM error in the RCM loop, and without a creep rate (``creep = None``) they
+set the bandwidth ``w f_i`` (the steady-state gain of a Kalman filter of a random walk in white
+noise, ``K ~ sqrt(q / r)``: a bandwidth inversely proportional to the noise's standard
+deviation). A part whose trust is below 1 runs first order without a rate
+(``v = 0``): it passes 2.5 times less of the noise's variance than the alpha-beta filter at the
+same bandwidth (measured on rp3b with the 0.25 mm / 0.1 deg tracker, 5 seeds: pivoting RCM mean
+47 um against 54 um), at the bandwidth that is best against the grasp's creep (``creep``).
+
+**Creep-optimal bandwidth.** A first-order filter of bandwidth ``w_i`` (``a = 1 - exp(-w_i T)``)
+lags a part creeping at the rate ``c`` per axis by ``(1 - a) c T / a ~ c / w_i`` and passes
+``a / (2 - a) s^2 ~ s^2 w_i T / 2`` of white noise of ``s^2`` per axis; their sum is smallest at
+
+    w_i = (4 c_i^2 / (s_i^2 T))^(1/3)   (capped at w),
+
+where the lag squared is half the noise's variance. ``s_i`` is the measured noise above, ``c_i``
+the grasp's creep rate (:data:`CREEP`). The creep was measured on rp3b (the bench's grasp offset,
+seeds 0-4, 0.25 mm / 0.1 deg tracker at 60 Hz) from the true tool in the hand during pivoting:
+the tracked frame's position across the shaft moves ``sqrt(E|dx(tau)|^2 / 2) / tau`` = 1.2-1.4e-5
+m/s per axis over tau = 1 s (1.1-1.3e-5 over 0.3 and 3 s: a drift that keeps its rate for seconds,
+not a random walk), the shaft's direction 1.2-1.5e-5 rad/s. That tracker's 0.25 mm and 1.75 mrad
+give ``w = 0.84`` and ``0.25 rad/s`` (the floor over the noise gave 0.38 and 0.37 rad/s): the
+position, which creeps faster and is measured better, follows the grasp faster, the rotation,
+whose noise the 0.3 m from M to the trocar point makes the larger one there, is averaged longer.
+Measured on rp3b, seeds 0-4: pivoting RCM mean 47.0, 42.0, 38.8, 50.9, 47.9 um (45.3 over the
+seeds) against 52.9, 44.3, 38.4, 51.6, 51.2 (47.7) at ``w f``. What remains is the estimate's own
+error at the trocar point (seed 0: 46.8 of the 47.0 um, half from the position, half from the
+rotation times the lever arm); the arm's response to the estimate's steps adds about 5 um across
+it, the tracker's 20 ms latency nothing that shows (0.3 um of creep). Against the creep, the
+noise-free joint sensors know one more thing: 80 % of the creep follows the direction of gravity
+in the hand (the instrument sags in the compliant grasp; a fit ``const + C g_E`` leaves 8.5 of
+42 um), but learned online from this tracker (a Kalman filter of ``const`` and ``C``) it gave
+no gain in an offline replay of the measured grasp (45.7 against 46.3 um over 6 noise draws;
+35.6 um with ``C`` known).
+
+The filter runs on the tracked frame M (``X_EM = X_ET X_TM``),
 whose position and rotation the tracker measures with independent noise (its rotation noise turns
 the frame about its own origin, and would move a tip 0.4 m away by 0.4 m times it), so that each
 part can have its own bandwidth. A tracker whose residuals stay below the floor (a perfect
@@ -75,6 +104,9 @@ from trocar.geometry.so3 import rotation_vector
 
 #: Default noise floor of the adaptive bandwidth: (tip position [m], rotation [rad]) per axis.
 NOISE_FLOOR = (1.2e-5, 8e-5)
+#: Default creep rate of the grasp per axis: (tracked frame's position [m/s], rotation [rad/s]),
+#: measured on rp3b during pivoting (see the module docstring).
+CREEP = (1.2e-5, 1.4e-5)
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +120,10 @@ class ToolEstimateOptions:
         noise_floor: Noise (tip position [m], rotation [rad]) per axis up to which the full
             bandwidth is used (> 0), or None: the bandwidth is fixed.
         noise_time_s: Time constant of the noise's running estimate [s] (> 0).
+        creep: The grasp's creep rate per axis, (tracked frame's position [m/s], rotation
+            [rad/s]) (> 0): a part whose noise is above the floor runs at the bandwidth that
+            minimises its error against a creep of that rate,
+            ``min(w, (4 c^2 / (s^2 T))^(1/3))``; None: at ``w f`` (the floor over the noise).
 
     Raises:
         TrocarError: An option out of range (the message names it).
@@ -98,6 +134,7 @@ class ToolEstimateOptions:
     filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
     noise_floor: tuple[float, float] | None = NOISE_FLOOR
     noise_time_s: float = 2.0
+    creep: tuple[float, float] | None = CREEP
 
     def __post_init__(self) -> None:
         """Validate every option."""
@@ -120,6 +157,11 @@ class ToolEstimateOptions:
             raise TrocarError(
                 f"tool_noise_time_s must be a finite value > 0, got {self.noise_time_s}"
             )
+        creep = self.creep
+        if creep is not None and (
+            len(creep) != 2 or not all(np.isfinite(c) and c > 0.0 for c in creep)
+        ):
+            raise TrocarError(f"tool_creep must be None or two finite values > 0, got {creep}")
 
 
 class ToolEstimate:
@@ -216,16 +258,30 @@ class ToolEstimate:
         nominal = self._gains if self.period == T else self.coefficients(T)
         step = v * T
         parts = (slice(0, 3), slice(3, 6))
-        for part, limit, trust in zip(parts, self.rate_limits, self._trust, strict=True):
+        for i, (part, limit, trust) in enumerate(
+            zip(parts, self.rate_limits, self._trust, strict=True)
+        ):
             if trust >= 1.0:
                 a, b = nominal
                 step[part] = _clamp(step[part] + a * residual[part], limit * T)
                 v[part] = _clamp(v[part] + b * residual[part] / T, limit)
             else:  # a noisy tracker: first order at the lowered bandwidth, no rate
-                a = 1.0 - float(np.exp(-self.bandwidth * trust * T))
+                a = 1.0 - float(np.exp(-self.noisy_bandwidth(i, T) * T))
                 step[part] = _clamp(a * residual[part], limit * T)
                 v[part] = 0.0
         self._X = single.pose(_exp(hat[:3, :3], step[3:]), hat[:3, 3] + step[:3])
+
+    def noisy_bandwidth(self, part: int, T: float) -> float:
+        """The bandwidth [rad/s] of ``part`` (0: position, 1: rotation) above its noise floor.
+
+        ``min(w, (4 c^2 / (s^2 T))^(1/3))`` with the part's creep rate ``c``, measured noise ``s``
+        and update period ``T``; ``w f`` with its trust ``f`` without a creep rate.
+        """
+        creep = self.options.creep
+        if creep is None:
+            return self.bandwidth * self._trust[part]
+        optimal = (4.0 * creep[part] ** 2 / (self._noise2[part] * T)) ** (1.0 / 3.0)
+        return min(self.bandwidth, float(optimal))
 
     def _measure_noise(self, T: float) -> tuple[float, float]:
         """Update the noise estimate with the last three measurements; the trusts ``(f_p, f_r)``."""
@@ -269,4 +325,4 @@ def _clamp(v: FloatArray, limit: float) -> FloatArray:
     return v if norm <= limit else v * (limit / norm)
 
 
-__all__ = ["NOISE_FLOOR", "ToolEstimate", "ToolEstimateOptions"]
+__all__ = ["CREEP", "NOISE_FLOOR", "ToolEstimate", "ToolEstimateOptions"]

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
-from trocar.control.tool_estimate import NOISE_FLOOR
+from trocar.control.tool_estimate import CREEP, NOISE_FLOOR
 from trocar.scenario import fields as f
 
 #: Ways of estimating the trocar point online.
@@ -137,6 +137,11 @@ class RcmLoopSpec:
             it (a noisy tracker, measured from the estimate's own residuals) the bandwidth falls
             in inverse proportion to the noise. 0 (either floor): a fixed bandwidth.
         tool_noise_floor_rad: The same for the tracked frame's rotation [rad], in [0, 0.1].
+        tool_creep_m_s: The grasp's creep rate of the tracked frame's position per axis [m/s],
+            in [0, 0.01], against which a noisy tracker's estimate sets its bandwidth (the
+            least lag plus noise); 0 (either creep): the bandwidth falls in inverse proportion
+            to the noise.
+        tool_creep_rad_s: The same for the tracked frame's rotation [rad/s], in [0, 0.1].
     """
 
     estimate_fulcrum: bool = False
@@ -148,6 +153,8 @@ class RcmLoopSpec:
     tool_filter: Literal["alpha_beta", "first_order"] = "alpha_beta"
     tool_noise_floor_m: float = NOISE_FLOOR[0]
     tool_noise_floor_rad: float = NOISE_FLOOR[1]
+    tool_creep_m_s: float = CREEP[0]
+    tool_creep_rad_s: float = CREEP[1]
 
     def __post_init__(self) -> None:
         """Validate (the message names ``rcm_loop.<key>``)."""
@@ -168,6 +175,8 @@ class RcmLoopSpec:
         for name, unit, high in (
             ("tool_noise_floor_m", "m", 0.01),
             ("tool_noise_floor_rad", "rad", 0.1),
+            ("tool_creep_m_s", "m/s", 0.01),
+            ("tool_creep_rad_s", "rad/s", 0.1),
         ):
             value = f.real(getattr(self, name), f"rcm_loop.{name}", unit=unit, low=0.0, high=high)
             f.assign(self, name, value)

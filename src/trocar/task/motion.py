@@ -184,6 +184,11 @@ def rcm_loop_options(ctx: PhysicsContext, setup: PortSetup) -> RcmLoopOptions:
             if spec.tool_noise_floor_m > 0.0 and spec.tool_noise_floor_rad > 0.0
             else None
         ),
+        tool_creep=(
+            (spec.tool_creep_m_s, spec.tool_creep_rad_s)
+            if spec.tool_creep_m_s > 0.0 and spec.tool_creep_rad_s > 0.0
+            else None
+        ),
     )
 
 
