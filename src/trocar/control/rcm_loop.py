@@ -70,8 +70,9 @@ also re-measures the tool-in-hand transform at every update from the measured to
 ``X_WT`` (a tracker) and the joints ``q_m`` measured when the tracker measured (the arm's own
 kinematics, so the tracker's latency does not enter), ``X_ET,m = (X_WB fk(q_m))^-1 X_WT``, and
 tracks it with :class:`~trocar.control.tool_estimate.ToolEstimate` (a rate-limited alpha-beta
-filter of bandwidth ``tool_bandwidth``, run on the tracked frame, whose bandwidth falls with the
-tracker's measured noise above ``tool_noise_floor``). The corrected flange target is then solved
+filter of bandwidth ``tool_bandwidth``, run on the tracked frame; above ``tool_noise_floor`` of
+measured tracker noise it runs first order at the bandwidth that minimises its lag behind the
+grasp's creep ``tool_creep`` plus the noise it passes). The corrected flange target is then solved
 with the estimate instead of the planner's transform,
 
     X_BE' = X_WB^-1 X_WT' X_ET^^-1,
