@@ -32,8 +32,8 @@ def noisy_updates(
 
 
 def test_the_noise_is_measured_from_the_residuals_and_sets_the_bandwidth() -> None:
-    """White noise of s per axis: the estimate finds s (to its sampling error) and runs at
-    ``w floor / s`` for each part, since s is above the floor."""
+    """White noise of s per axis: the estimate finds s (to its sampling error) and trusts each
+    part ``floor / s``, since s is above the floor."""
     sp, sr = 2.5e-4, np.deg2rad(0.1)
     estimate = ToolEstimate(X_ET, ToolEstimateOptions(noise_time_s=1e6), T, X_TM)
     noisy_updates(estimate, 3000, sp, sr, seed=1)
