@@ -34,6 +34,7 @@ from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.perception.camera import Calibration, centre, project, triangulate
 from trocar.perception.detect import Detection2D, detect_instruments
+from trocar.perception.pose_fit import BAND_CORNERS_I, refine
 from trocar.perception.stereo import (
     centre_points,
     fit_line_3d,
@@ -230,14 +231,30 @@ def _band_fit(
     return best
 
 
+def _band_rms(
+    X: FloatArray, cams: tuple[Calibration, Calibration], uv: tuple[FloatArray, FloatArray]
+) -> float:
+    """RMS distance [px] in the two images between the band blobs' and the fitted band's centres."""
+    corners = X[:3, :3] @ BAND_CORNERS_I.T
+    P = corners.T + X[:3, 3]
+    r = [_centroids(_project_many(c, P[None]))[0] - u for c, u in zip(cams, uv, strict=True)]
+    return float(np.sqrt(np.mean(np.square(r)) * 2))
+
+
 def estimate_pose(
     name: str,
     left: Detection2D,
     right: Detection2D,
     left_camera: Calibration,
     right_camera: Calibration,
+    *,
+    images: tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]] | None = None,
 ) -> InstrumentEstimate:
-    """The pose of one instrument from its two detections (see the module docstring)."""
+    """The pose of one instrument from its two detections (see the module docstring).
+
+    With the two ``images``, the pose is then refined on the shaft's lines, the handle's long
+    edges and the band centres together (:func:`trocar.perception.pose_fit.refine`).
+    """
     base = InstrumentEstimate(name, True, True, "", left=left, right=right)
     if left.name is None or right.name is None:
         return InstrumentEstimate(name, True, False, "not_identified", left=left, right=right)
@@ -279,6 +296,16 @@ def estimate_pose(
     X = np.eye(4)
     X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
     X[:3, 3] = line.point + (s - CODE_Z) * a
+    if images is not None:
+        X, _ = refine(
+            X,
+            images,
+            (left_camera, right_camera),
+            (lp[left_ok], rp[right_ok]),
+            (left.code_px, right.code_px),
+            (left.code_area_px, right.code_area_px),
+        )
+        rms = _band_rms(X, (left_camera, right_camera), (left.code_px, right.code_px))
     return InstrumentEstimate(
         name,
         base.detected,
@@ -324,7 +351,9 @@ def estimate_instruments(
         if dl is None or dr is None:
             out[name] = InstrumentEstimate(name, False, False, "not_detected", left=dl, right=dr)
             continue
-        out[name] = estimate_pose(name, dl, dr, left_camera, right_camera)
+        out[name] = estimate_pose(
+            name, dl, dr, left_camera, right_camera, images=(left_image, right_image)
+        )
     unknown = [d for d in left if d.name is None]
     for k, d in enumerate(unknown, start=1):
         key = f"unidentified_{k}"

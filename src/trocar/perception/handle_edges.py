@@ -1,0 +1,166 @@
+"""The handle's long edges in an image: sub-pixel points of the box edges parallel to the shaft.
+
+The handle is a box around the shaft's axis; its four long edges run parallel to the axis at
+``(x, y) = (+-hx, +-hy)`` in the instrument frame I, from ``z = -2 hz`` to the shaft's root at
+``z = 0`` (``hx, hy, hz``: half of :data:`trocar.robots.instrument.HANDLE_SIZE`). Seen from a
+camera, an edge shows when one of its two faces faces the camera (the bottom face rests on the
+table and never counts): against the table (an outline edge) or between the lit top face and a
+darker side face (a crease). Both are steps between two flat colours, long (the handle's length)
+and close to the body origin, so that they fix the pose's depth there, where the shaft's line is
+only extrapolated (:mod:`trocar.perception.pose_fit`).
+
+An edge predicted from a first pose estimate is read row by row (for an edge steeper than 45 deg;
+column by column otherwise) in a window of ``2 HALF_WINDOW + 1`` pixels centred on the predicted
+crossing. With ``c_a`` and ``c_b`` the mean colours of the window's two outer pixels on each side,
+each pixel's share ``alpha`` of side b is the projection of its colour on the segment from
+``c_a`` to ``c_b`` (all three channels, as in :mod:`trocar.perception.subpixel`); side a then
+covers ``sum(1 - alpha)`` pixels of the window, and the edge lies that far from the window's
+start (the coverage integral: exact for the renderer's area-weighted anti-aliasing whatever the
+edge's sub-pixel slope over the row). A row is read only where both sides are flat (their two
+outer pixels agree within :data:`~trocar.perception.subpixel.FLAT_LEVELS` in every channel), the
+two colours differ by at least :data:`MIN_CONTRAST` levels, and the edge lies within
+:data:`MAX_SHIFT_PX` of its prediction; :data:`END_TRIM` of the edge's length at each end (the
+corners, where the short edges meet it) is left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.perception.camera import Calibration, project
+from trocar.perception.subpixel import FLAT_LEVELS
+from trocar.robots import instrument
+
+#: Half sizes of the handle box [m] (x_I, y_I, z_I).
+HX, HY, HZ = (float(v) / 2 for v in instrument.HANDLE_SIZE)
+#: Pixels on each side of the predicted crossing that a row reads.
+HALF_WINDOW = 3
+#: Fraction of an edge's image length left out at each end.
+END_TRIM = 0.12
+#: Least colour difference [levels] (Euclidean, RGB) between an edge's two sides.
+MIN_CONTRAST = 20.0
+#: Largest distance [px] between a read edge point and its prediction.
+MAX_SHIFT_PX = 1.5
+#: Least image width [px] of a face beside an edge that is read (the window's side and a pixel
+#: of the prediction's error).
+MIN_FACE_PX = HALF_WINDOW + 2.0
+
+
+@dataclass(frozen=True)
+class EdgeObservation:
+    """One long edge of the handle read in one image.
+
+    Attributes:
+        offset_I: The edge's (x, y) in I [m] (it runs along z_I from -2 hz to 0).
+        points: Its sub-pixel points (n, 2) [px].
+    """
+
+    offset_I: tuple[float, float]
+    points: FloatArray
+
+
+def _width_px(camera: Calibration, X_WI: FloatArray, a: FloatArray, b: FloatArray) -> float:
+    """The width [px] across the edge of the face between the long edges at ``a`` and ``b``.
+
+    The image distance of the middle of the edge at (x, y) ``b`` in I from the line of ``a``'s.
+    """
+    P = np.array([[a[0], a[1], -2.0 * HZ], [a[0], a[1], 0.0], [b[0], b[1], -HZ]])
+    uv = project(camera, P @ X_WI[:3, :3].T + X_WI[:3, 3])
+    d = uv[1] - uv[0]
+    return float(abs((uv[2] - uv[0]) @ np.array([-d[1], d[0]])) / np.hypot(*d))
+
+
+def visible_long_edges(X_WI: FloatArray, camera: Calibration) -> list[tuple[float, float]]:
+    """The (x, y) in I of the long edges that can be read (module docstring).
+
+    An edge counts when one of its faces faces the camera, and every such face is at least
+    :data:`MIN_FACE_PX` wide in the image (a face seen at a grazing angle would put its far edge,
+    or the background, inside the window).
+    """
+    R, p = X_WI[:3, :3], X_WI[:3, 3]
+    c = np.asarray(camera.X_WC[:3, 3], dtype=float)
+    out = []
+    for sx in (-1.0, 1.0):
+        for sy in (-1.0, 1.0):
+            side = p + R @ np.array([sx * HX, 0.0, -HZ])
+            top = p + R @ np.array([0.0, sy * HY, -HZ])
+            sees_side = bool((sx * R[:, 0]) @ (c - side) > 0.0)
+            sees_top = sy > 0.0 and bool((sy * R[:, 1]) @ (c - top) > 0.0)
+            here = np.array([sx * HX, sy * HY])
+            if sees_side and _width_px(camera, X_WI, here, here * [1, -1]) < MIN_FACE_PX:
+                continue
+            if sees_top and _width_px(camera, X_WI, here, here * [-1, 1]) < MIN_FACE_PX:
+                continue
+            if sees_side or sees_top:
+                out.append((sx * HX, sy * HY))
+    return out
+
+
+def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) -> FloatArray:
+    """Sub-pixel points (n, 2) [px] of the step edge predicted from ``p0`` to ``p1`` [px].
+
+    See the module docstring; rows (or columns) that fail a check give no point.
+    """
+    a, b = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    d = b - a
+    steep = abs(d[1]) >= abs(d[0])
+    img = image if steep else image.transpose(1, 0, 2)
+    if not steep:
+        a, b, d = a[::-1], b[::-1], d[::-1]
+    if d[1] < 0.0:
+        a, b, d = b, a, -d
+    if d[1] < 1.0:
+        return np.zeros((0, 2))
+    trim = END_TRIM * float(np.hypot(*d))
+    rows = np.arange(int(np.ceil(a[1] + trim)), int(np.floor(b[1] - trim)) + 1)
+    predicted = a[0] + (rows - a[1]) * (d[0] / d[1])
+    start = np.rint(predicted).astype(np.int64) - HALF_WINDOW
+    height, width = img.shape[:2]
+    inside = (rows >= 0) & (rows < height) & (start >= 0) & (start + 2 * HALF_WINDOW < width)
+    rows, predicted, start = rows[inside], predicted[inside], start[inside]
+    if len(rows) == 0:
+        return np.zeros((0, 2))
+    v = img[rows[:, None], start[:, None] + np.arange(2 * HALF_WINDOW + 1)].astype(np.float32)
+    flat = (np.abs(v[:, 0] - v[:, 1]).max(axis=1) <= FLAT_LEVELS) & (
+        np.abs(v[:, -1] - v[:, -2]).max(axis=1) <= FLAT_LEVELS
+    )
+    c_a, c_b = (v[:, 0] + v[:, 1]) / 2.0, (v[:, -1] + v[:, -2]) / 2.0
+    span = c_b - c_a
+    norm = (span * span).sum(axis=1)
+    norm = np.where(norm < MIN_CONTRAST**2, np.nan, norm)
+    alpha = np.clip(((v - c_a[:, None]) * span[:, None]).sum(axis=2) / norm[:, None], 0.0, 1.0)
+    edge = start - 0.5 + (1.0 - alpha).sum(axis=1)
+    keep = flat & np.isfinite(edge) & (np.abs(edge - predicted) <= MAX_SHIFT_PX)
+    points = np.column_stack([edge, rows])[keep].astype(float)
+    return np.asarray(points if steep else points[:, ::-1])
+
+
+def handle_edges(
+    image: npt.NDArray[np.uint8], camera: Calibration, X_WI: FloatArray
+) -> list[EdgeObservation]:
+    """The visible long edges of the handle of an instrument near ``X_WI``, read in ``image``."""
+    out = []
+    for ox, oy in visible_long_edges(X_WI, camera):
+        ends_I = np.array([[ox, oy, -2.0 * HZ], [ox, oy, 0.0]])
+        uv = project(camera, ends_I @ X_WI[:3, :3].T + X_WI[:3, 3])
+        if not np.all(np.isfinite(uv)):
+            continue
+        out.append(EdgeObservation((ox, oy), edge_points(image, uv[0], uv[1])))
+    return out
+
+
+__all__ = [
+    "END_TRIM",
+    "HALF_WINDOW",
+    "MAX_SHIFT_PX",
+    "MIN_CONTRAST",
+    "MIN_FACE_PX",
+    "EdgeObservation",
+    "edge_points",
+    "handle_edges",
+    "visible_long_edges",
+]

@@ -1,0 +1,269 @@
+"""An instrument's pose fitted on all its image evidence at once: lines and the code band.
+
+The first estimate (:mod:`trocar.perception.pose`) takes the shaft's axis from the shaft alone and
+then the band for the position along it and the roll. The shaft's two images are thin lines whose
+sub-pixel edges carry small biases that vary along them (the anti-aliasing quantises the coverage
+of an edge in steps of a sample, and at some slopes the errors do not average out over the rows);
+the 4 cm stereo baseline magnifies their left-right difference in depth (about 18 mm per pixel of
+disparity at 0.8 m), and the body origin, at the handle's end of the shaft, lies beyond the shaft
+points, so that a bias in the line's slope grows on the way there. The handle's long edges
+(:mod:`trocar.perception.handle_edges`) are lines too, with other sub-pixel phases, and they lie
+at the origin; the band's centre of mass is a precise point there as well.
+
+The refinement minimises, over the pose ``X_WI`` (Gauss-Newton on a rotation about the origin
+and a translation, from the first estimate), in both images:
+
+- for each line group (the shaft's centre points, each long edge's points): the distances [px]
+  of its points from the projection of its 3-D line (the axis; the edge at its offset in I).
+  Each group is first reduced to its robust total-least-squares line
+  (:func:`trocar.perception.stereo.robust_line_2d`, which drops outlying points): the two points
+  of that line at plus and minus the RMS spread of the points along it, weighted by
+  ``sqrt(n / 2)``, give the same sum of squares as the n points to first order;
+- the band's centre of mass against the centroid of its projected outer face, in units of its
+  expected precision: a blob's centre of mass, with boundary pixels in or out by half a pixel at
+  random, scatters by about ``(18 sqrt(A))^(-1/2)`` px for a square of area A [px]; the point
+  residuals are in units of their own pooled scatter about their lines.
+
+A group that disagrees with the fit by more than :data:`MAX_GROUP_PX` on average (an edge read on
+a neighbour, say) is dropped and the fit redone once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trocar.geometry.arrays import FloatArray
+from trocar.perception.camera import Calibration
+from trocar.perception.handle_edges import HZ, handle_edges
+from trocar.perception.stereo import robust_line_2d
+from trocar.robots import instrument
+
+#: Least points of a line group.
+MIN_GROUP_POINTS = 10
+#: Largest mean distance [px] of a group's two points from its predicted line after the fit.
+MAX_GROUP_PX = 0.5
+#: Gauss-Newton iterations and the finite-difference step [rad, m].
+ITERATIONS = 8
+STEP = 1e-6
+#: Second point of the shaft's axis in I used for its image line [m].
+AXIS_REACH = 0.3
+#: The band's outer-face corners in I (4, 3) [m], in order around the face.
+BAND_CORNERS_I = np.asarray(instrument.P_I_CODE, dtype=float) + np.array(
+    [
+        [sx * float(instrument.CODE_HALF_SIZE[0]), 0.0, sz * float(instrument.CODE_HALF_SIZE[2])]
+        for sx, sz in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+    ]
+)
+
+
+@dataclass(frozen=True)
+class LineGroup:
+    """Points of one image that lie on the image of one 3-D line fixed in I.
+
+    Attributes:
+        camera: Index of the image (0 left, 1 right).
+        start_I: A point of the 3-D line in I (3,) [m].
+        end_I: Another point of it (3,) [m].
+        points: The image points (2, 2) [px] of the reduced group (module docstring).
+        weight: Its weight ``sqrt(n / 2)``.
+        scatter_px: RMS distance of its kept points from their own line [px].
+    """
+
+    camera: int
+    start_I: FloatArray
+    end_I: FloatArray
+    points: FloatArray
+    weight: float
+    scatter_px: float
+
+
+def line_group(
+    camera: int, start_I: FloatArray, end_I: FloatArray, points: FloatArray
+) -> LineGroup | None:
+    """The reduced group of image points (n, 2) of a 3-D line (None if too few points)."""
+    if len(points) < MIN_GROUP_POINTS:
+        return None
+    mean, direction, keep = robust_line_2d(points)
+    kept = points[keep]
+    if len(kept) < MIN_GROUP_POINTS:
+        return None
+    t = (kept - mean) @ direction
+    off = (kept - mean) @ np.array([-direction[1], direction[0]])
+    spread = float(np.sqrt(np.mean(t * t)))
+    two = np.stack([mean - spread * direction, mean + spread * direction])
+    return LineGroup(
+        camera,
+        np.asarray(start_I, dtype=float),
+        np.asarray(end_I, dtype=float),
+        two,
+        float(np.sqrt(len(kept) / 2.0)),
+        float(np.sqrt(np.mean(off * off))),
+    )
+
+
+def _poses(X: FloatArray, deltas: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Rotations (B, 3, 3) and origins (B, 3) of X moved by deltas (B, 6) = (omega, v)."""
+    w = deltas[:, :3]
+    theta = np.linalg.norm(w, axis=1)
+    K = np.zeros((len(w), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+    K -= K.transpose(0, 2, 1)
+    safe = np.where(theta < 1e-12, 1.0, theta)
+    a = np.where(theta < 1e-12, 1.0, np.sin(safe) / safe)
+    b = np.where(theta < 1e-12, 0.5, (1.0 - np.cos(safe)) / safe**2)
+    E = np.eye(3) + a[:, None, None] * K + b[:, None, None] * (K @ K)
+    return E @ X[:3, :3], X[:3, 3] + deltas[:, 3:]
+
+
+def _project(camera: Calibration, P: FloatArray) -> FloatArray:
+    R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
+    Q = (P - t) @ R @ np.asarray(camera.K).T
+    return np.asarray(Q[..., :2] / Q[..., 2:3])
+
+
+def _centroids(uv: FloatArray) -> FloatArray:
+    """Area centroids (..., 2) of quadrilaterals (..., 4, 2)."""
+    x, y = uv[..., 0], uv[..., 1]
+    xn, yn = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    cross = x * yn - xn * y
+    six_area = 3.0 * cross.sum(axis=-1)
+    return np.stack(
+        [((x + xn) * cross).sum(axis=-1) / six_area, ((y + yn) * cross).sum(axis=-1) / six_area],
+        axis=-1,
+    )
+
+
+class _Problem:
+    """The stacked residuals of the module docstring for a batch of poses."""
+
+    def __init__(
+        self,
+        cameras: tuple[Calibration, Calibration],
+        groups: list[LineGroup],
+        bands: tuple[FloatArray, FloatArray],
+        band_weights: tuple[float, float],
+    ) -> None:
+        self.cameras, self.groups, self.bands, self.band_weights = (
+            cameras,
+            groups,
+            bands,
+            band_weights,
+        )
+        self.ends = np.array([[g.start_I, g.end_I] for g in groups])  # (G, 2, 3)
+        self.points = np.array([g.points for g in groups])  # (G, 2, 2)
+        self.weights = np.array([g.weight for g in groups])
+        self.of = np.array([g.camera for g in groups])
+
+    def line_distances(self, R: FloatArray, p: FloatArray) -> FloatArray:
+        """Signed distances (B, G, 2) [px] of the groups' points from their predicted lines."""
+        W = np.einsum("bij,gkj->bgki", R, self.ends) + p[:, None, None, :]
+        out = np.empty((len(R), len(self.groups), 2))
+        for k, camera in enumerate(self.cameras):
+            mine = self.of == k
+            uv = _project(camera, W[:, mine])  # (B, g, 2, 2)
+            d = uv[:, :, 1] - uv[:, :, 0]
+            n = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.linalg.norm(d, axis=-1)[..., None]
+            rel = self.points[mine][None] - uv[:, :, :1]
+            out[:, mine] = np.einsum("bgki,bgi->bgk", rel, n)
+        return out
+
+    def residuals(self, R: FloatArray, p: FloatArray) -> FloatArray:
+        """Stacked weighted residuals (B, M)."""
+        lines = self.line_distances(R, p) * self.weights[None, :, None]
+        corners = np.einsum("bij,kj->bki", R, BAND_CORNERS_I) + p[:, None, :]
+        bands = [
+            w * (_centroids(_project(camera, corners)) - code)
+            for camera, code, w in zip(self.cameras, self.bands, self.band_weights, strict=True)
+        ]
+        return np.concatenate([lines.reshape(len(R), -1), *bands], axis=1)
+
+
+def _solve(X0: FloatArray, problem: _Problem) -> FloatArray:
+    X = np.array(X0, dtype=float)
+    probes = np.vstack([np.zeros(6), STEP * np.eye(6)])
+    for _ in range(ITERATIONS):
+        r = problem.residuals(*_poses(X, probes))
+        J = (r[1:] - r[0]).T / STEP
+        step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
+        R, p = _poses(X, step[None])
+        X[:3, :3], X[:3, 3] = R[0], p[0]
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    return X
+
+
+def refine_pose(
+    X0: FloatArray,
+    cameras: tuple[Calibration, Calibration],
+    groups: list[LineGroup],
+    bands: tuple[FloatArray, FloatArray],
+    band_areas_px: tuple[float, float],
+) -> tuple[FloatArray, int]:
+    """The pose that fits the line groups and the band centres best (module docstring).
+
+    Args:
+        X0: The first estimate of ``X_WI`` (4, 4).
+        cameras: The left and right calibrations.
+        groups: The line groups (:func:`line_group`) of both images.
+        bands: The band blob's centre of mass in each image (2,) [px].
+        band_areas_px: The band blob's area in each image [px].
+
+    Returns:
+        The refined ``X_WI`` and the number of groups it used; ``X0`` and 0 when the groups do
+        not hold a line of each image.
+    """
+    X = np.array(X0, dtype=float)
+    for attempt in range(2):
+        if {g.camera for g in groups} != {0, 1}:
+            return np.array(X0, dtype=float), 0
+        scatter = float(np.sqrt(np.mean([g.scatter_px**2 for g in groups])))
+        weights = tuple(scatter * np.sqrt(18.0 * np.sqrt(a)) for a in band_areas_px)
+        problem = _Problem(cameras, groups, bands, (weights[0], weights[1]))
+        X = _solve(X0, problem)
+        off = np.abs(problem.line_distances(X[None, :3, :3], X[None, :3, 3])[0]).mean(axis=1)
+        bad = off > MAX_GROUP_PX
+        if not bad.any() or attempt == 1:
+            break
+        groups = [g for g, b in zip(groups, bad, strict=True) if not b]
+    return X, len(groups)
+
+
+def refine(
+    X0: FloatArray,
+    images: tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]],
+    cameras: tuple[Calibration, Calibration],
+    shaft_points: tuple[FloatArray, FloatArray],
+    bands: tuple[FloatArray, FloatArray],
+    band_areas_px: tuple[float, float],
+) -> tuple[FloatArray, int]:
+    """:func:`refine_pose` on the shaft's centre points and the handle's long edges read near X0.
+
+    Args:
+        X0: The first estimate of ``X_WI`` (4, 4).
+        images: The left and right RGB images.
+        cameras: Their calibrations.
+        shaft_points: The shaft's sub-pixel centre points (n, 2) [px] in each image.
+        bands: The band blob's centre of mass in each image (2,) [px].
+        band_areas_px: The band blob's area in each image [px].
+    """
+    groups: list[LineGroup | None] = []
+    for k, (image, camera) in enumerate(zip(images, cameras, strict=True)):
+        groups.append(line_group(k, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), shaft_points[k]))
+        for edge in handle_edges(image, camera, X0):
+            ox, oy = edge.offset_I
+            ends = np.array([[ox, oy, -2.0 * HZ], [ox, oy, 0.0]])
+            groups.append(line_group(k, ends[0], ends[1], edge.points))
+    return refine_pose(X0, cameras, [g for g in groups if g is not None], bands, band_areas_px)
+
+
+__all__ = [
+    "BAND_CORNERS_I",
+    "MAX_GROUP_PX",
+    "LineGroup",
+    "line_group",
+    "refine",
+    "refine_pose",
+]
