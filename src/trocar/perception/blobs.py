@@ -33,18 +33,17 @@ COARSE = 4
 ROI_MIN_SATURATION = 40
 #: Margin of the region around what the coarse search finds [px] (a multiple of COARSE).
 ROI_MARGIN = 8 * COARSE
-#: The colour classes of the coarse search.
-_LOOSE = tuple(
-    HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
-    for cls in (BLUE, *CODES.values())
-)
+#: The colour class of the coarse search: the instruments' blue only. Every code band lies inside
+#: its handle's blue outline, and a code hue with that low a saturation floor would take the
+#: beige table for yellow (the region would be the whole table).
+_LOOSE = HueClass(BLUE.hue, BLUE.width, ROI_MIN_SATURATION, BLUE.min_value)
 
 
 def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     """The box (x, y, w, h) [px] that holds every instrument's pixels, or None if none is seen.
 
     The image is sampled every :data:`COARSE` pixels (a shaft is wider than that) and the pixels
-    of the blue and code hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
+    of the instruments' blue with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
     their bounding box,
     grown by :data:`ROI_MARGIN` and aligned to the coarse grid (so that the blob steps see the
     same coarse pixels as on the whole image), clipped to the image.
@@ -52,9 +51,7 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     h, w = image.shape[:2]
     small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
     small = small[:, : w // COARSE]
-    found = np.zeros(small.shape[:2], dtype=bool)
-    for cls in _LOOSE:
-        found |= cls.mask(small)
+    found = _LOOSE.mask(small)
     if not found.any():
         return None
     x, y, bw, bh = bounds(found)
