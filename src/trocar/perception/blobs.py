@@ -138,16 +138,16 @@ def disc(diameter: float) -> npt.NDArray[np.uint8]:
 def handle_blobs(
     body: BoolImage, bands: dict[str, tuple[BoolImage, Box]], shaft_width: float
 ) -> list[tuple[str | None, BoolImage, Box]]:
-    """The handle blobs (full resolution), their boxes and the code band each holds."""
+    """The handle blobs (full resolution), their boxes and the code band each holds.
+
+    Args:
+        body: The instruments' pixels: the blue ones and the code bands' (each band inside its
+            handle's blue frame, so that a handle is one blob).
+        bands: The code bands (:func:`code_bands`).
+        shaft_width: The shafts' width [px] (the opening removes what is not wider than 3 of it).
+    """
     h, w = body.shape
     filled = body.astype(np.uint8)
-    grow = int(np.ceil(1.25 * shaft_width)) + 1
-    for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
-        box = grown_box(band_box, grow, body.shape)
-        grown = np.asarray(
-            cv2.dilate(band[box].astype(np.uint8), disc(2.5 * shaft_width)), np.uint8
-        )
-        filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
     small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)

@@ -63,41 +63,55 @@ class EdgeObservation:
     points: FloatArray
 
 
-def _width_px(camera: Calibration, X_WI: FloatArray, a: FloatArray, b: FloatArray) -> float:
-    """The width [px] across the edge of the face between the long edges at ``a`` and ``b``.
-
-    The image distance of the middle of the edge at (x, y) ``b`` in I from the line of ``a``'s.
-    """
-    P = np.array([[a[0], a[1], -2.0 * HZ], [a[0], a[1], 0.0], [b[0], b[1], -HZ]])
-    uv = project(camera, P @ X_WI[:3, :3].T + X_WI[:3, 3])
-    d = uv[1] - uv[0]
-    return float(abs((uv[2] - uv[0]) @ np.array([-d[1], d[0]])) / np.hypot(*d))
+#: The long edges' (x, y) in I, and for each the other edge of its side face and of the top face.
+_EDGES = np.array([[sx * HX, sy * HY] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)])
+_SIDE_MATE = np.array([1, 0, 3, 2])
+_TOP_MATE = np.array([2, 3, 0, 1])
 
 
-def visible_long_edges(X_WI: FloatArray, camera: Calibration) -> list[tuple[float, float]]:
-    """The (x, y) in I of the long edges that can be read (module docstring).
+def _edge_images(X_WI: FloatArray, camera: Calibration) -> FloatArray:
+    """The long edges' ends and middles in the image (4, 3, 2) [px] (z = -2 hz, 0, -hz)."""
+    ends = np.array([[x, y, z] for x, y in _EDGES for z in (-2.0 * HZ, 0.0, -HZ)])
+    uv = project(camera, ends @ X_WI[:3, :3].T + X_WI[:3, 3])
+    return np.asarray(uv.reshape(4, 3, 2))
+
+
+def _readable(X_WI: FloatArray, camera: Calibration, uv: FloatArray) -> list[int]:
+    """The indices into :data:`_EDGES` of the long edges that can be read (module docstring).
 
     An edge counts when one of its faces faces the camera, and every such face is at least
-    :data:`MIN_FACE_PX` wide in the image (a face seen at a grazing angle would put its far edge,
-    or the background, inside the window).
+    :data:`MIN_FACE_PX` wide in the image across the edge (a face seen at a grazing angle would
+    put its far edge, or the background, inside the window).
     """
     R, p = X_WI[:3, :3], X_WI[:3, 3]
     c = np.asarray(camera.X_WC[:3, 3], dtype=float)
+    d = uv[:, 1] - uv[:, 0]
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
+
+    def width(k: int, mate: int) -> float:
+        return float(abs((uv[mate, 2] - uv[k, 0]) @ normal[k]))
+
     out = []
-    for sx in (-1.0, 1.0):
-        for sy in (-1.0, 1.0):
-            side = p + R @ np.array([sx * HX, 0.0, -HZ])
-            top = p + R @ np.array([0.0, sy * HY, -HZ])
-            sees_side = bool((sx * R[:, 0]) @ (c - side) > 0.0)
-            sees_top = sy > 0.0 and bool((sy * R[:, 1]) @ (c - top) > 0.0)
-            here = np.array([sx * HX, sy * HY])
-            if sees_side and _width_px(camera, X_WI, here, here * [1, -1]) < MIN_FACE_PX:
-                continue
-            if sees_top and _width_px(camera, X_WI, here, here * [-1, 1]) < MIN_FACE_PX:
-                continue
-            if sees_side or sees_top:
-                out.append((sx * HX, sy * HY))
+    for k, (x, y) in enumerate(_EDGES):
+        side = p + R @ np.array([x, 0.0, -HZ])
+        top = p + R @ np.array([0.0, y, -HZ])
+        sees_side = bool((np.sign(x) * R[:, 0]) @ (c - side) > 0.0)
+        sees_top = y > 0.0 and bool(R[:, 1] @ (c - top) > 0.0)
+        if sees_side and width(k, int(_SIDE_MATE[k])) < MIN_FACE_PX:
+            continue
+        if sees_top and width(k, int(_TOP_MATE[k])) < MIN_FACE_PX:
+            continue
+        if sees_side or sees_top:
+            out.append(k)
     return out
+
+
+def visible_long_edges(X_WI: FloatArray, camera: Calibration) -> list[tuple[float, float]]:
+    """The (x, y) in I of the long edges that can be read (:func:`_readable`)."""
+    uv = _edge_images(X_WI, camera)
+    if not np.all(np.isfinite(uv)):
+        return []
+    return [(float(_EDGES[k, 0]), float(_EDGES[k, 1])) for k in _readable(X_WI, camera, uv)]
 
 
 def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) -> FloatArray:
@@ -142,15 +156,16 @@ def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) ->
 def handle_edges(
     image: npt.NDArray[np.uint8], camera: Calibration, X_WI: FloatArray
 ) -> list[EdgeObservation]:
-    """The visible long edges of the handle of an instrument near ``X_WI``, read in ``image``."""
-    out = []
-    for ox, oy in visible_long_edges(X_WI, camera):
-        ends_I = np.array([[ox, oy, -2.0 * HZ], [ox, oy, 0.0]])
-        uv = project(camera, ends_I @ X_WI[:3, :3].T + X_WI[:3, 3])
-        if not np.all(np.isfinite(uv)):
-            continue
-        out.append(EdgeObservation((ox, oy), edge_points(image, uv[0], uv[1])))
-    return out
+    """The readable long edges of the handle of an instrument near ``X_WI``, read in ``image``."""
+    uv = _edge_images(X_WI, camera)
+    if not np.all(np.isfinite(uv)):
+        return []
+    return [
+        EdgeObservation(
+            (float(_EDGES[k, 0]), float(_EDGES[k, 1])), edge_points(image, uv[k, 0], uv[k, 1])
+        )
+        for k in _readable(X_WI, camera, uv)
+    ]
 
 
 __all__ = [

@@ -32,10 +32,12 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
-from trocar.perception.camera import Calibration, centre, project, triangulate
+from trocar.perception.band_fit import CODE_Z, Band, band_fit, centroids, project_many, quad_area
+from trocar.perception.camera import Calibration, project
 from trocar.perception.detect import Detection2D, detect_instruments
 from trocar.perception.pose_fit import BAND_CORNERS_I, refine
 from trocar.perception.stereo import (
+    axis_of_lines,
     centre_points,
     fit_line_3d,
     robust_line_2d,
@@ -43,9 +45,6 @@ from trocar.perception.stereo import (
 )
 from trocar.robots import instrument
 
-#: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
-CODE_HEIGHT = float(instrument.P_I_CODE[1])
-CODE_Z = float(instrument.P_I_CODE[2])
 #: Least fraction of its predicted image area a band must show to locate the instrument.
 MIN_BAND_FRACTION = 0.9
 #: Largest RMS distance [px] between the band blobs' centres and the fitted band's.
@@ -119,125 +118,13 @@ class InstrumentEstimate:
         return np.asarray(quaternion_from_matrix(self.X_WI[:3, :3]))
 
 
-def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
-    helper = np.eye(3)[int(np.argmin(np.abs(a)))]
-    e1 = np.cross(a, helper)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(a, e1)
-
-
-def quad_area(corners: FloatArray) -> float:
-    """Area of a simple polygon with vertices (n, 2) in order (shoelace formula)."""
-    x, y = corners[:, 0], corners[:, 1]
-    return float(abs((x * np.roll(y, -1) - np.roll(x, -1) * y).sum()) / 2.0)
-
-
-class _Band:
-    """The band's outer-face corners as a function of (s, theta) for one axis (p, a)."""
-
-    def __init__(self, p: FloatArray, a: FloatArray) -> None:
-        self.p, self.a = p, a
-        self.e1, self.e2 = _basis(a)
-        self.x1, self.x2 = np.cross(self.e1, a), np.cross(self.e2, a)
-        hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
-        self.signs = np.array([[-hx, -hz], [hx, -hz], [hx, hz], [-hx, hz]])
-
-    def corners(self, x: FloatArray) -> FloatArray:
-        """Corners (n, 4, 3) [m] for parameter rows x (n, 2) = (s [m], theta [rad])."""
-        c, sn = np.cos(x[:, 1:2]), np.sin(x[:, 1:2])
-        y = c * self.e1 + sn * self.e2
-        across = c * self.x1 + sn * self.x2
-        centre_ = self.p + x[:, :1] * self.a + CODE_HEIGHT * y
-        return np.asarray(
-            centre_[:, None, :]
-            + self.signs[None, :, :1] * across[:, None, :]
-            + self.signs[None, :, 1:] * self.a
-        )
-
-    def normal(self, theta: float) -> FloatArray:
-        """The band's face normal (y_I) at roll parameter theta."""
-        return np.asarray(np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
-
-
-def _project_many(camera: Calibration, points: FloatArray) -> FloatArray:
-    """Pixels (..., 2) of world points (..., 3) in front of the camera."""
-    R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
-    P = (points - t) @ R @ np.asarray(camera.K).T
-    return np.asarray(P[..., :2] / P[..., 2:3])
-
-
-#: The next corner of each of a quadrilateral's four.
-_NEXT = np.array([1, 2, 3, 0])
-
-
-def _centroids(uv: FloatArray) -> FloatArray:
-    """Area centroids (n, 2) of quadrilaterals (n, 4, 2) (shoelace formula)."""
-    x, y = uv[..., 0], uv[..., 1]
-    xn, yn = x[..., _NEXT], y[..., _NEXT]
-    cross = x * yn - xn * y
-    area = cross.sum(axis=-1) / 2.0
-    cx = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
-    cy = ((y + yn) * cross).sum(axis=-1) / (6.0 * area)
-    return np.stack([cx, cy], axis=-1)
-
-
-def _band_fit(
-    cams: tuple[Calibration, Calibration],
-    uv: tuple[FloatArray, FloatArray],
-    band: _Band,
-) -> tuple[float, float, float]:
-    """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2).
-
-    Gauss-Newton starts from the triangulated band centre and from the band facing the left
-    camera; the solution whose band faces both cameras with the smaller error wins (a band on the
-    far side of the handle would be hidden).
-    """
-    p, a = band.p, band.a
-    P0 = triangulate(cams, (uv[0][None], uv[1][None]))[0]
-    s0 = float((P0 - p) @ a)
-    v = P0 - p - s0 * a
-    toward = centre(cams[0]) - p
-    target = np.concatenate(uv)
-    steps = np.array([[0.0, 0.0], [1e-7, 0.0], [0.0, 1e-7]])
-
-    def residuals(x: FloatArray) -> FloatArray:
-        corners = band.corners(x)
-        return (
-            np.concatenate([_centroids(_project_many(c, corners)) for c in cams], axis=1) - target
-        )
-
-    best: tuple[float, float, float] | None = None
-    starts = (np.arctan2(v @ band.e2, v @ band.e1), np.arctan2(toward @ band.e2, toward @ band.e1))
-    for start in starts:
-        x = np.array([s0, start])
-        for _ in range(12):
-            r = residuals(x + steps)
-            J = (r[1:] - r[0]).T / 1e-7
-            step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
-            x = x + step
-            if np.max(np.abs(step)) < 1e-9:
-                break
-        y = band.normal(float(x[1]))
-        centre_ = p + x[0] * a + CODE_HEIGHT * y
-        if any(y @ (centre(c) - centre_) <= 0.0 for c in cams):
-            continue
-        rms = float(np.sqrt(np.mean(residuals(x[None])[0].reshape(2, 2) ** 2) * 2))
-        if best is None or rms < best[2]:
-            best = (float(x[0]), float(x[1]), rms)
-        if rms < 0.5:
-            break
-    if best is None:
-        return float("nan"), float("nan"), float("inf")
-    return best
-
-
 def _band_rms(
     X: FloatArray, cams: tuple[Calibration, Calibration], uv: tuple[FloatArray, FloatArray]
 ) -> float:
     """RMS distance [px] in the two images between the band blobs' and the fitted band's centres."""
     corners = X[:3, :3] @ BAND_CORNERS_I.T
     P = corners.T + X[:3, 3]
-    r = [_centroids(_project_many(c, P[None]))[0] - u for c, u in zip(cams, uv, strict=True)]
+    r = [centroids(project_many(c, P[None]))[0] - u for c, u in zip(cams, uv, strict=True)]
     return float(np.sqrt(np.mean(np.square(r)) * 2))
 
 
@@ -269,21 +156,22 @@ def estimate_pose(
     # points where a neighbour's shaft runs close are dropped).
     *left_line, left_ok = robust_line_2d(lp)
     *right_line, right_ok = robust_line_2d(rp)
-    points = triangulate_centre_lines(
-        left_camera,
-        right_camera,
-        lp[left_ok],
-        (left_line[0], left_line[1]),
-        rp[right_ok],
-        (right_line[0], right_line[1]),
-    )
-    line = fit_line_3d(points)
-    a = line.direction
-    uv = project(left_camera, np.stack([line.point, line.point + 0.05 * a]))
+    lines = ((left_line[0], left_line[1]), (right_line[0], right_line[1]))
+    cams = (left_camera, right_camera)
+    points = np.zeros((0, 3))
+    if images is None:
+        points = triangulate_centre_lines(
+            left_camera, right_camera, lp[left_ok], lines[0], rp[right_ok], lines[1]
+        )
+        line = fit_line_3d(points)
+        p, a, residual = line.point, line.direction, line.residual_m
+    else:
+        p, a = axis_of_lines(left_camera, lines[0], right_camera, lines[1])
+    uv = project(left_camera, np.stack([p, p + 0.05 * a]))
     if (uv[1] - uv[0]) @ left.shaft_dir < 0.0:
         a = -a
-    band = _Band(line.point, a)
-    s, theta, rms = _band_fit((left_camera, right_camera), (left.code_px, right.code_px), band)
+    band = Band(p, a)
+    s, theta, rms = band_fit(cams, (left.code_px, right.code_px), band)
     if not np.isfinite(rms) or rms > MAX_BAND_PX:
         return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
     corners = band.corners(np.array([[s, theta]]))[0]
@@ -295,24 +183,25 @@ def estimate_pose(
     y = band.normal(theta)
     X = np.eye(4)
     X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
-    X[:3, 3] = line.point + (s - CODE_Z) * a
+    X[:3, 3] = p + (s - CODE_Z) * a
     if images is not None:
-        X, _ = refine(
+        fit = refine(
             X,
             images,
-            (left_camera, right_camera),
+            cams,
             (lp[left_ok], rp[right_ok]),
             (left.code_px, right.code_px),
             (left.code_area_px, right.code_area_px),
         )
-        rms = _band_rms(X, (left_camera, right_camera), (left.code_px, right.code_px))
+        X, residual = fit.X_WI, fit.shaft_residual_m
+        rms = _band_rms(X, cams, (left.code_px, right.code_px))
     return InstrumentEstimate(
         name,
         base.detected,
         base.identified,
         "",
         X_WI=X,
-        residual_m=line.residual_m,
+        residual_m=residual,
         reprojection_px=rms,
         shaft_points=points,
         left=left,

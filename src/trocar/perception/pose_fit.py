@@ -48,6 +48,8 @@ MAX_GROUP_PX = 0.5
 #: Gauss-Newton iterations and the finite-difference step [rad, m].
 ITERATIONS = 8
 STEP = 1e-6
+#: The largest step [rad, m] at which the iterations stop.
+CONVERGED = 1e-8
 #: Second point of the shaft's axis in I used for its image line [m].
 AXIS_REACH = 0.3
 #: The band's outer-face corners in I (4, 3) [m], in order around the face.
@@ -118,22 +120,55 @@ def _poses(X: FloatArray, deltas: FloatArray) -> tuple[FloatArray, FloatArray]:
     return E @ X[:3, :3], X[:3, 3] + deltas[:, 3:]
 
 
-def _project(camera: Calibration, P: FloatArray) -> FloatArray:
-    R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
-    Q = (P - t) @ R @ np.asarray(camera.K).T
-    return np.asarray(Q[..., :2] / Q[..., 2:3])
-
-
 def _centroids(uv: FloatArray) -> FloatArray:
     """Area centroids (..., 2) of quadrilaterals (..., 4, 2)."""
     x, y = uv[..., 0], uv[..., 1]
-    xn, yn = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    xn, yn = x[..., _NEXT], y[..., _NEXT]
     cross = x * yn - xn * y
     six_area = 3.0 * cross.sum(axis=-1)
     return np.stack(
         [((x + xn) * cross).sum(axis=-1) / six_area, ((y + yn) * cross).sum(axis=-1) / six_area],
         axis=-1,
     )
+
+
+#: The next corner of each of a quadrilateral's four.
+_NEXT = np.array([1, 2, 3, 0])
+
+
+class _View:
+    """One image's share of the problem: its groups' 3-D points and the band's, projected at once.
+
+    A world point P maps to the homogeneous pixel ``M P + m`` (``M = K R_WC^T``,
+    ``m = -M p_WC``); a pose (R, p) maps a point of I to the world as ``R P_I + p``.
+    """
+
+    def __init__(
+        self, camera: Calibration, groups: list[LineGroup], band: FloatArray, weight: float
+    ) -> None:
+        R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
+        self.M = np.asarray(camera.K) @ R.T
+        self.m = -self.M @ t
+        self.n = len(groups)
+        ends = [np.stack([g.start_I, g.end_I]) for g in groups]
+        self.points_I = np.vstack([*ends, BAND_CORNERS_I]) if ends else BAND_CORNERS_I
+        self.seen = np.array([g.points for g in groups]).reshape(self.n, 2, 2)
+        self.weights = np.array([g.weight for g in groups])
+        self.band, self.band_weight = band, weight
+
+    def distances(self, R: FloatArray, p: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The groups' signed distances (B, n, 2) [px] and the band centroid's offset (B, 2)."""
+        A = self.M @ R  # (B, 3, 3)
+        b = p @ self.M.T + self.m  # (B, 3)
+        Q = self.points_I @ A.transpose(0, 2, 1) + b[:, None, :]
+        uv = Q[..., :2] / Q[..., 2:3]
+        lines = uv[:, : 2 * self.n].reshape(len(R), self.n, 2, 2)
+        d = lines[:, :, 1] - lines[:, :, 0]
+        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+        normal /= np.sqrt((normal * normal).sum(axis=-1, keepdims=True))
+        rel = self.seen[None] - lines[:, :, :1]
+        far = (rel * normal[:, :, None, :]).sum(axis=-1)
+        return far, _centroids(uv[:, 2 * self.n :]) - self.band
 
 
 class _Problem:
@@ -146,39 +181,31 @@ class _Problem:
         bands: tuple[FloatArray, FloatArray],
         band_weights: tuple[float, float],
     ) -> None:
-        self.cameras, self.groups, self.bands, self.band_weights = (
-            cameras,
-            groups,
-            bands,
-            band_weights,
-        )
-        self.ends = np.array([[g.start_I, g.end_I] for g in groups])  # (G, 2, 3)
-        self.points = np.array([g.points for g in groups])  # (G, 2, 2)
-        self.weights = np.array([g.weight for g in groups])
-        self.of = np.array([g.camera for g in groups])
+        self.groups = groups
+        self.views = [
+            _View(camera, [g for g in groups if g.camera == k], bands[k], band_weights[k])
+            for k, camera in enumerate(cameras)
+        ]
 
     def line_distances(self, R: FloatArray, p: FloatArray) -> FloatArray:
-        """Signed distances (B, G, 2) [px] of the groups' points from their predicted lines."""
-        W = np.einsum("bij,gkj->bgki", R, self.ends) + p[:, None, None, :]
+        """Signed distances (B, G, 2) [px] of the groups' points from their predicted lines.
+
+        The groups in the order of :attr:`groups`.
+        """
+        parts = [view.distances(R, p)[0] for view in self.views]
+        order = np.argsort([g.camera for g in self.groups], kind="stable")
         out = np.empty((len(R), len(self.groups), 2))
-        for k, camera in enumerate(self.cameras):
-            mine = self.of == k
-            uv = _project(camera, W[:, mine])  # (B, g, 2, 2)
-            d = uv[:, :, 1] - uv[:, :, 0]
-            n = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.linalg.norm(d, axis=-1)[..., None]
-            rel = self.points[mine][None] - uv[:, :, :1]
-            out[:, mine] = np.einsum("bgki,bgi->bgk", rel, n)
+        out[:, order] = np.concatenate(parts, axis=1)
         return out
 
     def residuals(self, R: FloatArray, p: FloatArray) -> FloatArray:
         """Stacked weighted residuals (B, M)."""
-        lines = self.line_distances(R, p) * self.weights[None, :, None]
-        corners = np.einsum("bij,kj->bki", R, BAND_CORNERS_I) + p[:, None, :]
-        bands = [
-            w * (_centroids(_project(camera, corners)) - code)
-            for camera, code, w in zip(self.cameras, self.bands, self.band_weights, strict=True)
-        ]
-        return np.concatenate([lines.reshape(len(R), -1), *bands], axis=1)
+        parts = []
+        for view in self.views:
+            lines, band = view.distances(R, p)
+            parts.append((lines * view.weights[None, :, None]).reshape(len(R), -1))
+            parts.append(view.band_weight * band)
+        return np.concatenate(parts, axis=1)
 
 
 def _solve(X0: FloatArray, problem: _Problem) -> FloatArray:
@@ -190,7 +217,7 @@ def _solve(X0: FloatArray, problem: _Problem) -> FloatArray:
         step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
         R, p = _poses(X, step[None])
         X[:3, :3], X[:3, 3] = R[0], p[0]
-        if np.max(np.abs(step)) < 1e-10:
+        if np.max(np.abs(step)) < CONVERGED:
             break
     return X
 
@@ -231,6 +258,22 @@ def refine_pose(
     return X, len(groups)
 
 
+@dataclass(frozen=True)
+class Refined:
+    """The result of :func:`refine`.
+
+    Attributes:
+        X_WI: The refined pose (4, 4) (the first estimate when the refinement could not run).
+        groups: The line groups it used (0: not refined).
+        shaft_residual_m: RMS distance of the shaft's centre points from their own image lines
+            in the two images, scaled to metres at the shaft's depth [m].
+    """
+
+    X_WI: FloatArray
+    groups: int
+    shaft_residual_m: float
+
+
 def refine(
     X0: FloatArray,
     images: tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]],
@@ -238,7 +281,7 @@ def refine(
     shaft_points: tuple[FloatArray, FloatArray],
     bands: tuple[FloatArray, FloatArray],
     band_areas_px: tuple[float, float],
-) -> tuple[FloatArray, int]:
+) -> Refined:
     """:func:`refine_pose` on the shaft's centre points and the handle's long edges read near X0.
 
     Args:
@@ -250,19 +293,29 @@ def refine(
         band_areas_px: The band blob's area in each image [px].
     """
     groups: list[LineGroup | None] = []
+    scatter = []
     for k, (image, camera) in enumerate(zip(images, cameras, strict=True)):
-        groups.append(line_group(k, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), shaft_points[k]))
+        shaft = line_group(k, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), shaft_points[k])
+        if shaft is not None:
+            depth = float(
+                np.linalg.norm(X0[:3, 3] + X0[:3, 2] * AXIS_REACH / 2 - camera.X_WC[:3, 3])
+            )
+            scatter.append(shaft.scatter_px * depth / float(camera.K[0, 0]))
+        groups.append(shaft)
         for edge in handle_edges(image, camera, X0):
             ox, oy = edge.offset_I
             ends = np.array([[ox, oy, -2.0 * HZ], [ox, oy, 0.0]])
             groups.append(line_group(k, ends[0], ends[1], edge.points))
-    return refine_pose(X0, cameras, [g for g in groups if g is not None], bands, band_areas_px)
+    X, used = refine_pose(X0, cameras, [g for g in groups if g is not None], bands, band_areas_px)
+    residual = float(np.sqrt(np.mean(np.square(scatter)))) if scatter else float("nan")
+    return Refined(X, used, residual)
 
 
 __all__ = [
     "BAND_CORNERS_I",
     "MAX_GROUP_PX",
     "LineGroup",
+    "Refined",
     "line_group",
     "refine",
     "refine_pose",

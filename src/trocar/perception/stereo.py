@@ -120,6 +120,25 @@ def _ray_hits(camera: Calibration, pixels: FloatArray, plane: FloatArray) -> Flo
     return np.asarray(c + t[:, None] * d)
 
 
+def axis_of_lines(
+    left: Calibration,
+    left_line: tuple[FloatArray, FloatArray],
+    right: Calibration,
+    right_line: tuple[FloatArray, FloatArray],
+) -> tuple[FloatArray, FloatArray]:
+    """The 3-D line (point (3,), unit direction (3,)) whose images are two lines (point, dir).
+
+    It is where the planes through each camera's centre and its image line meet; the point is
+    where the left ray through the left line's point meets the right plane (on both planes).
+    """
+    left_plane = _line_plane(left, *left_line)
+    right_plane = _line_plane(right, *right_line)
+    direction = np.cross(left_plane[:3], right_plane[:3])
+    direction /= np.linalg.norm(direction)
+    point = _ray_hits(left, np.asarray(left_line[0])[None], right_plane)[0]
+    return np.asarray(point), np.asarray(direction)
+
+
 def triangulate_centre_lines(
     left: Calibration,
     right: Calibration,
@@ -181,6 +200,7 @@ def fit_line_3d(points: npt.ArrayLike) -> Line3D:
 
 __all__ = [
     "Line3D",
+    "axis_of_lines",
     "centre_points",
     "fit_line",
     "fit_line_3d",
