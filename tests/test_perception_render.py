@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from trocar.perception import estimate_instruments
+from trocar.perception.handle_edges import HZ, handle_edges
 from trocar.perception.ports import estimate_ports
+from trocar.perception.pose_fit import line_group
 from trocar.planning.scan import phantom_scan
 from trocar.robots import bh282, scene
 from trocar.scenario.table import TablePlacement, TableSpec, instrument_poses
@@ -81,6 +83,33 @@ def test_jittered_instruments_are_found_named_and_located_under_dim_and_bright_l
         )
         d = (uv[1] - uv[0]) / np.linalg.norm(uv[1] - uv[0])
         assert d @ [np.cos(found.angle_rad), np.sin(found.angle_rad)] > np.cos(np.deg2rad(1.0))
+
+
+def test_the_handles_long_edges_are_read_on_their_true_image_lines(table: TableScene) -> None:
+    # Read where the simulator's pose predicts them; each edge's fitted line must lie within a
+    # tenth of a pixel of the true edge's projection along its whole read length.
+    view = table.look(instrument_poses(TableSpec(jitter_xy=0.03, jitter_yaw_deg=25.0), 5), 1.0)
+    pair = view.pair
+    read = 0
+    for name in scene.INSTRUMENT_NAMES:
+        X = view.truth[name]
+        for k, (image, camera) in enumerate(
+            ((pair.left, pair.left_camera), (pair.right, pair.right_camera))
+        ):
+            for edge in handle_edges(image, camera, X):
+                ox, oy = edge.offset_I
+                group = line_group(k, np.r_[ox, oy, -2 * HZ], np.r_[ox, oy, 0.0], edge.points)
+                assert group is not None, (name, k, edge.offset_I)
+                ends = camera.project(
+                    (np.array([[ox, oy, -2 * HZ], [ox, oy, 0.0]]) @ X[:3, :3].T) + X[:3, 3]
+                )
+                d = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+                off = (group.points - ends[0]) @ np.array([-d[1], d[0]])
+                assert np.max(np.abs(off)) < 0.1, (name, k, edge.offset_I, off)
+                assert group.scatter_px < 0.25
+                read += 1
+    # Two top edges per handle and image, less those beside a side face seen too obliquely.
+    assert read >= 3 * len(scene.INSTRUMENT_NAMES)
 
 
 def test_instruments_whose_handles_nearly_touch_are_told_apart(table: TableScene) -> None:

@@ -20,9 +20,9 @@ from trocar.robots import instrument
 #: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
 CODE_HEIGHT = float(instrument.P_I_CODE[1])
 CODE_Z = float(instrument.P_I_CODE[2])
-#: Gauss-Newton iterations of the band fit, and the step [m, rad] at which they stop.
+#: Gauss-Newton iterations of the band fit, and the step [m, rad] at which they stop (0.1 um).
 BAND_ITERATIONS = 12
-BAND_CONVERGED = 1e-9
+BAND_CONVERGED = 1e-7
 
 
 def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -2,12 +2,15 @@
 
 The handle is a box around the shaft's axis; its four long edges run parallel to the axis at
 ``(x, y) = (+-hx, +-hy)`` in the instrument frame I, from ``z = -2 hz`` to the shaft's root at
-``z = 0`` (``hx, hy, hz``: half of :data:`trocar.robots.instrument.HANDLE_SIZE`). Seen from a
-camera, an edge shows when one of its two faces faces the camera (the bottom face rests on the
-table and never counts): against the table (an outline edge) or between the lit top face and a
+``z = 0`` (``hx, hy, hz``: half of :data:`trocar.robots.instrument.HANDLE_SIZE`). The two top
+edges (``y = +hy``, the face that is up when the instrument rests) are read: where the side face
+below is hidden, against the table (an outline); where it shows, between the lit top face and the
 darker side face (a crease). Both are steps between two flat colours, long (the handle's length)
 and close to the body origin, so that they fix the pose's depth there, where the shaft's line is
-only extrapolated (:mod:`trocar.perception.pose_fit`).
+only extrapolated (:mod:`trocar.perception.pose_fit`). The bottom edges are not read: resting on
+the table, the box sinks into it by the contact's penetration (0.2 mm here) and the image shows
+where the side face meets the table instead (a bias of about 0.1 px, 0.1 mm in depth, measured
+on the benchmark's placements; a real table would add a contact shadow).
 
 An edge predicted from a first pose estimate is read row by row (for an edge steeper than 45 deg;
 column by column otherwise) in a window of ``2 HALF_WINDOW + 1`` pixels centred on the predicted
@@ -77,7 +80,7 @@ def _edge_images(X_WI: FloatArray, camera: Calibration) -> FloatArray:
 
 
 def _readable(X_WI: FloatArray, camera: Calibration, uv: FloatArray) -> list[int]:
-    """The indices into :data:`_EDGES` of the long edges that can be read (module docstring).
+    """The indices into :data:`_EDGES` of the top edges that can be read (module docstring).
 
     An edge counts when one of its faces faces the camera, and every such face is at least
     :data:`MIN_FACE_PX` wide in the image across the edge (a face seen at a grazing angle would
@@ -93,6 +96,8 @@ def _readable(X_WI: FloatArray, camera: Calibration, uv: FloatArray) -> list[int
 
     out = []
     for k, (x, y) in enumerate(_EDGES):
+        if y < 0.0:  # a bottom edge: on the table, not the box's edge (module docstring)
+            continue
         side = p + R @ np.array([x, 0.0, -HZ])
         top = p + R @ np.array([0.0, y, -HZ])
         sees_side = bool((np.sign(x) * R[:, 0]) @ (c - side) > 0.0)

@@ -15,8 +15,8 @@ and a translation, from the first estimate), in both images:
 
 - for each line group (the shaft's centre points, each long edge's points): the distances [px]
   of its points from the projection of its 3-D line (the axis; the edge at its offset in I).
-  Each group is first reduced to its robust total-least-squares line
-  (:func:`trocar.perception.stereo.robust_line_2d`, which drops outlying points): the two points
+  Each group is first reduced to its robust total-least-squares line (:func:`line_group`,
+  which drops outlying points): the two points
   of that line at plus and minus the RMS spread of the points along it, weighted by
   ``sqrt(n / 2)``, give the same sum of squares as the n points to first order;
 - the band's centre of mass against the centroid of its projected outer face, in units of its
@@ -24,8 +24,9 @@ and a translation, from the first estimate), in both images:
   random, scatters by about ``(18 sqrt(A))^(-1/2)`` px for a square of area A [px]; the point
   residuals are in units of their own pooled scatter about their lines.
 
-A group that disagrees with the fit by more than :data:`MAX_GROUP_PX` on average (an edge read on
-a neighbour, say) is dropped and the fit redone once.
+The group that disagrees most with the fit, if by more than :data:`MAX_GROUP_PX` on average (an
+edge read on a neighbour, say), is dropped and the fit redone, at most :data:`MAX_DROPPED` times.
+When the equations are singular the first estimate is kept.
 """
 
 from __future__ import annotations
@@ -38,18 +39,23 @@ import numpy.typing as npt
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration
 from trocar.perception.handle_edges import HZ, handle_edges
-from trocar.perception.stereo import robust_line_2d
+from trocar.perception.stereo import OUTLIER_MADS, fit_line
 from trocar.robots import instrument
 
-#: Least points of a line group.
+#: Least points of a line group, and the least outlier cut [px] of its line fit.
 MIN_GROUP_POINTS = 10
-#: Largest mean distance [px] of a group's two points from its predicted line after the fit.
+MIN_OUTLIER_PX = 0.5
+#: Largest mean distance [px] of a group's two points from its predicted line after the fit, and
+#: the most groups dropped for it (the worst one at a time).
 MAX_GROUP_PX = 0.5
+MAX_DROPPED = 2
+#: Floor of the points' pooled scatter [px]: 8-bit colours read an edge to about 1/100 px.
+MIN_SCATTER_PX = 0.01
 #: Gauss-Newton iterations and the finite-difference step [rad, m].
 ITERATIONS = 8
 STEP = 1e-6
-#: The largest step [rad, m] at which the iterations stop.
-CONVERGED = 1e-8
+#: The largest step [rad, m] at which the iterations stop (0.1 um at the origin).
+CONVERGED = 1e-7
 #: Second point of the shaft's axis in I used for its image line [m].
 AXIS_REACH = 0.3
 #: The band's outer-face corners in I (4, 3) [m], in order around the face.
@@ -85,15 +91,26 @@ class LineGroup:
 def line_group(
     camera: int, start_I: FloatArray, end_I: FloatArray, points: FloatArray
 ) -> LineGroup | None:
-    """The reduced group of image points (n, 2) of a 3-D line (None if too few points)."""
+    """The reduced group of image points (n, 2) of a 3-D line (None if too few points).
+
+    The line is the total-least-squares line of the points refitted once without those farther
+    than :data:`OUTLIER_MADS` scaled median absolute deviations (at least
+    :data:`MIN_OUTLIER_PX`) from the first fit.
+    """
     if len(points) < MIN_GROUP_POINTS:
         return None
-    mean, direction, keep = robust_line_2d(points)
-    kept = points[keep]
-    if len(kept) < MIN_GROUP_POINTS:
+    mean, direction = fit_line(points)
+    normal = np.array([-direction[1], direction[0]])
+    off = (points - mean) @ normal
+    distance = np.abs(off)
+    keep = distance <= max(OUTLIER_MADS * 1.4826 * float(np.median(distance)), MIN_OUTLIER_PX)
+    if keep.sum() < MIN_GROUP_POINTS:
         return None
-    t = (kept - mean) @ direction
-    off = (kept - mean) @ np.array([-direction[1], direction[0]])
+    kept = points[keep]
+    mean, direction = fit_line(kept)
+    normal = np.array([-direction[1], direction[0]])
+    rel = kept - mean
+    t, off = rel @ direction, rel @ normal
     spread = float(np.sqrt(np.mean(t * t)))
     two = np.stack([mean - spread * direction, mean + spread * direction])
     return LineGroup(
@@ -208,13 +225,19 @@ class _Problem:
         return np.concatenate(parts, axis=1)
 
 
-def _solve(X0: FloatArray, problem: _Problem) -> FloatArray:
+def _solve(X0: FloatArray, problem: _Problem) -> FloatArray | None:
+    """Gauss-Newton from X0 (None when the normal equations are singular or the step not finite)."""
     X = np.array(X0, dtype=float)
     probes = np.vstack([np.zeros(6), STEP * np.eye(6)])
     for _ in range(ITERATIONS):
         r = problem.residuals(*_poses(X, probes))
         J = (r[1:] - r[0]).T / STEP
-        step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
+        try:
+            step = np.linalg.solve(J.T @ J, -(J.T @ r[0]))
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(step)):
+            return None
         R, p = _poses(X, step[None])
         X[:3, :3], X[:3, 3] = R[0], p[0]
         if np.max(np.abs(step)) < CONVERGED:
@@ -243,18 +266,22 @@ def refine_pose(
         not hold a line of each image.
     """
     X = np.array(X0, dtype=float)
-    for attempt in range(2):
+    for attempt in range(MAX_DROPPED + 1):
         if {g.camera for g in groups} != {0, 1}:
             return np.array(X0, dtype=float), 0
-        scatter = float(np.sqrt(np.mean([g.scatter_px**2 for g in groups])))
+        pooled = float(np.sqrt(np.mean([g.scatter_px**2 for g in groups])))
+        scatter = max(pooled, MIN_SCATTER_PX)
         weights = tuple(scatter * np.sqrt(18.0 * np.sqrt(a)) for a in band_areas_px)
         problem = _Problem(cameras, groups, bands, (weights[0], weights[1]))
-        X = _solve(X0, problem)
+        solved = _solve(X0, problem)
+        if solved is None:
+            return np.array(X0, dtype=float), 0
+        X = solved
         off = np.abs(problem.line_distances(X[None, :3, :3], X[None, :3, 3])[0]).mean(axis=1)
-        bad = off > MAX_GROUP_PX
-        if not bad.any() or attempt == 1:
+        worst = int(np.argmax(off))
+        if off[worst] <= MAX_GROUP_PX or attempt == MAX_DROPPED:
             break
-        groups = [g for g, b in zip(groups, bad, strict=True) if not b]
+        groups = groups[:worst] + groups[worst + 1 :]
     return X, len(groups)
 
 
