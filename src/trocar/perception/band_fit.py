@@ -20,9 +20,9 @@ from trocar.robots import instrument
 #: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
 CODE_HEIGHT = float(instrument.P_I_CODE[1])
 CODE_Z = float(instrument.P_I_CODE[2])
-#: Gauss-Newton iterations of the band fit, and the step [m, rad] at which they stop (0.1 um).
+#: Gauss-Newton iterations of the band fit, and the step [m, rad] at which they stop (1 um).
 BAND_ITERATIONS = 12
-BAND_CONVERGED = 1e-7
+BAND_CONVERGED = 1e-6
 
 
 def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -92,6 +92,8 @@ def band_fit(
     cams: tuple[Calibration, Calibration],
     uv: tuple[FloatArray, FloatArray],
     band: Band,
+    *,
+    converged: float = BAND_CONVERGED,
 ) -> tuple[float, float, float]:
     """(s, theta, RMS reprojection error [px]) of the band centre (module docstring, step 2).
 
@@ -120,7 +122,7 @@ def band_fit(
             J = (r[1:] - r[0]).T / 1e-7
             step = np.linalg.lstsq(J, -r[0], rcond=None)[0]
             x = x + step
-            if np.max(np.abs(step)) < BAND_CONVERGED:
+            if np.max(np.abs(step)) < converged:
                 break
         y = band.normal(float(x[1]))
         centre_ = p + x[0] * a + CODE_HEIGHT * y

@@ -193,13 +193,17 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         taken[box] |= grown
     shaft_px = pixels_of(blue & (taken == 0))
     shaft_xy = shaft_px.astype(float)
-    sx, sy = shaft_px[:, 0], shaft_px[:, 1]
+    sy = shaft_px[:, 1]
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
-        near = shaft_px[(sx >= lo[0]) & (sx <= hi[0]) & (sy >= lo[1]) & (sy <= hi[1])]
+        # The pixels come row by row (cv2.findNonZero): the rows in range are one slice.
+        first = int(np.searchsorted(sy, lo[1], side="left"))
+        last = int(np.searchsorted(sy, hi[1], side="right"))
+        in_rows = shaft_px[first:last]
+        near = in_rows[(in_rows[:, 0] >= lo[0]) & (in_rows[:, 0] <= hi[0])]
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
@@ -210,6 +214,37 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         )
         detections.append(found)
     return detections
+
+
+def strip_pixels(
+    mask: BoolImage,
+    box: tuple[slice, slice],
+    point: FloatArray,
+    direction: FloatArray,
+    half_width: float,
+) -> npt.NDArray[np.int64]:
+    """The (x, y) (n, 2) of a mask's pixels in ``box`` within ``half_width`` of a line.
+
+    Only the pixels of the line's strip are looked at: along the line's major image axis, each
+    row (or column) of the box holds the few pixels within ``half_width`` of the line.
+    """
+    rows, cols = box
+    steep = abs(direction[1]) >= abs(direction[0])
+    # (u, v): v along the major axis (rows of a steep line), u across it.
+    d_u, d_v = (direction[0], direction[1]) if steep else (direction[1], direction[0])
+    p_u, p_v = (point[0], point[1]) if steep else (point[1], point[0])
+    major, minor = (rows, cols) if steep else (cols, rows)
+    v = np.arange(major.start, major.stop)
+    centre_u = p_u + (v - p_v) * (d_u / d_v)
+    reach = half_width / abs(d_v)
+    u = np.floor(centre_u - reach).astype(np.int64)[:, None] + np.arange(int(2 * reach) + 3)
+    v = np.broadcast_to(v[:, None], u.shape)
+    inside = (u >= minor.start) & (u < minor.stop)
+    u, v = u[inside], v[inside]
+    x, y = (u, v) if steep else (v, u)
+    off = (x - point[0]) * -direction[1] + (y - point[1]) * direction[0]
+    keep = (np.abs(off) <= half_width) & mask[y, x]
+    return np.column_stack([x[keep], y[keep]]).astype(np.int64)
 
 
 def _detection(
@@ -231,11 +266,7 @@ def _detection(
             direction = -direction
         # The blue between the handle and the shaft's first fitted pixels joins them.
         grown = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), blue.shape)
-        y0, x0 = grown[0].start, grown[1].start
-        gy, gx = np.nonzero(blue[grown])
-        off = (gx + (x0 - point[0])) * -direction[1] + (gy + (y0 - point[1])) * direction[0]
-        near = np.abs(off) <= shaft_width / 2 + 1.0
-        gap = np.column_stack([gx[near] + x0, gy[near] + y0]).astype(np.int64)
+        gap = strip_pixels(blue, grown, point, direction, shaft_width / 2 + 1.0)
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
     # The box of the handle and the shaft (the contour and the centre of mass are taken there)
@@ -278,4 +309,4 @@ def _detection(
     )
 
 
-__all__ = ["Detection2D", "code_bands", "detect_instruments"]
+__all__ = ["Detection2D", "code_bands", "detect_instruments", "strip_pixels"]

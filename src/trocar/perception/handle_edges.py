@@ -72,42 +72,37 @@ _SIDE_MATE = np.array([1, 0, 3, 2])
 _TOP_MATE = np.array([2, 3, 0, 1])
 
 
+#: The long edges' ends and middles in I (4 x 3, 3) (z = -2 hz, 0, -hz for each edge).
+_ENDS_I = np.array([[x, y, z] for x, y in _EDGES for z in (-2.0 * HZ, 0.0, -HZ)])
+
+
 def _edge_images(X_WI: FloatArray, camera: Calibration) -> FloatArray:
     """The long edges' ends and middles in the image (4, 3, 2) [px] (z = -2 hz, 0, -hz)."""
-    ends = np.array([[x, y, z] for x, y in _EDGES for z in (-2.0 * HZ, 0.0, -HZ)])
-    uv = project(camera, ends @ X_WI[:3, :3].T + X_WI[:3, 3])
+    uv = project(camera, _ENDS_I @ X_WI[:3, :3].T + X_WI[:3, 3])
     return np.asarray(uv.reshape(4, 3, 2))
 
 
 def _readable(X_WI: FloatArray, camera: Calibration, uv: FloatArray) -> list[int]:
     """The indices into :data:`_EDGES` of the top edges that can be read (module docstring).
 
-    An edge counts when one of its faces faces the camera, and every such face is at least
-    :data:`MIN_FACE_PX` wide in the image across the edge (a face seen at a grazing angle would
-    put its far edge, or the background, inside the window).
+    An edge counts when one of its faces faces the camera (the camera's centre, in I, lies
+    beyond the face's plane), and every such face is at least :data:`MIN_FACE_PX` wide in the
+    image across the edge (a face seen at a grazing angle would put its far edge, or the
+    background, inside the window).
     """
-    R, p = X_WI[:3, :3], X_WI[:3, 3]
-    c = np.asarray(camera.X_WC[:3, 3], dtype=float)
-    d = uv[:, 1] - uv[:, 0]
-    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
-
-    def width(k: int, mate: int) -> float:
-        return float(abs((uv[mate, 2] - uv[k, 0]) @ normal[k]))
-
+    c = (np.asarray(camera.X_WC[:3, 3], dtype=float) - X_WI[:3, 3]) @ X_WI[:3, :3]
+    sees_top = bool(c[1] > HY)
     out = []
-    for k, (x, y) in enumerate(_EDGES):
-        if y < 0.0:  # a bottom edge: on the table, not the box's edge (module docstring)
-            continue
-        side = p + R @ np.array([x, 0.0, -HZ])
-        top = p + R @ np.array([0.0, y, -HZ])
-        sees_side = bool((np.sign(x) * R[:, 0]) @ (c - side) > 0.0)
-        sees_top = y > 0.0 and bool(R[:, 1] @ (c - top) > 0.0)
-        if sees_side and width(k, int(_SIDE_MATE[k])) < MIN_FACE_PX:
-            continue
-        if sees_top and width(k, int(_TOP_MATE[k])) < MIN_FACE_PX:
-            continue
-        if sees_side or sees_top:
-            out.append(k)
+    for k in (1, 3):  # the top edges, (-hx, hy) and (hx, hy); the bottom ones are on the table
+        d = uv[k, 1] - uv[k, 0]
+        normal = np.array([-d[1], d[0]]) / float(np.hypot(d[0], d[1]))
+        sees_side = bool(np.sign(_EDGES[k, 0]) * c[0] > HX)
+        for seen, mate in ((sees_side, _SIDE_MATE[k]), (sees_top, _TOP_MATE[k])):
+            if seen and abs(float((uv[mate, 2] - uv[k, 0]) @ normal)) < MIN_FACE_PX:
+                break
+        else:
+            if sees_side or sees_top:
+                out.append(k)
     return out
 
 

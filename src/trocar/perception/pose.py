@@ -32,10 +32,18 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.geometry.so3 import quaternion_from_matrix
-from trocar.perception.band_fit import CODE_Z, Band, band_fit, centroids, project_many, quad_area
+from trocar.perception.band_fit import (
+    BAND_CONVERGED,
+    CODE_Z,
+    Band,
+    band_fit,
+    centroids,
+    project_many,
+    quad_area,
+)
 from trocar.perception.camera import Calibration, project
 from trocar.perception.detect import Detection2D, detect_instruments
-from trocar.perception.pose_fit import BAND_CORNERS_I, refine
+from trocar.perception.pose_fit import BAND_CORNERS_I, CONVERGED, refine, shaft_group
 from trocar.perception.stereo import (
     axis_of_lines,
     centre_points,
@@ -151,27 +159,40 @@ def estimate_pose(
     if len(lp) < 10 or len(rp) < 10:
         lp = centre_points(left.shaft_pixels, left.shaft_point, left.shaft_dir)
         rp = centre_points(right.shaft_pixels, right.shaft_point, right.shaft_dir)
-    # Each image's centre line for the other's correspondences: the robust line through its own
-    # sub-pixel points (the pixel mask's line is biased by its threshold, differently per image;
-    # points where a neighbour's shaft runs close are dropped).
-    *left_line, left_ok = robust_line_2d(lp)
-    *right_line, right_ok = robust_line_2d(rp)
-    lines = ((left_line[0], left_line[1]), (right_line[0], right_line[1]))
     cams = (left_camera, right_camera)
+    gl, gr = (shaft_group(0, lp), shaft_group(1, rp)) if images is not None else (None, None)
     points = np.zeros((0, 3))
-    if images is None:
+    if gl is not None and gr is not None:
+        # The refinement's own reduced shaft lines (pose_fit.line_group) give the first axis.
+        p, a = axis_of_lines(
+            left_camera,
+            (gl.points.mean(axis=0), gl.points[1] - gl.points[0]),
+            right_camera,
+            (gr.points.mean(axis=0), gr.points[1] - gr.points[0]),
+        )
+    else:
+        # Each image's centre line for the other's correspondences: the robust line through its
+        # own sub-pixel points (the pixel mask's line is biased by its threshold, differently per
+        # image; points where a neighbour's shaft runs close are dropped).
+        *left_line, left_ok = robust_line_2d(lp)
+        *right_line, right_ok = robust_line_2d(rp)
         points = triangulate_centre_lines(
-            left_camera, right_camera, lp[left_ok], lines[0], rp[right_ok], lines[1]
+            left_camera,
+            right_camera,
+            lp[left_ok],
+            (left_line[0], left_line[1]),
+            rp[right_ok],
+            (right_line[0], right_line[1]),
         )
         line = fit_line_3d(points)
         p, a, residual = line.point, line.direction, line.residual_m
-    else:
-        p, a = axis_of_lines(left_camera, lines[0], right_camera, lines[1])
     uv = project(left_camera, np.stack([p, p + 0.05 * a]))
     if (uv[1] - uv[0]) @ left.shaft_dir < 0.0:
         a = -a
     band = Band(p, a)
-    s, theta, rms = band_fit(cams, (left.code_px, right.code_px), band)
+    # A first estimate to be refined needs the band to 10 um only (pose_fit.CONVERGED).
+    converged = BAND_CONVERGED if images is None else CONVERGED
+    s, theta, rms = band_fit(cams, (left.code_px, right.code_px), band, converged=converged)
     if not np.isfinite(rms) or rms > MAX_BAND_PX:
         return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
     corners = band.corners(np.array([[s, theta]]))[0]
@@ -184,12 +205,12 @@ def estimate_pose(
     X = np.eye(4)
     X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
     X[:3, 3] = p + (s - CODE_Z) * a
-    if images is not None:
+    if images is not None and gl is not None and gr is not None:
         fit = refine(
             X,
             images,
             cams,
-            (lp[left_ok], rp[right_ok]),
+            (gl, gr),
             (left.code_px, right.code_px),
             (left.code_area_px, right.code_area_px),
         )

@@ -54,8 +54,9 @@ MIN_SCATTER_PX = 0.01
 #: Gauss-Newton iterations and the finite-difference step [rad, m].
 ITERATIONS = 8
 STEP = 1e-6
-#: The largest step [rad, m] at which the iterations stop (0.1 um at the origin).
-CONVERGED = 1e-7
+#: The largest step [rad, m] at which the iterations stop: 10 um, a tenth of the errors it
+#: corrects; Gauss-Newton's next step from there is some nanometres.
+CONVERGED = 1e-5
 #: Second point of the shaft's axis in I used for its image line [m].
 AXIS_REACH = 0.3
 #: The band's outer-face corners in I (4, 3) [m], in order around the face.
@@ -121,6 +122,11 @@ def line_group(
         float(np.sqrt(len(kept) / 2.0)),
         float(np.sqrt(np.mean(off * off))),
     )
+
+
+def shaft_group(camera: int, points: FloatArray) -> LineGroup | None:
+    """The line group of the shaft's sub-pixel centre points (n, 2) [px]: the axis's image."""
+    return line_group(camera, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), points)
 
 
 def _poses(X: FloatArray, deltas: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -305,29 +311,27 @@ def refine(
     X0: FloatArray,
     images: tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]],
     cameras: tuple[Calibration, Calibration],
-    shaft_points: tuple[FloatArray, FloatArray],
+    shafts: tuple[LineGroup, LineGroup],
     bands: tuple[FloatArray, FloatArray],
     band_areas_px: tuple[float, float],
 ) -> Refined:
-    """:func:`refine_pose` on the shaft's centre points and the handle's long edges read near X0.
+    """:func:`refine_pose` on the shaft's lines and the handle's long edges read near X0.
 
     Args:
         X0: The first estimate of ``X_WI`` (4, 4).
         images: The left and right RGB images.
         cameras: Their calibrations.
-        shaft_points: The shaft's sub-pixel centre points (n, 2) [px] in each image.
+        shafts: The shaft's line group in each image (:func:`shaft_group`).
         bands: The band blob's centre of mass in each image (2,) [px].
         band_areas_px: The band blob's area in each image [px].
     """
     groups: list[LineGroup | None] = []
     scatter = []
     for k, (image, camera) in enumerate(zip(images, cameras, strict=True)):
-        shaft = line_group(k, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), shaft_points[k])
-        if shaft is not None:
-            depth = float(
-                np.linalg.norm(X0[:3, 3] + X0[:3, 2] * AXIS_REACH / 2 - camera.X_WC[:3, 3])
-            )
-            scatter.append(shaft.scatter_px * depth / float(camera.K[0, 0]))
+        shaft = shafts[k]
+        mid = X0[:3, 3] + X0[:3, 2] * AXIS_REACH / 2
+        depth = float(np.linalg.norm(mid - camera.X_WC[:3, 3]))
+        scatter.append(shaft.scatter_px * depth / float(camera.K[0, 0]))
         groups.append(shaft)
         for edge in handle_edges(image, camera, X0):
             ox, oy = edge.offset_I
@@ -346,4 +350,5 @@ __all__ = [
     "line_group",
     "refine",
     "refine_pose",
+    "shaft_group",
 ]
