@@ -178,7 +178,7 @@ def handle_blobs(
         elif len(inside) == 1:
             handles.append((inside[0], blob, (x, y, bw, bh)))
         else:
-            cells = split_blob(blob, {name: bands[name][0] for name in inside})
+            cells = split_blob(blob, {name: bands[name][0] for name in inside}, (x, y, bw, bh))
             handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
     return handles
 
@@ -202,17 +202,31 @@ def _upsampled(labels: npt.NDArray[np.int32], box: Box) -> npt.NDArray[np.int32]
     return np.asarray(sub.take(rows - r0, axis=0).take(cols - c0, axis=1))
 
 
-def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:
-    """Split a blob of touching handles between its code bands: the bands' Voronoi cells."""
-    markers = np.ones(blob.shape, dtype=np.uint8)
+def split_blob(
+    blob: BoolImage, bands: dict[str, BoolImage], box: Box | None = None
+) -> list[tuple[str | None, BoolImage]]:
+    """Split a blob of touching handles between its code bands: the bands' Voronoi cells.
+
+    Args:
+        blob: The blob's pixels (H, W).
+        bands: The masks (H, W) of the code bands it holds.
+        box: A box (x, y, w, h) that holds the blob and the bands: the cells are computed there
+            only (the same cells; the rest of the image is not looked at).
+    """
+    x, y, w, h = (0, 0, blob.shape[1], blob.shape[0]) if box is None else box
+    cut = np.s_[y : y + h, x : x + w]
+    markers = np.ones((h, w), dtype=np.uint8)
     for band in bands.values():
-        markers[band] = 0
+        markers[band[cut]] = 0
     _, nearest = cv2.distanceTransformWithLabels(
         markers, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_CCOMP
     )
-    return [
-        (name, blob & (nearest == int(np.median(nearest[band])))) for name, band in bands.items()
-    ]
+    out: list[tuple[str | None, BoolImage]] = []
+    for name, band in bands.items():
+        cell = np.zeros(blob.shape, dtype=bool)
+        cell[cut] = blob[cut] & (nearest == int(np.median(nearest[band[cut]])))
+        out.append((name, cell))
+    return out
 
 
 __all__ = [
