@@ -13,8 +13,8 @@ import pytest
 
 from trocar.perception import estimate_instruments
 from trocar.perception.handle_edges import HZ, handle_edges
+from trocar.perception.line_groups import line_group
 from trocar.perception.ports import estimate_ports
-from trocar.perception.pose_fit import line_group
 from trocar.planning.scan import phantom_scan
 from trocar.robots import bh282, scene
 from trocar.scenario.table import TablePlacement, TableSpec, instrument_poses

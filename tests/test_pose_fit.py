@@ -14,7 +14,8 @@ from trocar.geometry.so3 import axis_angle
 from trocar.perception.band_fit import centroids, project_many
 from trocar.perception.camera import PinholeCamera, project
 from trocar.perception.handle_edges import HX, HY, HZ, edge_points, visible_long_edges
-from trocar.perception.pose_fit import BAND_CORNERS_I, LineGroup, line_group, refine_pose
+from trocar.perception.line_groups import LineGroup, line_group
+from trocar.perception.pose_fit import BAND_CORNERS_I, refine_pose
 
 K = np.array([[762.7, 0.0, 639.5], [0.0, 762.7, 359.5], [0.0, 0.0, 1.0]])
 

@@ -38,7 +38,7 @@ from trocar.perception.blobs import (
     region_of_interest,
 )
 from trocar.perception.colour import BLUE, check_rgb, to_hsv
-from trocar.perception.shaft_line import fit_shaft, widen
+from trocar.perception.shaft_line import fit_shaft, strip_pixels, widen
 from trocar.perception.stereo import fit_line
 from trocar.perception.subpixel import edge_centre_points
 
@@ -216,37 +216,6 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
     return detections
 
 
-def strip_pixels(
-    mask: BoolImage,
-    box: tuple[slice, slice],
-    point: FloatArray,
-    direction: FloatArray,
-    half_width: float,
-) -> npt.NDArray[np.int64]:
-    """The (x, y) (n, 2) of a mask's pixels in ``box`` within ``half_width`` of a line.
-
-    Only the pixels of the line's strip are looked at: along the line's major image axis, each
-    row (or column) of the box holds the few pixels within ``half_width`` of the line.
-    """
-    rows, cols = box
-    steep = abs(direction[1]) >= abs(direction[0])
-    # (u, v): v along the major axis (rows of a steep line), u across it.
-    d_u, d_v = (direction[0], direction[1]) if steep else (direction[1], direction[0])
-    p_u, p_v = (point[0], point[1]) if steep else (point[1], point[0])
-    major, minor = (rows, cols) if steep else (cols, rows)
-    v = np.arange(major.start, major.stop)
-    centre_u = p_u + (v - p_v) * (d_u / d_v)
-    reach = half_width / abs(d_v)
-    u = np.floor(centre_u - reach).astype(np.int64)[:, None] + np.arange(int(2 * reach) + 3)
-    v = np.broadcast_to(v[:, None], u.shape)
-    inside = (u >= minor.start) & (u < minor.stop)
-    u, v = u[inside], v[inside]
-    x, y = (u, v) if steep else (v, u)
-    off = (x - point[0]) * -direction[1] + (y - point[1]) * direction[0]
-    keep = (np.abs(off) <= half_width) & mask[y, x]
-    return np.column_stack([x[keep], y[keep]]).astype(np.int64)
-
-
 def _detection(
     name: str | None,
     handle_blob: tuple[BoolImage, Box],
@@ -309,4 +278,4 @@ def _detection(
     )
 
 
-__all__ = ["Detection2D", "code_bands", "detect_instruments", "strip_pixels"]
+__all__ = ["Detection2D", "code_bands", "detect_instruments"]

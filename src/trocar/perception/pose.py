@@ -2,25 +2,30 @@
 
 For each instrument found and identified in both images (:func:`~trocar.perception.detect`):
 
-1. the shaft axis is the robust 3-D line through the triangulated centre-line points
-   (:mod:`trocar.perception.stereo`), directed from the handle toward the tip;
+1. the shaft axis: with the images (as :func:`estimate_instruments` calls it), where the planes
+   of the two images' shaft lines meet (each line fitted robustly to the shaft's sub-pixel
+   centre points, :func:`trocar.perception.line_groups.shaft_group`); without them, the robust
+   3-D line through the triangulated centre-line points (:mod:`trocar.perception.stereo`);
+   directed from the handle toward the tip;
 2. the handle's code band (its centre is :data:`trocar.robots.instrument.P_I_CODE` in I, on the
    handle face whose normal is +y_I) fixes where along the axis the body origin lies and the roll
-   about it: with e1, e2 unit vectors across the axis a, the band centre is
-   ``X(s, theta) = p + s a + h (cos(theta) e1 + sin(theta) e2)``, h its distance from the axis;
-   s and theta minimise, in both images, the distance between the band blob's centre of mass
-   and that of the band's outer face projected (the area centroid of the projected rectangle,
-   not the projection of its centre: perspective draws the band's near half larger), by
-   Gauss-Newton from the triangulated blob centres. Then ``z_I = a``,
-   ``y_I = cos(theta) e1 + sin(theta) e2``, ``x_I = y_I x z_I``, and the origin is the axis
-   point 0.075 m (the band centre's -z_I) toward the tip from the band's axis point.
+   about it (:mod:`trocar.perception.band_fit`): s along the axis and the roll theta minimise,
+   in both images, the distance between the band blob's centre of mass and that of the band's
+   projected outer face. Then ``z_I = a``, ``y_I = cos(theta) e1 + sin(theta) e2``,
+   ``x_I = y_I x z_I``, and the origin is the axis point 0.075 m (the band centre's -z_I)
+   toward the tip from the band's axis point;
+3. with the images, that first pose is refined on all the evidence at once: the shaft's lines,
+   the handle's top long edges (:mod:`trocar.perception.handle_edges`) and the band centres in
+   both images (:mod:`trocar.perception.pose_fit`). The edges lie at the body origin, where the
+   shaft's line is only extrapolated, and fix the depth there.
 
 A band that shows less than :data:`MIN_BAND_FRACTION` of its predicted image area in either image
 is partly hidden (by a finger, say): the instrument is then reported ``not_detected`` rather than
 located from a shifted band centre.
 
-The residual is the RMS distance of the shaft's 3-D points from their line [m]; the band's
-reprojection error [px] is reported too.
+The residual is the RMS distance of the shaft's points from their line [m] (refined: of the
+image points from their image line, scaled to metres at the shaft's depth); the band's
+reprojection error [px] at the final pose is reported too.
 """
 
 from __future__ import annotations
@@ -43,7 +48,8 @@ from trocar.perception.band_fit import (
 )
 from trocar.perception.camera import Calibration, project
 from trocar.perception.detect import Detection2D, detect_instruments
-from trocar.perception.pose_fit import BAND_CORNERS_I, CONVERGED, refine, shaft_group
+from trocar.perception.line_groups import shaft_group
+from trocar.perception.pose_fit import BAND_CORNERS_I, CONVERGED, refine
 from trocar.perception.stereo import (
     axis_of_lines,
     centre_points,
@@ -69,9 +75,10 @@ class InstrumentEstimate:
         identified: Its code band was read in both images.
         reason: ``""`` on success, else ``"not_detected"`` or ``"not_identified"``.
         X_WI: Body pose in the world (4, 4) [m] (NaN when not estimated).
-        residual_m: RMS distance of the shaft points from the fitted axis [m].
+        residual_m: RMS distance of the shaft points from the fitted axis [m] (module docstring).
         reprojection_px: RMS reprojection error of the band centre in the two images [px].
-        shaft_points: The triangulated shaft points (n, 3) [m].
+        shaft_points: The triangulated shaft points (n, 3) [m] (none when the pose was refined
+            on the images, which fits the image points themselves).
         left: The left image's detection (None: not seen).
         right: The right image's detection.
     """
@@ -163,7 +170,7 @@ def estimate_pose(
     gl, gr = (shaft_group(0, lp), shaft_group(1, rp)) if images is not None else (None, None)
     points = np.zeros((0, 3))
     if gl is not None and gr is not None:
-        # The refinement's own reduced shaft lines (pose_fit.line_group) give the first axis.
+        # The refinement's own reduced shaft lines (line_groups.line_group) give the first axis.
         p, a = axis_of_lines(
             left_camera,
             (gl.points.mean(axis=0), gl.points[1] - gl.points[0]),

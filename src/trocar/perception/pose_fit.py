@@ -15,8 +15,8 @@ and a translation, from the first estimate), in both images:
 
 - for each line group (the shaft's centre points, each long edge's points): the distances [px]
   of its points from the projection of its 3-D line (the axis; the edge at its offset in I).
-  Each group is first reduced to its robust total-least-squares line (:func:`line_group`,
-  which drops outlying points): the two points
+  Each group is first reduced to its robust total-least-squares line
+  (:func:`trocar.perception.line_groups.line_group`, which drops outlying points): the two points
   of that line at plus and minus the RMS spread of the points along it, weighted by
   ``sqrt(n / 2)``, give the same sum of squares as the n points to first order;
 - the band's centre of mass against the centroid of its projected outer face, in units of its
@@ -39,12 +39,9 @@ import numpy.typing as npt
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration
 from trocar.perception.handle_edges import HZ, handle_edges
-from trocar.perception.stereo import OUTLIER_MADS, fit_line
+from trocar.perception.line_groups import AXIS_REACH, LineGroup, line_group
 from trocar.robots import instrument
 
-#: Least points of a line group, and the least outlier cut [px] of its line fit.
-MIN_GROUP_POINTS = 10
-MIN_OUTLIER_PX = 0.5
 #: Largest mean distance [px] of a group's two points from its predicted line after the fit, and
 #: the most groups dropped for it (the worst one at a time).
 MAX_GROUP_PX = 0.5
@@ -57,8 +54,6 @@ STEP = 1e-6
 #: The largest step [rad, m] at which the iterations stop: 10 um, a tenth of the errors it
 #: corrects; Gauss-Newton's next step from there is some nanometres.
 CONVERGED = 1e-5
-#: Second point of the shaft's axis in I used for its image line [m].
-AXIS_REACH = 0.3
 #: The band's outer-face corners in I (4, 3) [m], in order around the face.
 BAND_CORNERS_I = np.asarray(instrument.P_I_CODE, dtype=float) + np.array(
     [
@@ -66,67 +61,6 @@ BAND_CORNERS_I = np.asarray(instrument.P_I_CODE, dtype=float) + np.array(
         for sx, sz in ((-1, -1), (1, -1), (1, 1), (-1, 1))
     ]
 )
-
-
-@dataclass(frozen=True)
-class LineGroup:
-    """Points of one image that lie on the image of one 3-D line fixed in I.
-
-    Attributes:
-        camera: Index of the image (0 left, 1 right).
-        start_I: A point of the 3-D line in I (3,) [m].
-        end_I: Another point of it (3,) [m].
-        points: The image points (2, 2) [px] of the reduced group (module docstring).
-        weight: Its weight ``sqrt(n / 2)``.
-        scatter_px: RMS distance of its kept points from their own line [px].
-    """
-
-    camera: int
-    start_I: FloatArray
-    end_I: FloatArray
-    points: FloatArray
-    weight: float
-    scatter_px: float
-
-
-def line_group(
-    camera: int, start_I: FloatArray, end_I: FloatArray, points: FloatArray
-) -> LineGroup | None:
-    """The reduced group of image points (n, 2) of a 3-D line (None if too few points).
-
-    The line is the total-least-squares line of the points refitted once without those farther
-    than :data:`OUTLIER_MADS` scaled median absolute deviations (at least
-    :data:`MIN_OUTLIER_PX`) from the first fit.
-    """
-    if len(points) < MIN_GROUP_POINTS:
-        return None
-    mean, direction = fit_line(points)
-    normal = np.array([-direction[1], direction[0]])
-    off = (points - mean) @ normal
-    distance = np.abs(off)
-    keep = distance <= max(OUTLIER_MADS * 1.4826 * float(np.median(distance)), MIN_OUTLIER_PX)
-    if keep.sum() < MIN_GROUP_POINTS:
-        return None
-    kept = points[keep]
-    mean, direction = fit_line(kept)
-    normal = np.array([-direction[1], direction[0]])
-    rel = kept - mean
-    t, off = rel @ direction, rel @ normal
-    spread = float(np.sqrt(np.mean(t * t)))
-    two = np.stack([mean - spread * direction, mean + spread * direction])
-    return LineGroup(
-        camera,
-        np.asarray(start_I, dtype=float),
-        np.asarray(end_I, dtype=float),
-        two,
-        float(np.sqrt(len(kept) / 2.0)),
-        float(np.sqrt(np.mean(off * off))),
-    )
-
-
-def shaft_group(camera: int, points: FloatArray) -> LineGroup | None:
-    """The line group of the shaft's sub-pixel centre points (n, 2) [px]: the axis's image."""
-    return line_group(camera, np.zeros(3), np.array([0.0, 0.0, AXIS_REACH]), points)
 
 
 def _poses(X: FloatArray, deltas: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -321,7 +255,8 @@ def refine(
         X0: The first estimate of ``X_WI`` (4, 4).
         images: The left and right RGB images.
         cameras: Their calibrations.
-        shafts: The shaft's line group in each image (:func:`shaft_group`).
+        shafts: The shaft's line group in each image
+            (:func:`trocar.perception.line_groups.shaft_group`).
         bands: The band blob's centre of mass in each image (2,) [px].
         band_areas_px: The band blob's area in each image [px].
     """
@@ -345,10 +280,7 @@ def refine(
 __all__ = [
     "BAND_CORNERS_I",
     "MAX_GROUP_PX",
-    "LineGroup",
     "Refined",
-    "line_group",
     "refine",
     "refine_pose",
-    "shaft_group",
 ]

@@ -3,7 +3,7 @@
 :func:`fit_shaft` draws lines through one pixel near the handle and one anywhere and keeps the
 line, passing near the handle's centre, that holds the most pixels within a tolerance;
 :func:`widen` grows that core to the shaft's full width by refitting (see
-:mod:`trocar.perception.detect`).
+:mod:`trocar.perception.detect`); :func:`strip_pixels` reads a mask along a line's strip only.
 """
 
 from __future__ import annotations
@@ -71,4 +71,35 @@ def widen(
     return inliers
 
 
-__all__ = ["RANSAC_DRAWS", "fit_shaft", "widen"]
+def strip_pixels(
+    mask: npt.NDArray[np.bool_],
+    box: tuple[slice, slice],
+    point: FloatArray,
+    direction: FloatArray,
+    half_width: float,
+) -> npt.NDArray[np.int64]:
+    """The (x, y) (n, 2) of a mask's pixels in ``box`` within ``half_width`` of a line.
+
+    Only the pixels of the line's strip are looked at: along the line's major image axis, each
+    row (or column) of the box holds the few pixels within ``half_width`` of the line.
+    """
+    rows, cols = box
+    steep = abs(direction[1]) >= abs(direction[0])
+    # (u, v): v along the major axis (rows of a steep line), u across it.
+    d_u, d_v = (direction[0], direction[1]) if steep else (direction[1], direction[0])
+    p_u, p_v = (point[0], point[1]) if steep else (point[1], point[0])
+    major, minor = (rows, cols) if steep else (cols, rows)
+    v = np.arange(major.start, major.stop)
+    centre_u = p_u + (v - p_v) * (d_u / d_v)
+    reach = half_width / abs(d_v)
+    u = np.floor(centre_u - reach).astype(np.int64)[:, None] + np.arange(int(2 * reach) + 3)
+    v = np.broadcast_to(v[:, None], u.shape)
+    inside = (u >= minor.start) & (u < minor.stop)
+    u, v = u[inside], v[inside]
+    x, y = (u, v) if steep else (v, u)
+    off = (x - point[0]) * -direction[1] + (y - point[1]) * direction[0]
+    keep = (np.abs(off) <= half_width) & mask[y, x]
+    return np.column_stack([x[keep], y[keep]]).astype(np.int64)
+
+
+__all__ = ["RANSAC_DRAWS", "fit_shaft", "strip_pixels", "widen"]
