@@ -77,6 +77,12 @@ def _poses(X: FloatArray, deltas: FloatArray) -> tuple[FloatArray, FloatArray]:
     return E @ X[:3, :3], X[:3, 3] + deltas[:, 3:]
 
 
+#: The finite-difference probes of :func:`_solve`: the pose itself, then STEP about and along
+#: each world axis (the rotations (7, 3, 3) that turn X's, the shifts (7, 3) of its origin).
+_PROBES = np.vstack([np.zeros(6), STEP * np.eye(6)])
+_PROBE_TURNS, _PROBE_SHIFTS = _poses(np.eye(4), _PROBES)
+
+
 def _centroids(uv: FloatArray) -> FloatArray:
     """Area centroids (..., 2) of quadrilaterals (..., 4, 2)."""
     x, y = uv[..., 0], uv[..., 1]
@@ -168,9 +174,8 @@ class _Problem:
 def _solve(X0: FloatArray, problem: _Problem) -> FloatArray | None:
     """Gauss-Newton from X0 (None when the normal equations are singular or the step not finite)."""
     X = np.array(X0, dtype=float)
-    probes = np.vstack([np.zeros(6), STEP * np.eye(6)])
     for _ in range(ITERATIONS):
-        r = problem.residuals(*_poses(X, probes))
+        r = problem.residuals(_PROBE_TURNS @ X[:3, :3], X[:3, 3] + _PROBE_SHIFTS)
         J = (r[1:] - r[0]).T / STEP
         try:
             step = np.linalg.solve(J.T @ J, -(J.T @ r[0]))

@@ -81,16 +81,19 @@ def edge_centre_points(
     v_lo = raw_lo[:, 1:].astype(np.float32)
     v_hi = raw_hi[:, 1:].astype(np.float32)
 
-    def coverage(v: FloatArray, i: int) -> FloatArray:
+    def coverage(v: FloatArray) -> FloatArray:
+        """The coverages (n, 2) of the pixels one and two outside the edge (columns 2 and 1)."""
         c_in, c_out = v[:, 3], v[:, 0]
         span = c_in - c_out
         norm = (span * span).sum(axis=1)
         # No contrast between the strip and its background (< 10 levels): no edge to read.
         norm = np.where(norm < 100.0, np.nan, norm)
-        return np.asarray(np.clip(((v[:, i] - c_out) * span).sum(axis=1) / norm, 0.0, 1.0))
+        dot = ((v[:, 1:3] - c_out[:, None]) * span[:, None]).sum(axis=2)
+        return np.asarray(np.clip(dot / norm[:, None], 0.0, 1.0))
 
-    left = lo + 0.5 - coverage(v_lo, 2) - coverage(v_lo, 1)
-    right = hi - 0.5 + coverage(v_hi, 2) + coverage(v_hi, 1)
+    a_lo, a_hi = coverage(v_lo), coverage(v_hi)
+    left = lo + 0.5 - a_lo[:, 1] - a_lo[:, 0]
+    right = hi - 0.5 + a_hi[:, 1] + a_hi[:, 0]
     mid = (left + right) / 2.0
     keep = np.isfinite(mid) & flat
     points = np.column_stack([mid, rows]) if steep else np.column_stack([rows, mid])
