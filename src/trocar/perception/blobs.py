@@ -33,18 +33,17 @@ COARSE = 4
 ROI_MIN_SATURATION = 40
 #: Margin of the region around what the coarse search finds [px] (a multiple of COARSE).
 ROI_MARGIN = 8 * COARSE
-#: The colour classes of the coarse search.
-_LOOSE = tuple(
-    HueClass(cls.hue, cls.width, ROI_MIN_SATURATION, cls.min_value)
-    for cls in (BLUE, *CODES.values())
-)
+#: The colour class of the coarse search: the instruments' blue only. Every code band lies inside
+#: its handle's blue outline, and a code hue with that low a saturation floor would take the
+#: beige table for yellow (the region would be the whole table).
+_LOOSE = HueClass(BLUE.hue, BLUE.width, ROI_MIN_SATURATION, BLUE.min_value)
 
 
 def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     """The box (x, y, w, h) [px] that holds every instrument's pixels, or None if none is seen.
 
     The image is sampled every :data:`COARSE` pixels (a shaft is wider than that) and the pixels
-    of the blue and code hues with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
+    of the instruments' blue with a low saturation floor (:data:`ROI_MIN_SATURATION`) are kept;
     their bounding box,
     grown by :data:`ROI_MARGIN` and aligned to the coarse grid (so that the blob steps see the
     same coarse pixels as on the whole image), clipped to the image.
@@ -52,9 +51,7 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     h, w = image.shape[:2]
     small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
     small = small[:, : w // COARSE]
-    found = np.zeros(small.shape[:2], dtype=bool)
-    for cls in _LOOSE:
-        found |= cls.mask(small)
+    found = _LOOSE.mask(small)
     if not found.any():
         return None
     x, y, bw, bh = bounds(found)
@@ -141,16 +138,16 @@ def disc(diameter: float) -> npt.NDArray[np.uint8]:
 def handle_blobs(
     body: BoolImage, bands: dict[str, tuple[BoolImage, Box]], shaft_width: float
 ) -> list[tuple[str | None, BoolImage, Box]]:
-    """The handle blobs (full resolution), their boxes and the code band each holds."""
+    """The handle blobs (full resolution), their boxes and the code band each holds.
+
+    Args:
+        body: The instruments' pixels: the blue ones and the code bands' (each band inside its
+            handle's blue frame, so that a handle is one blob).
+        bands: The code bands (:func:`code_bands`).
+        shaft_width: The shafts' width [px] (the opening removes what is not wider than 3 of it).
+    """
     h, w = body.shape
     filled = body.astype(np.uint8)
-    grow = int(np.ceil(1.25 * shaft_width)) + 1
-    for band, band_box in bands.values():  # a band's thin blue frame must not break the handle
-        box = grown_box(band_box, grow, body.shape)
-        grown = np.asarray(
-            cv2.dilate(band[box].astype(np.uint8), disc(2.5 * shaft_width)), np.uint8
-        )
-        filled[box] |= grown & (filled[box] | band[box].astype(np.uint8))
     small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
@@ -181,7 +178,7 @@ def handle_blobs(
         elif len(inside) == 1:
             handles.append((inside[0], blob, (x, y, bw, bh)))
         else:
-            cells = split_blob(blob, {name: bands[name][0] for name in inside})
+            cells = split_blob(blob, {name: bands[name][0] for name in inside}, (x, y, bw, bh))
             handles += [(name, cell, (x, y, bw, bh)) for name, cell in cells]
     return handles
 
@@ -205,17 +202,31 @@ def _upsampled(labels: npt.NDArray[np.int32], box: Box) -> npt.NDArray[np.int32]
     return np.asarray(sub.take(rows - r0, axis=0).take(cols - c0, axis=1))
 
 
-def split_blob(blob: BoolImage, bands: dict[str, BoolImage]) -> list[tuple[str | None, BoolImage]]:
-    """Split a blob of touching handles between its code bands: the bands' Voronoi cells."""
-    markers = np.ones(blob.shape, dtype=np.uint8)
+def split_blob(
+    blob: BoolImage, bands: dict[str, BoolImage], box: Box | None = None
+) -> list[tuple[str | None, BoolImage]]:
+    """Split a blob of touching handles between its code bands: the bands' Voronoi cells.
+
+    Args:
+        blob: The blob's pixels (H, W).
+        bands: The masks (H, W) of the code bands it holds.
+        box: A box (x, y, w, h) that holds the blob and the bands: the cells are computed there
+            only (the same cells; the rest of the image is not looked at).
+    """
+    x, y, w, h = (0, 0, blob.shape[1], blob.shape[0]) if box is None else box
+    cut = np.s_[y : y + h, x : x + w]
+    markers = np.ones((h, w), dtype=np.uint8)
     for band in bands.values():
-        markers[band] = 0
+        markers[band[cut]] = 0
     _, nearest = cv2.distanceTransformWithLabels(
         markers, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_CCOMP
     )
-    return [
-        (name, blob & (nearest == int(np.median(nearest[band])))) for name, band in bands.items()
-    ]
+    out: list[tuple[str | None, BoolImage]] = []
+    for name, band in bands.items():
+        cell = np.zeros(blob.shape, dtype=bool)
+        cell[cut] = blob[cut] & (nearest == int(np.median(nearest[band[cut]])))
+        out.append((name, cell))
+    return out
 
 
 __all__ = [

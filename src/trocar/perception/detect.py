@@ -38,7 +38,7 @@ from trocar.perception.blobs import (
     region_of_interest,
 )
 from trocar.perception.colour import BLUE, check_rgb, to_hsv
-from trocar.perception.shaft_line import fit_shaft, widen
+from trocar.perception.shaft_line import fit_shaft, strip_pixels, widen
 from trocar.perception.stereo import fit_line
 from trocar.perception.subpixel import edge_centre_points
 
@@ -193,13 +193,17 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         taken[box] |= grown
     shaft_px = pixels_of(blue & (taken == 0))
     shaft_xy = shaft_px.astype(float)
-    sx, sy = shaft_px[:, 0], shaft_px[:, 1]
+    sy = shaft_px[:, 1]
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
         lo = np.array([x, y]) - 4.0 * shaft_width
         hi = np.array([x + bw, y + bh]) + 4.0 * shaft_width
-        near = shaft_px[(sx >= lo[0]) & (sx <= hi[0]) & (sy >= lo[1]) & (sy <= hi[1])]
+        # The pixels come row by row (cv2.findNonZero): the rows in range are one slice.
+        first = int(np.searchsorted(sy, lo[1], side="left"))
+        last = int(np.searchsorted(sy, hi[1], side="right"))
+        in_rows = shaft_px[first:last]
+        near = in_rows[(in_rows[:, 0] >= lo[0]) & (in_rows[:, 0] <= hi[0])]
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
@@ -231,11 +235,7 @@ def _detection(
             direction = -direction
         # The blue between the handle and the shaft's first fitted pixels joins them.
         grown = grown_box(hbox, int(np.ceil(2.0 * shaft_width)), blue.shape)
-        y0, x0 = grown[0].start, grown[1].start
-        gy, gx = np.nonzero(blue[grown])
-        off = (gx + (x0 - point[0])) * -direction[1] + (gy + (y0 - point[1])) * direction[0]
-        near = np.abs(off) <= shaft_width / 2 + 1.0
-        gap = np.column_stack([gx[near] + x0, gy[near] + y0]).astype(np.int64)
+        gap = strip_pixels(blue, grown, point, direction, shaft_width / 2 + 1.0)
     else:
         direction, point = np.array([np.nan, np.nan]), np.array([np.nan, np.nan])
     # The box of the handle and the shaft (the contour and the centre of mass are taken there)
