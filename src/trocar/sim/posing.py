@@ -31,6 +31,8 @@ VISIBLE_GROUPS = (0, 1, 2)
 PLANE_HALF = 3.0
 #: Side of the quads a video's renderer draws a plane in [m] (MuJoCo's grid for spot lights).
 PLANE_QUAD = 1.0
+#: How far the web viewer's floor reaches beyond the scene above it [m] (:func:`fit_planes`).
+FLOOR_MARGIN = 0.5
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,45 @@ def cheap_rendering(model: mujoco.MjModel, floor_half: float = PLANE_HALF) -> No
             size[2] = max(float(size[2]), PLANE_QUAD)
 
 
+def fit_planes(model: mujoco.MjModel, data: mujoco.MjData, margin: float = FLOOR_MARGIN) -> None:
+    """Cut a posing model's infinite planes to the scene above them, plus ``margin`` [m].
+
+    An infinite plane (size 0, the floor) becomes the rectangle under every other visible geom
+    as posed in ``data`` (their bounding boxes), widened by ``margin`` on each side. What a
+    browser draws costs it by the pixels covered (software WebGL, no GPU): the 6 m x 6 m floor
+    covered half of the viewer's overview. Posing models only (a viewer's or a video's), never
+    physics; call after the kinematics of ``data``.
+    """
+    planes = [
+        g
+        for g in range(model.ngeom)
+        if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE
+        and not (model.geom_size[g][0] and model.geom_size[g][1])
+    ]
+    shown = [
+        g
+        for g in range(model.ngeom)
+        if g not in planes
+        and int(model.geom_group[g]) in VISIBLE_GROUPS
+        and geom_rgba(model, g)[3] > 0.0
+    ]
+    if not planes or not shown:
+        return
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    box = np.asarray(model.geom_aabb[shown], dtype=np.float64)  # centre, half-size (geom frame)
+    local = box[:, None, :3] + signs[None] * box[:, None, 3:]
+    R = np.asarray(data.geom_xmat[shown], dtype=np.float64).reshape(-1, 3, 3)
+    world = np.einsum("gij,gkj->gki", R, local) + np.asarray(data.geom_xpos[shown])[:, None]
+    corners = world.reshape(-1, 3)
+    for g in planes:
+        Rg = np.asarray(data.geom_xmat[g], dtype=np.float64).reshape(3, 3)
+        inplane = (corners - data.geom_xpos[g]) @ Rg  # in the plane's frame
+        lo, hi = inplane[:, :2].min(axis=0) - margin, inplane[:, :2].max(axis=0) + margin
+        centre = np.array([*(lo + hi) / 2.0, 0.0])
+        model.geom_pos[g] += matrix_from_quaternion(model.geom_quat[g]) @ centre
+        model.geom_size[g][:2] = (hi - lo) / 2.0
+
+
 class ScenePoser:
     """The scene's kinematics set from logged joint and free-body states (no dynamics).
 
@@ -216,6 +257,7 @@ class ScenePoser:
 
 
 __all__ = [
+    "FLOOR_MARGIN",
     "PLANE_HALF",
     "PLANE_QUAD",
     "VISIBLE_GROUPS",
@@ -223,5 +265,6 @@ __all__ = [
     "ScenePoser",
     "body_meshes",
     "cheap_rendering",
+    "fit_planes",
     "geom_rgba",
 ]

@@ -5,7 +5,9 @@ a GUI: a timeline slider (simulated time), play and pause, the playback speed (0
 to the start of each phase, readouts of the time, the phase, the RCM error, the wall force and
 the grasp slip, and camera presets (overview, the port, the hand camera). Playback advances the
 timeline at :data:`FRAME_RATE` frames per wall-clock second, each ``speed / FRAME_RATE`` of
-simulated time.
+simulated time. While it plays, the readout text is rewritten at most :data:`READOUT_RATE`
+times per wall-clock second (the browser lays it out anew each time); a paused timeline shows
+the readout of its row at once.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from trocar.viewer.scene import SceneView, ViewState
 
 #: Playback frames per wall-clock second.
 FRAME_RATE = 30.0
+#: Readout updates per wall-clock second at most while playing.
+READOUT_RATE = 10.0
 #: The host the viewer listens on: this computer only.
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
@@ -118,6 +122,7 @@ class ReplayViewer:
         self.cameras = CameraPresets(self.server, self.poser, self.log.fulcrum)
         self._lock = threading.Lock()
         self._shown = -1
+        self._readout_at, self._readout_row = -np.inf, -1
         self._build_gui()
         self.show(0.0)
 
@@ -133,6 +138,7 @@ class ReplayViewer:
         self.timeline = gui.add_slider("time [s]", min=t0, max=t1, step=1e-3, initial_value=t0)
         self.timeline.on_update(lambda _: self._on_timeline())
         self.playing = gui.add_checkbox("play", False)
+        self.playing.on_update(lambda _: self._on_play())
         self.speed = gui.add_slider(
             "speed [x]", min=SPEED_MIN, max=SPEED_MAX, step=0.1, initial_value=1.0
         )
@@ -140,6 +146,10 @@ class ReplayViewer:
         self.phase_jump = gui.add_dropdown("jump to phase", list(starts))
         self.phase_jump.on_update(lambda _: self.seek(starts[str(self.phase_jump.value)]))
         self.cameras.add_buttons(gui)
+
+    def _on_play(self) -> None:
+        with self._lock:  # paused: the readout of the row shown, at once
+            self._show_readout(self._shown, force=True)
 
     def _on_timeline(self) -> None:
         self.show(float(self.timeline.value))
@@ -159,9 +169,18 @@ class ReplayViewer:
                               float(self.log.wall_force[k]))
                 )  # fmt: skip
                 self.cameras.follow()
-                self.readout.content = readout(self.log, k)
                 self._shown = k
+            self._show_readout(k, force=not self.playing.value)
             return k
+
+    def _show_readout(self, k: int, *, force: bool) -> None:
+        """Write row ``k``'s readout (while playing, at most :data:`READOUT_RATE` per second)."""
+        now = time.perf_counter()
+        if k < 0 or k == self._readout_row:
+            return
+        if force or now - self._readout_at >= 1.0 / READOUT_RATE:
+            self.readout.content = readout(self.log, k)
+            self._readout_at, self._readout_row = now, k
 
     def step(self) -> None:
         """One playback frame: advance the timeline by ``speed / FRAME_RATE`` when playing."""
@@ -207,4 +226,4 @@ def tip_range(log: ReplayLog) -> FloatArray:
     return np.array([np.nanmin(log.tip, axis=0), np.nanmax(log.tip, axis=0)])
 
 
-__all__ = ["FRAME_RATE", "HOST", "ReplayViewer", "readout", "start_server"]
+__all__ = ["FRAME_RATE", "HOST", "READOUT_RATE", "ReplayViewer", "readout", "start_server"]

@@ -16,15 +16,14 @@ import numpy.typing as npt
 import viser
 
 from trocar.geometry.arrays import FloatArray
-from trocar.sim.posing import ScenePoser, body_meshes
+from trocar.sim.posing import ScenePoser, body_meshes, fit_planes
+from trocar.viewer.polyline import polyline
 
 #: Colours of the markers (RGB 0-255).
 FULCRUM_RGB, SHAFT_RGB = (255, 200, 0), (255, 255, 255)
 PLANNED_RGB, ACTUAL_RGB, FORCE_RGB = (0, 120, 255), (255, 40, 40), (255, 0, 200)
 #: Length of the drawn shaft line behind the tip [m] and of 1 N of wall force [m].
 SHAFT_LENGTH, FORCE_SCALE = 0.45, 0.05
-#: Points per drawn tip path at most (the paths are subsampled to this).
-PATH_POINTS = 2000
 
 
 @dataclass(frozen=True)
@@ -53,15 +52,14 @@ def _rgb(rgba: FloatArray) -> tuple[int, int, int]:
     return r, g, b
 
 
-def polyline(points: npt.ArrayLike, limit: int = PATH_POINTS) -> FloatArray:
-    """Segments (m, 2, 3) joining the finite points (n, 3) in order, subsampled to ``limit``."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    p = p[np.isfinite(p).all(axis=1)]
-    if len(p) > limit:
-        p = p[np.linspace(0, len(p) - 1, limit).astype(int)]
-    if len(p) < 2:
-        return np.zeros((0, 2, 3))
-    return np.stack([p[:-1], p[1:]], axis=1)
+def z_to(axis: npt.ArrayLike) -> FloatArray:
+    """The unit quaternion wxyz of the shortest rotation taking +z onto ``axis`` (3,)."""
+    a = np.asarray(axis, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    if a[2] < -1.0 + 1e-12:  # opposite: half a turn about x
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    q = np.array([1.0 + a[2], -a[1], a[0], 0.0])  # (1 + z.a, z x a)
+    return np.asarray(q / np.linalg.norm(q), dtype=np.float64)
 
 
 class SceneView:
@@ -79,6 +77,7 @@ class SceneView:
         self.fulcrum = np.asarray(fulcrum, dtype=np.float64)
         scene = server.scene
         scene.set_up_direction("+z")
+        fit_planes(poser.model, poser.data)
         self.frames: dict[int, viser.FrameHandle] = {}
         for k, shape in enumerate(body_meshes(poser.model)):
             if shape.body_id not in self.frames:
@@ -99,9 +98,12 @@ class SceneView:
             scene.add_icosphere(
                 "/markers/fulcrum", radius=0.006, color=FULCRUM_RGB, position=tuple(self.fulcrum)
             )
-        self.shaft = scene.add_line_segments(
-            "/markers/shaft", np.zeros((1, 2, 3)), SHAFT_RGB, thickness=3.0,
-            thickness_units="screen",
+        # The shaft line is drawn once along the z axis of a frame posed at the tip: a pose per
+        # frame instead of a new line geometry for the browser to build and upload.
+        self.shaft = scene.add_frame("/markers/shaft", show_axes=False, visible=False)
+        scene.add_line_segments(
+            "/markers/shaft/line", np.array([[[0.0, 0.0, -SHAFT_LENGTH], [0.0, 0.0, 0.0]]]),
+            SHAFT_RGB, thickness=3.0, thickness_units="screen",
         )  # fmt: skip
         self.force = scene.add_arrows(
             "/markers/wall_force", np.zeros((1, 2, 3)), FORCE_RGB, shaft_radius=0.002,
@@ -141,7 +143,10 @@ class SceneView:
             self._sent = pose
             tip, axis = np.asarray(state.tip), np.asarray(state.axis)
             if np.isfinite(tip).all() and np.isfinite(axis).all():
-                self.shaft.points = np.array([[tip - SHAFT_LENGTH * axis, tip]])
+                self.shaft.position = tip
+                self.shaft.wxyz = z_to(axis)
+                if not self.shaft.visible:
+                    self.shaft.visible = True
             self._show_force(tip, axis, state.wall_force)
 
     def _show_force(self, tip: FloatArray, axis: FloatArray, force: float) -> None:
@@ -158,4 +163,4 @@ class SceneView:
         self.force.visible = True
 
 
-__all__ = ["SHAFT_LENGTH", "SceneView", "ViewState", "polyline"]
+__all__ = ["SHAFT_LENGTH", "SceneView", "ViewState", "polyline", "z_to"]
