@@ -86,6 +86,11 @@ class Page:
                     raise RuntimeError(f"{method}: {message['error']}")
                 return dict(message.get("result", {}))
 
+    @property
+    def pid(self) -> int:
+        """The browser's process id (its helpers are its descendants)."""
+        return int(self._browser.pid)
+
     def open(self, url: str) -> None:
         """Navigate to ``url``."""
         self.call("Page.navigate", url=url)

@@ -16,7 +16,6 @@ the child has not drawn yet. It passes every call on to the CLI's own progress d
 from __future__ import annotations
 
 import multiprocessing
-import os
 import resource
 import shutil
 import sys
@@ -36,33 +35,11 @@ from trocar.results.report_video import VIDEO
 from trocar.sim.loop import Command
 from trocar.sim.sample import REPLAY_EVERY, WorldSample
 from trocar.task.record import PhaseOutcome
-from trocar.viewer.video import CAMERAS, Camera, VideoResult, caption_of, check_options
+from trocar.viewer.video import CAMERAS, Camera, VideoResult, check_options
+from trocar.viewer.video_worker import draw
 
 #: One frame for the child: time [s], phase, RCM error [m], arm, fingers, instruments.
 Frame = tuple[float, str, float, FloatArray, FloatArray | None, FloatArray | None]
-
-
-def _draw(queue: Any, fulcrum: FloatArray, camera: Camera, size: tuple[int, int], fps: float,
-          path: str) -> None:  # fmt: skip
-    """The child process: draw and encode the frames it is sent until None.
-
-    Mesa's software rasterizer gets no threads of its own (``LP_NUM_THREADS=0``, read when the
-    first OpenGL context is made): the child keeps to one core and leaves the other to the run.
-    """
-    os.environ.setdefault("LP_NUM_THREADS", "0")
-    from trocar.viewer.video import FrameSource, encoder
-
-    source = FrameSource(fulcrum, camera, size)
-    writer = encoder(Path(path), size, fps)
-    try:
-        while (item := queue.get()) is not None:
-            t, phase, e, q, hand, inst = item
-            writer.send(
-                np.ascontiguousarray(source.frame((q, hand, inst), caption_of(t, phase, e)))
-            )
-    finally:
-        writer.close()
-        source.close()
 
 
 class VideoRecorder:
@@ -146,7 +123,7 @@ class VideoRecorder:
         context = multiprocessing.get_context("spawn")  # no fork of a threaded process
         self._queue = context.Queue()
         self._process = context.Process(
-            target=_draw,
+            target=draw,
             args=(self._queue, self.fulcrum, self.camera, self.size, self.fps, str(self.part)),
             daemon=True,
         )
