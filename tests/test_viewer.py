@@ -12,8 +12,10 @@ import pytest
 
 from replay_run import GeomTruth, replay_run  # noqa: F401 (a fixture)
 from trocar.errors import TrocarError
+from trocar.geometry.so3 import matrix_from_quaternion
 from trocar.sim.posing import ScenePoser
 from trocar.viewer.replay_viewer import FRAME_RATE, ReplayViewer, set_value, start_server
+from trocar.viewer.scene import SHAFT_LENGTH
 
 
 @pytest.fixture(scope="module")
@@ -95,3 +97,19 @@ def test_camera_presets_look_at_the_port_and_through_the_hand(viewer: ReplayView
 def test_a_bad_port_is_refused() -> None:
     with pytest.raises(TrocarError, match="--port"):
         start_server(70000)
+
+
+def test_the_shaft_line_is_posed_at_the_tip_along_the_logged_axis(viewer: ReplayViewer) -> None:
+    viewer.seek(0.4)
+    k = viewer.log.row_at(0.4)
+    shaft = viewer.view.shaft
+    assert shaft.visible
+    np.testing.assert_allclose(shaft.position, viewer.log.tip[k], atol=1e-12)
+    axis = viewer.log.axis[k] / np.linalg.norm(viewer.log.axis[k])
+    R = matrix_from_quaternion(shaft.wxyz)
+    # The line's ends (0, 0, -L) and (0, 0, 0) in the frame: from L behind the tip to the tip.
+    np.testing.assert_allclose(
+        R @ [0.0, 0.0, -SHAFT_LENGTH] + shaft.position,
+        viewer.log.tip[k] - SHAFT_LENGTH * axis,
+        atol=1e-9,
+    )
