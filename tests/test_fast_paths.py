@@ -326,17 +326,24 @@ def test_the_finger_ik_of_one_point_equals_the_batched_one() -> None:
 
 
 def test_a_sense_before_each_step_gives_the_bits_of_whole_mujoco_steps() -> None:
+    import mujoco
+
     from trocar.sim.world import World
 
     rng = np.random.default_rng(7)
     with World() as split, World() as whole:
+        # The whole steps evaluate MuJoCo's sensors in every step; the split ones on demand.
+        whole.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
         split.reset(q0)
         whole.reset(q0)
         for k in range(200):
             tau = rng.normal(scale=5.0, size=7)
             hand = rng.uniform(0.0, 1.0, size=4)
-            split.sense()
+            if k:  # the touch cells of the last step, as the whole step's sensors gave them
+                assert _same(split.sense().tactile, whole.data.sensordata), k
+            else:
+                split.sense()
             if k % 50 == 7:
                 split.sense()  # a second sense of the same state changes nothing
             split.step(tau, hand)
@@ -344,7 +351,7 @@ def test_a_sense_before_each_step_gives_the_bits_of_whole_mujoco_steps() -> None
             ds, dw = split.data, whole.data
             assert ds is not None
             assert dw is not None
-            for name in ("qpos", "qvel", "sensordata", "actuator_force", "qacc_warmstart"):
+            for name in ("qpos", "qvel", "actuator_force", "qacc_warmstart"):
                 assert _same(getattr(ds, name), getattr(dw, name)), (k, name)
         # A loop stopped after a sense: completing it leaves the next step as it was.
         split.sense()

@@ -296,6 +296,21 @@ def execute_grasp(
         The result with its log; an expected failure (no contact, no force closure, a drop) has
         ``success`` False and a reason.
     """
+    # The finger loops read the touch cells every tick (the world may skip them otherwise).
+    sensing, world.sense_tactile = world.sense_tactile, True
+    try:
+        return _execute_grasp(world, plan, name, options, monitors)
+    finally:
+        world.sense_tactile = sensing
+
+
+def _execute_grasp(
+    world: World,
+    plan: GraspPlan,
+    name: str | None,
+    options: GraspOptions | None,
+    monitors: tuple[Monitor, ...],
+) -> GraspResult:
     o = options or GraspOptions()
     key = world.scene.instrument_name if name is None else name
     body = world.model.body(key).id

@@ -13,6 +13,15 @@ Sensor timing: joint positions, velocities and the tracker read the state after 
 applied torques are those of the last step; tactile cells are MuJoCo ``touch`` sensors, evaluated
 at the start of the last physics step (at most one physics step old).
 
+The touch sensors are evaluated on demand, not in every physics step: MuJoCo's sensor stage is
+disabled in the world's model (``mjDSBL_SENSOR``; the scene has no other sensors, and sensors do
+not act on the dynamics), and the cells are computed by ``mj_sensorAcc`` when a sense that reads
+them (:attr:`World.sense_tactile`) or :meth:`World.tactile` asks, before the next ``mj_step1``.
+After a step the contacts, their forces and the sites' poses are still those the step's own
+sensor stage would have seen (the integration changes only the state), so the cells have the
+same bits as sensors evaluated in the step; a task that reads them only while grasping saves
+their cost (96 cells against every contact) in every other tick.
+
 A sense and the step after it split MuJoCo's step in two: :meth:`World.sense` computes the
 position and velocity stage of the current state (``mj_step1``: the kinematics the sensors and
 the wall need, the contacts and constraints the next step uses) and :meth:`World.step` finishes it
@@ -104,6 +113,7 @@ class World:
         tracker_noise: Noise of :meth:`tracker_pose`; default none.
         substeps: Physics steps per control period (the physics step is ``1 ms / substeps``).
         instrument_name: The instrument the task uses (default tracked body).
+        sense_tactile: Whether each :meth:`sense` reads the touch cells (:attr:`sense_tactile`).
 
     Raises:
         TrocarError: ``substeps`` < 1.
@@ -117,6 +127,7 @@ class World:
         tracker_noise: TrackerNoise | None = None,
         substeps: int = 1,
         instrument_name: str = "instrument_1",
+        sense_tactile: bool = True,
     ) -> None:
         """Load the scene, set the physics step and let the instruments settle on the table."""
         if substeps < 1:
@@ -124,6 +135,12 @@ class World:
         self.scene = SceneModel(instrument_name)
         self.model = self.scene.model
         self.model.opt.timestep = CONTROL_PERIOD / substeps
+        # The touch cells are evaluated on demand (see the module docstring).
+        self._sensors_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self.model.opt.disableflags |= self._sensors_off
+        #: Whether each sense reads the 96 touch cells; False: the sample's ``tactile`` is NaN
+        #: (a task sets it for the ticks whose controller reads them: a grasp's).
+        self.sense_tactile = sense_tactile
         self.data: mujoco.MjData | None = mujoco.MjData(self.model)
         self.substeps = substeps
         self.tracker_noise = tracker_noise or TrackerNoise()
@@ -169,6 +186,8 @@ class World:
         # rim force it read from the contacts of the step before.
         self._primed = False
         self._rim = 0.0
+        # The touch cells of the current state's last step, read by a sense (None: not read).
+        self._touch: FloatArray | None = None
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
         self.reset(np.zeros(iiwa14.N_JOINTS))
@@ -363,6 +382,9 @@ class World:
         if not self._primed:
             # The contacts of the last step, before mj_step1 makes those of the current state.
             self._rim = self._rim_force(d)
+            self._touch = self._touch_cells(d) if self.sense_tactile else None
+        elif self.sense_tactile and self._touch is None:
+            self._touch = self.tactile()
         mujoco.mj_step1(self.model, d)
         self._primed = True
         if self.wall is not None:
@@ -394,7 +416,7 @@ class World:
             rim_force=self._rim,
             slip_m=slip_m,
             slip_rad=slip_rad,
-            tactile=v.sensordata[v.tactile].copy(),
+            tactile=_NO_TOUCH if self._touch is None else self._touch,
             instrument_qpos=v.qpos[self._instruments_q].reshape(-1, 7),
             wall_force_vec=wall_vec,
             patient_offset=offset,
@@ -517,8 +539,29 @@ class World:
         return total
 
     def tactile(self) -> FloatArray:
-        """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm)."""
-        return np.array(self._live().sensordata[self._tactile])
+        """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm).
+
+        Those of the last step (see the module docstring); between a sense and its step, those
+        the sense read, or where it read none, those of the current state's contacts.
+        """
+        d = self._live()
+        if not self._primed:
+            return self._touch_cells(d)
+        if self._touch is not None:
+            return self._touch.copy()
+        self.complete()  # the current contacts' forces, as mj_forward leaves them
+        return self._touch_cells(d)
+
+    def _touch_cells(self, d: mujoco.MjData) -> FloatArray:
+        """The touch cells of the contacts and forces in ``d``: MuJoCo's sensor stage, run now."""
+        opt = self.model.opt
+        flags = int(opt.disableflags)
+        opt.disableflags = flags & ~self._sensors_off
+        try:
+            mujoco.mj_sensorAcc(self.model, d)
+        finally:
+            opt.disableflags = flags
+        return np.array(d.sensordata[self._tactile])
 
     def tracker_pose(self, name: str | None = None) -> FloatArray:
         """Pose ``X_WI`` of an instrument body (4, 4) [m], with the tracker's Gaussian noise.
@@ -565,6 +608,11 @@ class World:
         self.close()
 
 
+#: The touch cells of a sample that reads none (:attr:`World.sense_tactile` False).
+_NO_TOUCH = np.full(len(bh282.TACTILE_SENSORS), np.nan)
+_NO_TOUCH.setflags(write=False)
+
+
 class _Views:
     """Numpy views of the fixed-size MjData arrays the tick loop reads, and its index spans.
 
@@ -581,8 +629,7 @@ class _Views:
         self.site_xmat: FloatArray = d.site_xmat
         self.xpos: FloatArray = d.xpos
         self.xmat: FloatArray = d.xmat
-        self.sensordata: FloatArray = d.sensordata
         self.actuator_force: FloatArray = d.actuator_force
         self.arm_q, self.arm_v = index_span(world._arm_q), index_span(world._arm_v)
         self.arm_u, self.hand_u = index_span(world._arm_u), index_span(world._hand_u)
-        self.hand_q, self.tactile = index_span(world._hand_q), index_span(world._tactile)
+        self.hand_q = index_span(world._hand_q)

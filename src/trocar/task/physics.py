@@ -92,7 +92,8 @@ def run_physics(
     wall_start = time.perf_counter()
     order = physics_phases(o.perception, scenario.port.source) if phases is None else tuple(phases)
     target = scenario.pick.instrument
-    with World(seed=scenario.seed, instrument_name=target) as world:
+    # The touch cells only where a grasp reads them (execute_grasp asks for them).
+    with World(seed=scenario.seed, instrument_name=target, sense_tactile=False) as world:
         prepare_table(world, scenario)
         world.reset(np.asarray(scenario.motion.start_q, dtype=np.float64))
         world.attach_faults(injector)
