@@ -132,16 +132,20 @@ class ControlOutput:
     saturated: BoolArray
     error: FloatArray
     error_max: float = math.nan
+    #: Whether any of ``saturated`` is set, where the law knows it (else found from it).
+    saturated_any: bool | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        """Fill in ``error_max`` from ``error`` where it was not given."""
+        """Fill in ``error_max`` and ``saturated_any`` where they were not given."""
         if math.isnan(self.error_max) and self.error.size:
             object.__setattr__(self, "error_max", float(np.abs(self.error).max()))
+        if self.saturated_any is None:
+            object.__setattr__(self, "saturated_any", bool(self.saturated.any()))
 
     @property
     def any_saturated(self) -> bool:
         """Whether any joint was clipped in this tick."""
-        return bool(self.saturated.any())
+        return bool(self.saturated_any)
 
 
 def computed_torque(
@@ -179,9 +183,7 @@ def computed_torque(
     tau_c = dynamics.inverse_dynamics(q, qd, v)
     saturated, any_saturated = _over(tau_c, tau_max)
     if not any_saturated:
-        return ControlOutput(
-            tau=tau_c, tau_unsaturated=tau_c, saturated=saturated, error=e, error_max=error_max
-        )
+        return ControlOutput(tau_c, tau_c, saturated, e, error_max, False)
     # Scale the commanded acceleration, not each torque: tau = alpha M v + h keeps the direction
     # of v (so the joints stay decoupled) with the largest alpha in [0, 1] inside the limits.
     h = dynamics.bias(q, qd)
@@ -190,9 +192,7 @@ def computed_torque(
         room = np.where(Mv != 0.0, (tau_max - np.sign(Mv) * h) / np.abs(Mv), np.inf)
     alpha = float(np.clip(room.min(), 0.0, 1.0))
     tau = np.clip(alpha * Mv + h, -tau_max, tau_max)
-    return ControlOutput(
-        tau=tau, tau_unsaturated=tau_c, saturated=saturated, error=e, error_max=error_max
-    )
+    return ControlOutput(tau, tau_c, saturated, e, error_max, True)
 
 
 # The per-joint arithmetic of the law on one tick's vectors, compiled: the same IEEE operations

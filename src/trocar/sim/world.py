@@ -42,7 +42,6 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
-from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
@@ -50,6 +49,7 @@ from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.actuation import clip_into
 from trocar.sim.sample import WorldSample, slip
 from trocar.sim.scene import SceneModel
+from trocar.sim.tick_kernels import pose_of_qpos, rim_contact
 from trocar.sim.wall import AbdominalWall
 
 #: Control period of the arm [s] (the real iiwa's 1 kHz servo rate).
@@ -378,7 +378,7 @@ class World:
         """
         d = self._live()
         faults = self.faults
-        offset = np.zeros(3) if faults is None else faults.before_sense(self)
+        offset = _ZERO3 if faults is None else faults.before_sense(self)
         if not self._primed:
             # The contacts of the last step, before mj_step1 makes those of the current state.
             self._rim = self._rim_force(d)
@@ -390,7 +390,7 @@ class World:
         if self.wall is not None:
             wall_active, wall_vec, wall_force = self.wall.apply_force(d, refresh=False)
         else:
-            wall_active, wall_vec, wall_force = False, np.zeros(3), 0.0
+            wall_active, wall_vec, wall_force = False, _ZERO3, 0.0
         v = self._views if self._views.data is d else self._refresh(d)
         t = float(d.time)
         tracked, tracker_ok, tracker_age = self._tracked(v.qpos), True, 0.0
@@ -401,27 +401,28 @@ class World:
         slip_m = slip_rad = float("nan")
         if self._grip is not None:
             slip_m, slip_rad = slip(self._grip, self._grasp_pose(v))
+        # Positional, in WorldSample's field order (every tick: cheaper than keywords).
         return WorldSample(
-            t=t,
-            q=v.qpos[v.arm_q].copy(),
-            qd=v.qvel[v.arm_v].copy(),
-            hand_qpos=v.qpos[v.hand_q].copy(),
-            tip=v.site_xpos[sc.tip_site].copy(),
-            axis=R[:, 2].copy(),
-            flange=v.site_xpos[sc.flange_site].copy(),
-            R_WT=R,
-            X_WI=tracked,
-            wall_force=wall_force,
-            wall_active=wall_active,
-            rim_force=self._rim,
-            slip_m=slip_m,
-            slip_rad=slip_rad,
-            tactile=_NO_TOUCH if self._touch is None else self._touch,
-            instrument_qpos=v.qpos[self._instruments_q].reshape(-1, 7),
-            wall_force_vec=wall_vec,
-            patient_offset=offset,
-            tracker_ok=tracker_ok,
-            tracker_age_s=tracker_age,
+            t,
+            v.qpos[v.arm_q].copy(),  # q
+            v.qvel[v.arm_v].copy(),  # qd
+            v.qpos[v.hand_q].copy(),  # hand_qpos
+            v.site_xpos[sc.tip_site].copy(),  # tip
+            R[:, 2].copy(),  # axis
+            v.site_xpos[sc.flange_site].copy(),  # flange
+            R,  # R_WT
+            tracked,  # X_WI
+            wall_force,
+            wall_active,
+            self._rim,  # rim_force
+            slip_m,
+            slip_rad,
+            _NO_TOUCH if self._touch is None else self._touch,  # tactile
+            v.qpos[self._instruments_q].reshape(-1, 7),  # instrument_qpos
+            wall_vec,  # wall_force_vec
+            offset,  # patient_offset
+            tracker_ok,
+            tracker_age,  # tracker_age_s
         )
 
     def _grasp_pose(self, v: _Views) -> FloatArray:
@@ -462,10 +463,10 @@ class World:
         if n == 0:
             return 0.0
         c = d.contact
+        if not rim_contact(c.geom, self._rim_code):
+            return 0.0
         codes = self._rim_code[c.geom[:n]]
         touching = codes[:, 0] * codes[:, 1] == 2
-        if not touching.any():
-            return 0.0
         if self._elliptic:
             address = c.efc_address[:n][touching]
             return float(d.efc_force[address[address >= 0]].sum())
@@ -583,7 +584,7 @@ class World:
     def _tracked(self, qpos: FloatArray, address: int | None = None) -> FloatArray:
         """The tracker's pose of the instrument whose free joint starts at ``address`` in qpos."""
         a = self._tracked_q if address is None else address
-        X = single.pose_of_qpos(qpos[a : a + 7])
+        X = pose_of_qpos(qpos[a : a + 7])
         noise = self.tracker_noise
         return perturb_pose(X, self._rng, noise.position_std, noise.rotation_std)
 
@@ -611,6 +612,9 @@ class World:
 #: The touch cells of a sample that reads none (:attr:`World.sense_tactile` False).
 _NO_TOUCH = np.full(len(bh282.TACTILE_SENSORS), np.nan)
 _NO_TOUCH.setflags(write=False)
+#: The patient's offset without faults and the wall force without a wall (read only).
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
 
 
 class _Views:

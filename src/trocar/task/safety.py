@@ -28,6 +28,7 @@ import numpy as np
 
 from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray
+from trocar.kinematics.compiled import compiled
 from trocar.rcm.metrics import rcm_error
 from trocar.results.metrics import RCM_PHASES
 from trocar.robots import iiwa14
@@ -98,8 +99,8 @@ class SafetyMonitor:
         # The same values as floats, for the checks of every tick.
         self._fulcrum: list[float] = self.fulcrum.tolist()
         self._normal: list[float] = self.normal.tolist()
-        self._q_min: list[float] = np.asarray(iiwa14.Q_MIN, dtype=np.float64).tolist()
-        self._q_max: list[float] = np.asarray(iiwa14.Q_MAX, dtype=np.float64).tolist()
+        self._q_min = np.array(iiwa14.Q_MIN, dtype=np.float64)
+        self._q_max = np.array(iiwa14.Q_MAX, dtype=np.float64)
         self._saturated = 0
         self._lost = 0
         #: The first trip (None while none has happened) and the sample it tripped on.
@@ -151,11 +152,25 @@ class SafetyMonitor:
         self, sample: WorldSample, previous: Command | None
     ) -> tuple[str, float, float] | None:
         s = self.spec
-        if not self._finite(sample, previous):
+        tau, q_ref = (_NONE, _NONE) if previous is None else (previous.tau, previous.q_ref)
+        margin = _finite_margin(
+            sample.q,
+            sample.qd,
+            sample.tip,
+            sample.axis,
+            sample.X_WI,
+            sample.wall_force_vec,
+            tau,
+            q_ref,
+            self._q_min,
+            self._q_max,
+        )
+        if not (
+            margin == margin  # NaN: a value was not finite
+            and math.isfinite(sample.wall_force)
+            and math.isfinite(sample.rim_force)
+        ):
             return "nan", float("nan"), 0.0
-        margin = math.inf
-        for q, low, high in zip(sample.q.tolist(), self._q_min, self._q_max, strict=True):
-            margin = min(margin, q - low, high - q)
         if margin < self._margin:
             # Reported as how far inside the margin the joint is [deg].
             return "joint_margin_deg", float(np.rad2deg(self._margin - margin)), 0.0
@@ -186,26 +201,59 @@ class SafetyMonitor:
                 return "path_max_m", off, s.path_max_m
         return None
 
-    def _finite(self, sample: WorldSample, previous: Command | None) -> bool:
-        """Whether the sensed state and the last command hold only finite values."""
-        values = [sample.q, sample.qd, sample.tip, sample.axis, sample.X_WI.ravel()]
-        values.append(sample.wall_force_vec)
-        if previous is not None:
-            values += [previous.tau, previous.q_ref]
-        flat = np.concatenate(values)
-        # A sum is finite only if every term is (a finite sum that overflows is checked term by
-        # term): one reduction instead of a check per array, every tick.
-        if math.isfinite(float(flat.sum()) + sample.wall_force + sample.rim_force):
-            return True
-        return bool(
-            np.isfinite(flat).all()
-            and math.isfinite(sample.wall_force)
-            and math.isfinite(sample.rim_force)
-        )
-
 
 #: The RCM phases, for a membership test every tick.
 _RCM_PHASES = frozenset(RCM_PHASES)
+
+
+@compiled
+def _all_finite(v: FloatArray) -> bool:
+    for i in range(v.shape[0]):  # noqa: SIM110 (a loop numba compiles)
+        if not math.isfinite(v[i]):
+            return False
+    return True
+
+
+#: The last command's arrays at the first tick (there is none).
+_NONE = np.zeros(0)
+
+
+@compiled
+def _finite_margin(
+    q: FloatArray,
+    qd: FloatArray,
+    tip: FloatArray,
+    axis: FloatArray,
+    X_WI: FloatArray,
+    wall: FloatArray,
+    tau: FloatArray,
+    q_ref: FloatArray,
+    q_min: FloatArray,
+    q_max: FloatArray,
+) -> float:
+    """The joints' smallest distance to a limit [rad], or NaN if any value given is not finite.
+
+    The values: the sensed joints and speeds, tip, shaft, tracker pose and wall force, and the
+    last command's torques and joint reference; the margin ``min(q - q_min, q_max - q)``.
+    """
+    if not (
+        _all_finite(q)
+        and _all_finite(qd)
+        and _all_finite(tip)
+        and _all_finite(axis)
+        and _all_finite(wall)
+        and _all_finite(tau)
+        and _all_finite(q_ref)
+    ):
+        return math.nan
+    for i in range(X_WI.shape[0]):
+        for j in range(X_WI.shape[1]):
+            if not math.isfinite(X_WI[i, j]):
+                return math.nan
+    margin = math.inf
+    for i in range(q.shape[0]):
+        margin = min(margin, q[i] - q_min[i], q_max[i] - q[i])
+    return margin
 
 
 def _true_fulcrum(fulcrum: list[float], sample: WorldSample) -> list[float]:
