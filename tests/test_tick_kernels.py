@@ -1,8 +1,9 @@
 """The compiled pieces of the tick give the values of the code they stand for, bit for bit.
 
-The tracker's pose of a free joint, the rim-contact test of the sense, the safety monitor's
-finiteness and joint-margin check and the computed-torque law's saturation flag are checked
-against the general computation on random inputs (NaN and infinities included where they count).
+The tracker's pose of a free joint, the slip of a grasp, the rim-contact test of the sense, the
+safety monitor's finiteness and joint-margin check and the computed-torque law's saturation flag
+are checked against the general computation on random inputs (NaN and infinities included where
+they count).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import numpy as np
 from trocar.control.computed_torque import ControlOutput
 from trocar.geometry import single
 from trocar.robots import iiwa14
+from trocar.sim.grip_sense import GripSense
+from trocar.sim.sample import slip
 from trocar.sim.tick_kernels import pose_of_qpos, rim_contact
 from trocar.task.safety import _NONE, _finite_margin
 
@@ -27,6 +30,27 @@ def test_the_compiled_pose_of_a_free_joint_equals_single_pose_of_qpos() -> None:
         if k % 2:  # unit quaternions as MuJoCo keeps them, and others
             qpos[3:] /= np.linalg.norm(qpos[3:])
         assert np.array_equal(pose_of_qpos(qpos), single.pose_of_qpos(qpos)), qpos
+
+
+def test_the_grip_sense_gives_the_slip_of_the_palm_frame_pose_bit_for_bit() -> None:
+    rng = np.random.default_rng(14)
+    xpos, xmat = np.zeros((5, 3)), np.zeros((5, 9))
+
+    def rotation() -> np.ndarray:
+        q = rng.normal(size=4)
+        return single.rotation_of_quaternion(q / np.linalg.norm(q))
+
+    X_HI0 = single.pose(rotation(), rng.normal(size=3) * 0.1)
+    grip = GripSense(xpos, xmat, 1, 3, X_HI0)
+    for _ in range(N):
+        for body in (1, 3):
+            xmat[body] = rotation().reshape(9)
+            xpos[body] = rng.normal(size=3)
+        X_WH = single.pose(xmat[1].reshape(3, 3), xpos[1])
+        X_WI = single.pose(xmat[3].reshape(3, 3), xpos[3])
+        X_HI = single.inverse(X_WH) @ X_WI
+        assert np.array_equal(grip.pose(), X_HI)
+        assert grip.slip() == slip(X_HI0, X_HI)
 
 
 def test_rim_contact_finds_a_contact_of_the_two_bodies_as_the_codes_product_does() -> None:

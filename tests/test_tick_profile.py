@@ -7,7 +7,7 @@ import time
 import mujoco
 
 from trocar.bench import tick_profile
-from trocar.sim import loop, world
+from trocar.sim import grip_sense, loop, world
 
 
 def _spin(seconds: float) -> None:
@@ -36,11 +36,16 @@ def test_timers_count_each_part_without_the_parts_it_calls() -> None:
 
 
 def test_instrumenting_replaces_every_part_and_restores_it() -> None:
-    originals = (world.World.sense, mujoco.mj_step, loop.run_loop, world.slip)
+    originals = (world.World.sense, mujoco.mj_step, loop.run_loop, grip_sense.GripSense.slip)
     timers = tick_profile._Timers()
     with tick_profile._instrumented(timers, tuple(tick_profile.PARTS)):
         assert world.World.sense is not originals[0]
         assert mujoco.mj_step is not originals[1]
         assert loop.run_loop is not originals[2]
-        assert world.slip is not originals[3]
-    assert (world.World.sense, mujoco.mj_step, loop.run_loop, world.slip) == originals
+        assert grip_sense.GripSense.slip is not originals[3]
+    assert (
+        world.World.sense,
+        mujoco.mj_step,
+        loop.run_loop,
+        grip_sense.GripSense.slip,
+    ) == originals

@@ -47,7 +47,8 @@ from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.actuation import clip_into
-from trocar.sim.sample import WorldSample, slip
+from trocar.sim.grip_sense import GripSense
+from trocar.sim.sample import WorldSample
 from trocar.sim.scene import SceneModel
 from trocar.sim.tick_kernels import pose_of_qpos, rim_contact
 from trocar.sim.wall import AbdominalWall
@@ -167,7 +168,6 @@ class World:
         self._tracked_q = self._instrument_q[self.scene.instrument_name]
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
-        self._pose_buffers = tuple(np.eye(4) for _ in range(4))
         self._views = _Views(self.data, self)
         # The instrument's and the phantom's geoms, for the rim force: 1 and 2 (else 0), so that a
         # contact of the two has codes multiplying to 2.
@@ -182,6 +182,7 @@ class World:
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
         self._grip: FloatArray | None = None
+        self._grip_sense: GripSense | None = None
         # Whether a sense has run mj_step1 on the current state (the step finishes it), and the
         # rim force it read from the contacts of the step before.
         self._primed = False
@@ -295,7 +296,7 @@ class World:
         mujoco.mj_forward(self.model, d)
         self._primed = False
         self.clipped_steps = 0
-        self._grip = None
+        self._grip = self._grip_sense = None
         self.journal = []
 
     def step(self, tau_arm: npt.ArrayLike, hand_ctrl: npt.ArrayLike | None = None) -> bool:
@@ -367,6 +368,11 @@ class World:
         self._grip = (
             None if X_HI0 is None else as_float_array(X_HI0, "X_HI0", trailing=(4, 4)).reshape(4, 4)
         )
+        self._grip_sense = None if self._grip is None else self._sense_grip(self._grip)
+
+    def _sense_grip(self, X_HI0: FloatArray) -> GripSense:
+        d = self._live()
+        return GripSense(d.xpos, d.xmat, self._palm, self._instrument, X_HI0)
 
     def sense(self) -> WorldSample:
         """Read every sensor of the current state into one :class:`WorldSample`.
@@ -399,8 +405,8 @@ class World:
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
-        if self._grip is not None:
-            slip_m, slip_rad = slip(self._grip, self._grasp_pose(v))
+        if self._grip_sense is not None:
+            slip_m, slip_rad = self._grip_sense.slip()
         # Positional, in WorldSample's field order (every tick: cheaper than keywords).
         return WorldSample(
             t,
@@ -425,22 +431,6 @@ class World:
             tracker_age,  # tracker_age_s
         )
 
-    def _grasp_pose(self, v: _Views) -> FloatArray:
-        """The instrument in the palm frame ``X_HI`` (4, 4), in buffers kept for every tick.
-
-        The arithmetic of ``single.inverse(X_WH) @ X_WI`` on the poses as 4x4 arrays, step for
-        step (the same products on arrays of the same layout), without making them anew.
-        """
-        X_WH, X_WI, X_HW, X_HI = self._pose_buffers
-        X_WH[:3, :3] = v.xmat[self._palm].reshape(3, 3)
-        X_WH[:3, 3] = v.xpos[self._palm]
-        X_WI[:3, :3] = v.xmat[self._instrument].reshape(3, 3)
-        X_WI[:3, 3] = v.xpos[self._instrument]
-        Rt = X_WH[:3, :3].T
-        X_HW[:3, :3] = Rt
-        X_HW[:3, 3] = -(Rt @ X_WH[:3, 3:])[:, 0]
-        return np.matmul(X_HW, X_WI, out=X_HI)
-
     def complete(self) -> None:
         """Finish the forward dynamics of a state a sense has begun and no step has advanced.
 
@@ -455,6 +445,8 @@ class World:
 
     def _refresh(self, d: mujoco.MjData) -> _Views:
         self._views = _Views(d, self)
+        if self._grip is not None:
+            self._grip_sense = self._sense_grip(self._grip)
         return self._views
 
     def _rim_force(self, d: mujoco.MjData) -> float:
