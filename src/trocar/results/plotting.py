@@ -200,24 +200,25 @@ def write_figures(
         One :class:`FigureFile` per listed spec, in order.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    files: list[FigureFile] = []
-    for spec in specs:
-        if spec.listed is not None and not spec.listed(ts, options):
-            continue
-        missing = [name for name in spec.needs if not ts.has(name)]
-        if (len(ts) == 0 and spec.needs) or missing:
-            why = f"columns {', '.join(missing)} not logged" if missing else "no rows logged"
-            files.append(FigureFile(spec.name, spec.title, "", reason=why))
-            continue
-        path = out_dir / f"{spec.name}.png"
-        try:
-            fig, caption = spec.draw(ts, options)
-            fig.savefig(
-                path, dpi=DPI, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL}
-            )
-        except Exception as exc:  # the report of a broken run must still be written: say why
-            why = f"drawing failed: {type(exc).__name__}: {exc}"
-            files.append(FigureFile(spec.name, spec.title, "", reason=why))
-            continue
-        files.append(FigureFile(spec.name, spec.title, caption, path=path))
-    return files
+    files = [write_figure(ts, out_dir, spec, options) for spec in specs]
+    return [file for file in files if file is not None]
+
+
+def write_figure(
+    ts: TimeSeries, out_dir: Path, spec: FigureSpec, options: FigureOptions
+) -> FigureFile | None:
+    """Draw one figure of :func:`write_figures` into ``out_dir`` (None: not listed for ``ts``)."""
+    if spec.listed is not None and not spec.listed(ts, options):
+        return None
+    missing = [name for name in spec.needs if not ts.has(name)]
+    if (len(ts) == 0 and spec.needs) or missing:
+        why = f"columns {', '.join(missing)} not logged" if missing else "no rows logged"
+        return FigureFile(spec.name, spec.title, "", reason=why)
+    path = out_dir / f"{spec.name}.png"
+    try:
+        fig, caption = spec.draw(ts, options)
+        fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    except Exception as exc:  # the report of a broken run must still be written: say why
+        why = f"drawing failed: {type(exc).__name__}: {exc}"
+        return FigureFile(spec.name, spec.title, "", reason=why)
+    return FigureFile(spec.name, spec.title, caption, path=path)

@@ -18,10 +18,11 @@ import numpy as np
 
 from trocar.errors import TrocarError
 from trocar.geometry.arrays import FloatArray
+from trocar.results.figure_processes import write_figures_shared
 from trocar.results.figures import FIGURES
 from trocar.results.html_format import as_dict, as_joint_vector, as_number
 from trocar.results.metrics import PAPER_TABLE_I
-from trocar.results.plotting import FigureOptions, write_figures
+from trocar.results.plotting import FigureOptions
 from trocar.results.report_html import FIGURE_DIR, SUMMARY, TIMESERIES, render_html
 from trocar.results.report_perception import perception_section
 from trocar.results.report_video import video_section
@@ -57,7 +58,7 @@ def write_report(run_dir: Path) -> Path:
     ts, more = read_timeseries(run_dir)
     notes += more
     figures = (
-        write_figures(ts, run_dir / FIGURE_DIR, FIGURES, figure_options(summary))
+        write_figures_shared(ts, run_dir / FIGURE_DIR, FIGURES, figure_options(summary))
         if ts is not None
         else []
     )
