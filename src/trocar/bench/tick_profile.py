@@ -29,6 +29,7 @@ from __future__ import annotations
 import cProfile
 import importlib
 import pstats
+import resource
 import sys
 import tempfile
 import time
@@ -142,6 +143,12 @@ def _instrumented(timers: _Timers, parts: tuple[str, ...]) -> Iterator[None]:
             setattr(owner, attribute, original)
 
 
+def _children_cpu_s() -> float:
+    """CPU time of the finished child processes (the report's figure helper) [s]."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _timer_overhead_s() -> float:
     """CPU time one timed call of an empty function costs [s] (median of 5 x 20000 calls)."""
     timers = _Timers()
@@ -195,7 +202,8 @@ def run_profile(
         A JSON-serialisable dict: ``real_time_factor`` (CPU) and ``real_time_factor_wall``,
         ``ticks``, ``cpu_us_per_tick``, ``parts_us_per_tick`` (part -> exclusive CPU time per
         tick [us], largest first), ``parts_calls``, ``physics_cpu_s`` and ``physics_wall_s`` (the
-        whole physics run), ``write_cpu_s`` and ``write_wall_s`` (writing its run directory),
+        whole physics run), ``write_cpu_s`` (with the figure helper's) and ``write_wall_s``
+        (writing its run directory),
         ``pivot_rcm_mean_m``, ``pivot_rcm_max_m``, ``mujoco_warnings``, ``timed_run_identical``,
         ``timer_overhead_us``, ``cprofile_top`` (with ``cprofile``) and ``machine``.
     """
@@ -210,9 +218,10 @@ def run_profile(
     with tempfile.TemporaryDirectory(prefix="trocar-bench-profile-") as tmp:
         run_dir = Path(tmp)
         (run_dir / "scenario.toml").write_text(spec.to_toml())
-        cpu, wall = time.process_time(), time.perf_counter()
+        cpu, wall = time.process_time() + _children_cpu_s(), time.perf_counter()
         summary = write_run(run_dir, plain, {"scenario": spec.name, "mode": "physics"})
-        write_cpu, write_wall = time.process_time() - cpu, time.perf_counter() - wall
+        write_cpu = time.process_time() + _children_cpu_s() - cpu
+        write_wall = time.perf_counter() - wall
     timed, timed_cpu, timers = _physics(spec, fulcrum, tuple(PARTS), options)
     ticks = plain.log.n
     loops = sum(timers.own[name] for name in PARTS)
