@@ -67,7 +67,8 @@ def test_an_error_in_a_phase_leaves_the_ticks_that_ran_and_a_traceback(tmp_path:
     assert (out / "report.html").is_file()
 
 
-@pytest.mark.parametrize("after_s", [7.0, 26.0])
+# Early in the run, and late in its physics (on a quiet machine the whole run takes about 24 s).
+@pytest.mark.parametrize("after_s", [7.0, 17.0])
 def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
     tmp_path: Path, after_s: float
 ) -> None:
