@@ -13,6 +13,15 @@ Sensor timing: joint positions, velocities and the tracker read the state after 
 applied torques are those of the last step; tactile cells are MuJoCo ``touch`` sensors, evaluated
 at the start of the last physics step (at most one physics step old).
 
+The touch sensors are evaluated on demand, not in every physics step: MuJoCo's sensor stage is
+disabled in the world's model (``mjDSBL_SENSOR``; the scene has no other sensors, and sensors do
+not act on the dynamics), and the cells are computed by ``mj_sensorAcc`` when a sense that reads
+them (:attr:`World.sense_tactile`) or :meth:`World.tactile` asks, before the next ``mj_step1``.
+After a step the contacts, their forces and the sites' poses are still those the step's own
+sensor stage would have seen (the integration changes only the state), so the cells have the
+same bits as sensors evaluated in the step; a task that reads them only while grasping saves
+their cost (96 cells against every contact) in every other tick.
+
 A sense and the step after it split MuJoCo's step in two: :meth:`World.sense` computes the
 position and velocity stage of the current state (``mj_step1``: the kinematics the sensors and
 the wall need, the contacts and constraints the next step uses) and :meth:`World.step` finishes it
@@ -33,14 +42,15 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.errors import ShapeError, TrocarError, UnknownNameError
-from trocar.geometry import single
 from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.actuation import clip_into
-from trocar.sim.sample import WorldSample, slip
+from trocar.sim.grip_sense import GripSense
+from trocar.sim.sample import WorldSample
 from trocar.sim.scene import SceneModel
+from trocar.sim.tick_kernels import pose_of_qpos, rim_contact
 from trocar.sim.wall import AbdominalWall
 
 #: Control period of the arm [s] (the real iiwa's 1 kHz servo rate).
@@ -104,6 +114,7 @@ class World:
         tracker_noise: Noise of :meth:`tracker_pose`; default none.
         substeps: Physics steps per control period (the physics step is ``1 ms / substeps``).
         instrument_name: The instrument the task uses (default tracked body).
+        sense_tactile: Whether each :meth:`sense` reads the touch cells (:attr:`sense_tactile`).
 
     Raises:
         TrocarError: ``substeps`` < 1.
@@ -117,6 +128,7 @@ class World:
         tracker_noise: TrackerNoise | None = None,
         substeps: int = 1,
         instrument_name: str = "instrument_1",
+        sense_tactile: bool = True,
     ) -> None:
         """Load the scene, set the physics step and let the instruments settle on the table."""
         if substeps < 1:
@@ -124,6 +136,12 @@ class World:
         self.scene = SceneModel(instrument_name)
         self.model = self.scene.model
         self.model.opt.timestep = CONTROL_PERIOD / substeps
+        # The touch cells are evaluated on demand (see the module docstring).
+        self._sensors_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self.model.opt.disableflags |= self._sensors_off
+        #: Whether each sense reads the 96 touch cells; False: the sample's ``tactile`` is NaN
+        #: (a task sets it for the ticks whose controller reads them: a grasp's).
+        self.sense_tactile = sense_tactile
         self.data: mujoco.MjData | None = mujoco.MjData(self.model)
         self.substeps = substeps
         self.tracker_noise = tracker_noise or TrackerNoise()
@@ -150,7 +168,6 @@ class World:
         self._tracked_q = self._instrument_q[self.scene.instrument_name]
         self._phantom = int(m.body(PHANTOM_BODY).id)
         self._palm = int(m.body(bh282.PALM_BODY).id)
-        self._pose_buffers = tuple(np.eye(4) for _ in range(4))
         self._views = _Views(self.data, self)
         # The instrument's and the phantom's geoms, for the rim force: 1 and 2 (else 0), so that a
         # contact of the two has codes multiplying to 2.
@@ -165,10 +182,13 @@ class World:
         #: (``trocar.sim.loop.TickLog``; appended by ``run_loop``, even when it is interrupted).
         self.journal: list[Any] = []
         self._grip: FloatArray | None = None
+        self._grip_sense: GripSense | None = None
         # Whether a sense has run mj_step1 on the current state (the step finishes it), and the
         # rim force it read from the contacts of the step before.
         self._primed = False
         self._rim = 0.0
+        # The touch cells of the current state's last step, read by a sense (None: not read).
+        self._touch: FloatArray | None = None
         self._rest_qpos = self._settled_qpos()
         self.clipped_steps = 0
         self.reset(np.zeros(iiwa14.N_JOINTS))
@@ -276,7 +296,7 @@ class World:
         mujoco.mj_forward(self.model, d)
         self._primed = False
         self.clipped_steps = 0
-        self._grip = None
+        self._grip = self._grip_sense = None
         self.journal = []
 
     def step(self, tau_arm: npt.ArrayLike, hand_ctrl: npt.ArrayLike | None = None) -> bool:
@@ -348,6 +368,11 @@ class World:
         self._grip = (
             None if X_HI0 is None else as_float_array(X_HI0, "X_HI0", trailing=(4, 4)).reshape(4, 4)
         )
+        self._grip_sense = None if self._grip is None else self._sense_grip(self._grip)
+
+    def _sense_grip(self, X_HI0: FloatArray) -> GripSense:
+        d = self._live()
+        return GripSense(d.xpos, d.xmat, self._palm, self._instrument, X_HI0)
 
     def sense(self) -> WorldSample:
         """Read every sensor of the current state into one :class:`WorldSample`.
@@ -359,16 +384,19 @@ class World:
         """
         d = self._live()
         faults = self.faults
-        offset = np.zeros(3) if faults is None else faults.before_sense(self)
+        offset = _ZERO3 if faults is None else faults.before_sense(self)
         if not self._primed:
             # The contacts of the last step, before mj_step1 makes those of the current state.
             self._rim = self._rim_force(d)
+            self._touch = self._touch_cells(d) if self.sense_tactile else None
+        elif self.sense_tactile and self._touch is None:
+            self._touch = self.tactile()
         mujoco.mj_step1(self.model, d)
         self._primed = True
         if self.wall is not None:
             wall_active, wall_vec, wall_force = self.wall.apply_force(d, refresh=False)
         else:
-            wall_active, wall_vec, wall_force = False, np.zeros(3), 0.0
+            wall_active, wall_vec, wall_force = False, _ZERO3, 0.0
         v = self._views if self._views.data is d else self._refresh(d)
         t = float(d.time)
         tracked, tracker_ok, tracker_age = self._tracked(v.qpos), True, 0.0
@@ -377,46 +405,31 @@ class World:
         sc = self.scene
         R = v.site_xmat[sc.axis_site].reshape(3, 3).copy()
         slip_m = slip_rad = float("nan")
-        if self._grip is not None:
-            slip_m, slip_rad = slip(self._grip, self._grasp_pose(v))
+        if self._grip_sense is not None:
+            slip_m, slip_rad = self._grip_sense.slip()
+        # Positional, in WorldSample's field order (every tick: cheaper than keywords).
         return WorldSample(
-            t=t,
-            q=v.qpos[v.arm_q].copy(),
-            qd=v.qvel[v.arm_v].copy(),
-            hand_qpos=v.qpos[v.hand_q].copy(),
-            tip=v.site_xpos[sc.tip_site].copy(),
-            axis=R[:, 2].copy(),
-            flange=v.site_xpos[sc.flange_site].copy(),
-            R_WT=R,
-            X_WI=tracked,
-            wall_force=wall_force,
-            wall_active=wall_active,
-            rim_force=self._rim,
-            slip_m=slip_m,
-            slip_rad=slip_rad,
-            tactile=v.sensordata[v.tactile].copy(),
-            instrument_qpos=v.qpos[self._instruments_q].reshape(-1, 7),
-            wall_force_vec=wall_vec,
-            patient_offset=offset,
-            tracker_ok=tracker_ok,
-            tracker_age_s=tracker_age,
+            t,
+            v.qpos[v.arm_q].copy(),  # q
+            v.qvel[v.arm_v].copy(),  # qd
+            v.qpos[v.hand_q].copy(),  # hand_qpos
+            v.site_xpos[sc.tip_site].copy(),  # tip
+            R[:, 2].copy(),  # axis
+            v.site_xpos[sc.flange_site].copy(),  # flange
+            R,  # R_WT
+            tracked,  # X_WI
+            wall_force,
+            wall_active,
+            self._rim,  # rim_force
+            slip_m,
+            slip_rad,
+            _NO_TOUCH if self._touch is None else self._touch,  # tactile
+            v.qpos[self._instruments_q].reshape(-1, 7),  # instrument_qpos
+            wall_vec,  # wall_force_vec
+            offset,  # patient_offset
+            tracker_ok,
+            tracker_age,  # tracker_age_s
         )
-
-    def _grasp_pose(self, v: _Views) -> FloatArray:
-        """The instrument in the palm frame ``X_HI`` (4, 4), in buffers kept for every tick.
-
-        The arithmetic of ``single.inverse(X_WH) @ X_WI`` on the poses as 4x4 arrays, step for
-        step (the same products on arrays of the same layout), without making them anew.
-        """
-        X_WH, X_WI, X_HW, X_HI = self._pose_buffers
-        X_WH[:3, :3] = v.xmat[self._palm].reshape(3, 3)
-        X_WH[:3, 3] = v.xpos[self._palm]
-        X_WI[:3, :3] = v.xmat[self._instrument].reshape(3, 3)
-        X_WI[:3, 3] = v.xpos[self._instrument]
-        Rt = X_WH[:3, :3].T
-        X_HW[:3, :3] = Rt
-        X_HW[:3, 3] = -(Rt @ X_WH[:3, 3:])[:, 0]
-        return np.matmul(X_HW, X_WI, out=X_HI)
 
     def complete(self) -> None:
         """Finish the forward dynamics of a state a sense has begun and no step has advanced.
@@ -432,6 +445,8 @@ class World:
 
     def _refresh(self, d: mujoco.MjData) -> _Views:
         self._views = _Views(d, self)
+        if self._grip is not None:
+            self._grip_sense = self._sense_grip(self._grip)
         return self._views
 
     def _rim_force(self, d: mujoco.MjData) -> float:
@@ -440,10 +455,10 @@ class World:
         if n == 0:
             return 0.0
         c = d.contact
+        if not rim_contact(c.geom, self._rim_code):
+            return 0.0
         codes = self._rim_code[c.geom[:n]]
         touching = codes[:, 0] * codes[:, 1] == 2
-        if not touching.any():
-            return 0.0
         if self._elliptic:
             address = c.efc_address[:n][touching]
             return float(d.efc_force[address[address >= 0]].sum())
@@ -517,8 +532,29 @@ class World:
         return total
 
     def tactile(self) -> FloatArray:
-        """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm)."""
-        return np.array(self._live().sensordata[self._tactile])
+        """The 96 touch cells (96,) [N], in ``bh282.TACTILE_SENSORS`` order (fingers, palm).
+
+        Those of the last step (see the module docstring); between a sense and its step, those
+        the sense read, or where it read none, those of the current state's contacts.
+        """
+        d = self._live()
+        if not self._primed:
+            return self._touch_cells(d)
+        if self._touch is not None:
+            return self._touch.copy()
+        self.complete()  # the current contacts' forces, as mj_forward leaves them
+        return self._touch_cells(d)
+
+    def _touch_cells(self, d: mujoco.MjData) -> FloatArray:
+        """The touch cells of the contacts and forces in ``d``: MuJoCo's sensor stage, run now."""
+        opt = self.model.opt
+        flags = int(opt.disableflags)
+        opt.disableflags = flags & ~self._sensors_off
+        try:
+            mujoco.mj_sensorAcc(self.model, d)
+        finally:
+            opt.disableflags = flags
+        return np.array(d.sensordata[self._tactile])
 
     def tracker_pose(self, name: str | None = None) -> FloatArray:
         """Pose ``X_WI`` of an instrument body (4, 4) [m], with the tracker's Gaussian noise.
@@ -540,7 +576,7 @@ class World:
     def _tracked(self, qpos: FloatArray, address: int | None = None) -> FloatArray:
         """The tracker's pose of the instrument whose free joint starts at ``address`` in qpos."""
         a = self._tracked_q if address is None else address
-        X = single.pose_of_qpos(qpos[a : a + 7])
+        X = pose_of_qpos(qpos[a : a + 7])
         noise = self.tracker_noise
         return perturb_pose(X, self._rng, noise.position_std, noise.rotation_std)
 
@@ -565,6 +601,14 @@ class World:
         self.close()
 
 
+#: The touch cells of a sample that reads none (:attr:`World.sense_tactile` False).
+_NO_TOUCH = np.full(len(bh282.TACTILE_SENSORS), np.nan)
+_NO_TOUCH.setflags(write=False)
+#: The patient's offset without faults and the wall force without a wall (read only).
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 class _Views:
     """Numpy views of the fixed-size MjData arrays the tick loop reads, and its index spans.
 
@@ -581,8 +625,7 @@ class _Views:
         self.site_xmat: FloatArray = d.site_xmat
         self.xpos: FloatArray = d.xpos
         self.xmat: FloatArray = d.xmat
-        self.sensordata: FloatArray = d.sensordata
         self.actuator_force: FloatArray = d.actuator_force
         self.arm_q, self.arm_v = index_span(world._arm_q), index_span(world._arm_v)
         self.arm_u, self.hand_u = index_span(world._arm_u), index_span(world._hand_u)
-        self.hand_q, self.tactile = index_span(world._hand_q), index_span(world._tactile)
+        self.hand_q = index_span(world._hand_q)
