@@ -13,6 +13,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from trocar.errors import interrupt_of
 from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
 from trocar.sim.loop import Command
 from trocar.sim.sample import WorldSample
@@ -65,6 +66,51 @@ def test_an_error_in_a_phase_leaves_the_ticks_that_ran_and_a_traceback(tmp_path:
     assert "Traceback" in log
     assert "RuntimeError: broken at t = 0.200 s" in log
     assert (out / "report.html").is_file()
+
+
+class InterruptedInCompiledCode:
+    """A monitor that, at ``t`` [s], fails as a numba call does when a Ctrl-C lands inside it."""
+
+    name = "interrupted_in_compiled_code"
+
+    def __init__(self, t: float) -> None:
+        self.t = t
+
+    def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
+        if sample.t >= self.t:
+            error = SystemError(
+                "CPUDispatcher(<function _law>) returned a result with an exception set"
+            )
+            raise error from KeyboardInterrupt()
+        return None
+
+
+def test_interrupt_of_finds_the_ctrl_c_behind_a_system_error() -> None:
+    interrupt = KeyboardInterrupt()
+    wrapped = SystemError("returned a result with an exception set")
+    wrapped.__cause__ = interrupt
+    assert interrupt_of(interrupt) is interrupt
+    assert interrupt_of(wrapped) is interrupt
+    assert interrupt_of(SystemError("no cause")) is None
+    assert interrupt_of(RuntimeError("x")) is None
+    other = SystemError("caused by a bug")
+    other.__cause__ = ValueError("bug")
+    assert interrupt_of(other) is None
+
+
+def test_a_ctrl_c_inside_a_compiled_call_is_an_interrupt_with_the_ticks_kept(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "interrupted_compiled"
+    options = PhysicsOptions(monitors=(InterruptedInCompiledCode(0.2),))
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(SCENARIO, out=out, physics_options=options)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["failure"] == {"phase": "pick", "reason": "interrupted (Ctrl-C)"}
+    assert not (out / ERROR_LOG).exists()
+    _, n = rows_of(out)
+    assert n == 200
 
 
 # Early in the run, and late in its physics (on a quiet machine the whole run takes about 24 s).

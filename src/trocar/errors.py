@@ -30,3 +30,22 @@ class UnknownNameError(TrocarError, KeyError):
 
 class ModelError(TrocarError, RuntimeError):
     """A model asset failed to load or compile."""
+
+
+def interrupt_of(error: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C behind ``error``: ``error`` itself, or the one a compiled function was stopped by.
+
+    A SIGINT that lands while a numba-compiled function runs raises its ``KeyboardInterrupt``
+    inside the call; the interpreter then reports ``SystemError: ... returned a result with an
+    exception set`` with the interrupt as its cause. None for every other error.
+    """
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return current
+        if not isinstance(current, SystemError):
+            return None
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None

@@ -545,15 +545,13 @@ def _guarded(
     :func:`~trocar.task.run.run_scenario` gives an exception of a run). With the environment
     variable ``TROCAR_TRACEBACK=1`` an internal error is raised with its traceback instead.
     """
-    from trocar.errors import TrocarError
+    from trocar.errors import TrocarError, interrupt_of
 
     try:
         with within if within is not None else nullcontext():
             return call()
     except KeyboardInterrupt as error:
-        run_dir = getattr(error, "run_dir", None)
-        where = "" if run_dir is None else f"; the run directory keeps what ran: {run_dir}"
-        _exit(err, EXIT_INTERRUPTED, f"interrupted{where}")
+        _interrupted(err, error)
     except TrocarError as error:
         _exit(err, EXIT_BAD_INPUT, f"error: {error}")
     except OSError as error:
@@ -562,6 +560,8 @@ def _guarded(
     except Exception as error:
         if os.environ.get("TROCAR_TRACEBACK") == "1":
             raise
+        if interrupt_of(error) is not None:  # a Ctrl-C inside a compiled call
+            _interrupted(err, error)
         run_dir = getattr(error, "run_dir", None)
         where = (
             f"traceback in {Path(run_dir) / ERROR_LOG}"
@@ -569,6 +569,13 @@ def _guarded(
             else "TROCAR_TRACEBACK=1 shows the traceback"
         )
         _exit(err, EXIT_ERROR, f"error: {type(error).__name__}: {error} ({where})")
+
+
+def _interrupted(err: Console, error: BaseException) -> NoReturn:
+    """Exit 130 for a Ctrl-C, saying where the run directory is (if the run made one)."""
+    run_dir = getattr(error, "run_dir", None)
+    where = "" if run_dir is None else f"; the run directory keeps what ran: {run_dir}"
+    _exit(err, EXIT_INTERRUPTED, f"interrupted{where}")
 
 
 def _exit(err: Console, code: int, line: str) -> NoReturn:

@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from trocar.errors import interrupt_of
 from trocar.geometry.arrays import FloatArray
 from trocar.sim.sample import WorldSample, empty_arrays, logged_fields, row_strides
 from trocar.sim.world import World
@@ -202,6 +203,11 @@ def run_loop(
             saturated += int(command.saturated)
             ik_failed += int(command.ik_failed)
             previous = command
+    except SystemError as error:
+        # A Ctrl-C inside a compiled call surfaces as a SystemError: it is still a Ctrl-C.
+        if interrupt_of(error) is None:
+            raise
+        raise KeyboardInterrupt from None
     finally:
         # A loop that ends after a sense (a monitor stopped it) leaves a state with contacts
         # but no contact forces yet (see World.sense): finish it for whoever reads the world.

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from trocar.errors import interrupt_of
 from trocar.geometry.arrays import FloatArray
 from trocar.results.metrics import RCM_PHASES
 from trocar.robots import iiwa14
@@ -198,7 +199,7 @@ def _cut_short(
     own = empty_log()
     for entry in journal[first:]:
         own = own + entry
-    interrupted = isinstance(error, KeyboardInterrupt)
+    interrupted = interrupt_of(error) is not None
     status: PhaseStatus = "interrupted" if interrupted else "error"
     reason = "interrupted (Ctrl-C)" if interrupted else f"{type(error).__name__}: {error}"
     phase = order[len(done)]

@@ -19,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from trocar import __version__
-from trocar.errors import TrocarError
+from trocar.errors import TrocarError, interrupt_of
 from trocar.geometry.arrays import FloatArray
 from trocar.kinematics import warm_up
 from trocar.robots import scene
@@ -147,7 +147,7 @@ def run_scenario(
 def _keep(run_dir: Path, summary: dict[str, Any], error: BaseException) -> None:
     """Write what a run ended by ``error`` leaves (see :func:`run_scenario`), then tag ``error``."""
     error.run_dir = run_dir  # type: ignore[attr-defined]
-    interrupted = isinstance(error, KeyboardInterrupt)
+    interrupted = interrupt_of(error) is not None
     if not interrupted:
         text = "".join(traceback.format_exception(error))
         write_atomic(run_dir / ERROR_LOG, text.encode())
