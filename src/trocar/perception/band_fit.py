@@ -15,6 +15,7 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, centre, triangulate
+from trocar.perception.numeric import cross3
 from trocar.robots import instrument
 
 #: Band centre in I: its distance from the axis (along y_I) and its coordinate along z_I [m].
@@ -27,9 +28,9 @@ BAND_CONVERGED = 1e-6
 
 def _basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
     helper = np.eye(3)[int(np.argmin(np.abs(a)))]
-    e1 = np.cross(a, helper)
+    e1 = cross3(a, helper)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(a, e1)
+    return e1, cross3(a, e1)
 
 
 def quad_area(corners: FloatArray) -> float:
@@ -45,7 +46,7 @@ class Band:
         """The band of an instrument whose axis passes through p (3,) [m] along a (3,)."""
         self.p, self.a = p, a
         self.e1, self.e2 = _basis(a)
-        self.x1, self.x2 = np.cross(self.e1, a), np.cross(self.e2, a)
+        self.x1, self.x2 = cross3(self.e1, a), cross3(self.e2, a)
         hx, hz = float(instrument.CODE_HALF_SIZE[0]), float(instrument.CODE_HALF_SIZE[2])
         self.signs = np.array([[-hx, -hz], [hx, -hz], [hx, hz], [-hx, hz]])
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trocar.geometry.arrays import FloatArray
+from trocar.perception.numeric import median
 from trocar.perception.stereo import OUTLIER_MADS, fit_line
 
 #: Least points of a line group, and the least outlier cut [px] of its line fit.
@@ -61,7 +62,7 @@ def line_group(
     normal = np.array([-direction[1], direction[0]])
     off = (points - mean) @ normal
     distance = np.abs(off)
-    keep = distance <= max(OUTLIER_MADS * 1.4826 * float(np.median(distance)), MIN_OUTLIER_PX)
+    keep = distance <= max(OUTLIER_MADS * 1.4826 * median(distance), MIN_OUTLIER_PX)
     if keep.sum() < MIN_GROUP_POINTS:
         return None
     kept = points[keep]

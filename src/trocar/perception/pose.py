@@ -49,6 +49,7 @@ from trocar.perception.band_fit import (
 from trocar.perception.camera import Calibration, project
 from trocar.perception.detect import Detection2D, detect_instruments
 from trocar.perception.line_groups import shaft_group
+from trocar.perception.numeric import cross3
 from trocar.perception.pose_fit import BAND_CORNERS_I, CONVERGED, refine
 from trocar.perception.stereo import (
     axis_of_lines,
@@ -210,7 +211,7 @@ def estimate_pose(
             return InstrumentEstimate(name, False, True, "not_detected", left=left, right=right)
     y = band.normal(theta)
     X = np.eye(4)
-    X[:3, :3] = np.column_stack([np.cross(y, a), y, a])
+    X[:3, :3] = np.column_stack([cross3(y, a), y, a])
     X[:3, 3] = p + (s - CODE_Z) * a
     if images is not None and gl is not None and gr is not None:
         fit = refine(

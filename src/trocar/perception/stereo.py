@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, centre, projection, rays
+from trocar.perception.numeric import cross3
 
 #: Rounds of the robust 3-D line fit and the outlier cut in scaled MADs.
 LINE_ROUNDS = 3
@@ -102,7 +103,7 @@ def _line_plane(camera: Calibration, point: FloatArray, direction: FloatArray) -
     ``pi = P^T l`` with ``P`` the camera's projection and ``l`` the homogeneous image line: a
     world point X lies on the plane (``pi . (X, 1) = 0``) exactly when it projects onto the line.
     """
-    line = np.cross(np.append(point, 1.0), np.append(point + direction, 1.0))
+    line = cross3(np.append(point, 1.0), np.append(point + direction, 1.0))
     return np.asarray(projection(camera).T @ line)
 
 
@@ -133,7 +134,7 @@ def axis_of_lines(
     """
     left_plane = _line_plane(left, *left_line)
     right_plane = _line_plane(right, *right_line)
-    direction = np.cross(left_plane[:3], right_plane[:3])
+    direction = cross3(left_plane[:3], right_plane[:3])
     direction /= np.linalg.norm(direction)
     point = _ray_hits(left, np.asarray(left_line[0])[None], right_plane)[0]
     return np.asarray(point), np.asarray(direction)

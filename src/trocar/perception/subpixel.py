@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.perception.numeric import median
 
 #: Largest difference [levels] between the background pixels two and three pixels outside an
 #: edge for the row to be read (the table's shading changes a level or two over a pixel).
@@ -65,7 +66,7 @@ def edge_centre_points(
     width = img.shape[1]
     run = hi - lo + 1
     # A run with a gap, or much wider than the strip's median run, holds another object's pixels.
-    whole = (run == count) & (run <= 1.5 * np.median(run) + 1)
+    whole = (run == count) & (run <= 1.5 * median(run) + 1)
     ok = whole & (lo >= 3) & (hi <= width - 4) & (hi - lo >= 2)
     rows, lo, hi = rows[ok], lo[ok], hi[ok]
     if len(rows) == 0:
@@ -100,7 +101,7 @@ def edge_centre_points(
     # Rows that cross an end of the strip (the tip's end face, the cut at the handle) are not
     # bounded by its two sides: drop a run's length of them at each end.
     t = np.where(keep[:, None], points, 0.0) @ direction
-    trim = float(np.median(hi - lo + 1)) + 2.0
+    trim = median(hi - lo + 1) + 2.0
     keep &= (t > t[keep].min() + trim) & (t < t[keep].max() - trim) if keep.any() else keep
     return np.asarray(points[keep], dtype=float)
 
