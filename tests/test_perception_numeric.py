@@ -1,10 +1,11 @@
-"""The hot-path helpers of trocar.perception.numeric give numpy's own values, bit for bit."""
+"""The hot-path helpers (trocar.perception.numeric, blobs.coarse_samples) give numpy's values."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from trocar.perception.blobs import COARSE, coarse_samples
 from trocar.perception.numeric import cross3, median
 
 
@@ -29,3 +30,10 @@ def test_cross3_equals_numpy() -> None:
         np.testing.assert_array_equal(cross3(a, b), np.cross(a, b))
     e = np.eye(3)
     np.testing.assert_array_equal(cross3(e[0], e[1]), e[2])
+
+
+@pytest.mark.parametrize("shape", [(720, 1280, 3), (536, 848, 3), (717, 1275, 3), (8, 4)])
+def test_coarse_samples_are_the_strided_pixels(shape: tuple[int, ...]) -> None:
+    image = np.random.default_rng(len(shape)).integers(0, 256, size=shape, dtype=np.uint8)
+    for view in (image, image[3:, 1:]):
+        np.testing.assert_array_equal(coarse_samples(view), view[::COARSE, ::COARSE])

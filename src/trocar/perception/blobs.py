@@ -49,8 +49,7 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     same coarse pixels as on the whole image), clipped to the image.
     """
     h, w = image.shape[:2]
-    small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
-    small = small[:, : w // COARSE]
+    small = to_hsv(coarse_samples(image[: h // COARSE * COARSE, : w // COARSE * COARSE]))
     found = _LOOSE.mask(small)
     if not found.any():
         return None
@@ -59,6 +58,19 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     x1 = min(w, (x + bw) * COARSE + ROI_MARGIN)
     y1 = min(h, (y + bh) * COARSE + ROI_MARGIN)
     return x0, y0, x1 - x0, y1 - y0
+
+
+def coarse_samples(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """Every :data:`COARSE`-th pixel of every :data:`COARSE`-th row: ``image[::COARSE, ::COARSE]``.
+
+    For sizes that are multiples of :data:`COARSE`, OpenCV's nearest-neighbour resize by the
+    exact factor picks the same pixels (source ``COARSE * i``) without numpy's strided copy.
+    """
+    h, w = image.shape[:2]
+    if h % COARSE or w % COARSE:
+        return np.ascontiguousarray(image[::COARSE, ::COARSE])
+    size = (w // COARSE, h // COARSE)
+    return np.asarray(cv2.resize(image, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
 
 
 def bounds(mask: BoolImage) -> tuple[int, int, int, int]:
@@ -96,7 +108,7 @@ def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
     Blobs are found on the image down-scaled by :data:`COARSE` and cut out at full resolution.
     """
     h, w = hsv.shape[:2]
-    coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
+    coarse = coarse_samples(hsv)
     # One labelling of all the code colours' coarse pixels; each blob's pixels counted per colour
     # (the bands of two instruments never touch: each sits inside its handle's blue frame).
     classes = np.zeros(coarse.shape[:2], dtype=np.uint8)
@@ -237,6 +249,7 @@ __all__ = [
     "bounds",
     "centroid",
     "code_bands",
+    "coarse_samples",
     "disc",
     "grown_box",
     "handle_blobs",
