@@ -38,7 +38,7 @@ from trocar.perception.blobs import (
     region_of_interest,
 )
 from trocar.perception.colour import BLUE, check_rgb, to_hsv
-from trocar.perception.shaft_line import RowIndex, fit_shaft, strip_pixels, widen
+from trocar.perception.shaft_line import fit_shaft, strip_pixels, widen
 from trocar.perception.stereo import fit_line
 from trocar.perception.subpixel import edge_centre_points
 
@@ -194,7 +194,6 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
     shaft_px = pixels_of(blue & (taken == 0))
     shaft_xy = shaft_px.astype(float)
     sy = shaft_px[:, 1]
-    index = RowIndex.of(shaft_px, body.shape[1])
     detections = []
     for i, (name, handle, hbox) in enumerate(handles):
         x, y, bw, bh = hbox
@@ -208,8 +207,8 @@ def _detect(image: npt.NDArray[np.uint8], seed: int) -> list[Detection2D]:
         band = bands.get(name) if name is not None else None
         anchor = centroid(*band) if band is not None else centroid(handle, hbox)
         reach = CODE_OVER_SHAFT * shaft_width / 2
-        inliers = fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach, index)
-        inliers = widen(shaft_xy, inliers, shaft_width, index)
+        inliers = fit_shaft(shaft_xy, near, shaft_width / 2 + 1.0, seed + i, anchor, reach)
+        inliers = widen(shaft_xy, inliers, shaft_width)
         found = _detection(
             name, (handle, hbox), shaft_px[inliers], (band, anchor), shaft_width, blue, image
         )

@@ -4,15 +4,9 @@
 line, passing near the handle's centre, that holds the most pixels within a tolerance;
 :func:`widen` grows that core to the shaft's full width by refitting (see
 :mod:`trocar.perception.detect`); :func:`strip_pixels` reads a mask along a line's strip only.
-
-Both test every pixel's distance from a line; with a :class:`RowIndex` of the pixels (in the row
-order of ``cv2.findNonZero``), only the pixels of each row within reach of the line (and a pixel
-more) are tested, by the same expression, so the result is the same as over all the pixels.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -24,75 +18,6 @@ from trocar.perception.stereo import fit_line
 RANSAC_DRAWS = 128
 
 
-@dataclass(frozen=True)
-class RowIndex:
-    """Integer pixels (n, 2) (x, y) sorted by row, then column, found by row and column range.
-
-    Attributes:
-        keys: ``y * stride + x`` of each pixel (ascending).
-        stride: More than the largest x.
-        rows: The rows from the first pixel's to the last's (as floats).
-    """
-
-    keys: npt.NDArray[np.int64]
-    stride: int
-    rows: FloatArray
-
-    @classmethod
-    def of(cls, pixels: npt.NDArray[np.int64], width: int) -> RowIndex | None:
-        """The index of pixels in row order in an image ``width`` wide (None when none)."""
-        if len(pixels) == 0:
-            return None
-        keys = pixels[:, 1] * width + pixels[:, 0]
-        if len(keys) > 1 and not bool(np.all(keys[1:] > keys[:-1])):
-            raise ValueError("pixels must be sorted by row, then column")
-        rows = np.arange(int(pixels[0, 1]), int(pixels[-1, 1]) + 1, dtype=float)
-        return cls(keys, width, rows)
-
-    def near(self, point: FloatArray, normal: FloatArray, reach: float) -> npt.NDArray[np.int64]:
-        """Indices (ascending) of every pixel within ``reach`` of the line ``normal . x = c``.
-
-        ``c = normal . point`` (unit ``normal``); a row's candidates are the columns within reach
-        of the line and a pixel more (a superset: the caller tests each).
-        """
-        nx, ny = float(normal[0]), float(normal[1])
-        c = float(point[0]) * nx + float(point[1]) * ny
-        last = self.stride - 1
-        if abs(nx) < 1e-9:
-            near_row = np.abs(ny * self.rows - c) <= reach + 1.0
-            lo = np.where(near_row, 0.0, 1.0)
-            hi = np.where(near_row, float(last), 0.0)
-        else:
-            a = (c - ny * self.rows - reach) / nx
-            b = (c - ny * self.rows + reach) / nx
-            lo = np.maximum(np.floor(np.minimum(a, b)) - 1.0, 0.0)
-            hi = np.minimum(np.ceil(np.maximum(a, b)) + 1.0, float(last))
-        rows = self.rows.astype(np.int64) * self.stride
-        starts = np.searchsorted(self.keys, rows + lo.astype(np.int64), side="left")
-        ends = np.searchsorted(self.keys, rows + hi.astype(np.int64), side="right")
-        lengths = np.maximum(ends - starts, 0)
-        offsets = np.cumsum(lengths) - lengths
-        return np.asarray(
-            np.arange(int(lengths.sum())) - np.repeat(offsets - starts, lengths), dtype=np.int64
-        )
-
-
-def _within(
-    pixels: FloatArray,
-    point: FloatArray,
-    normal: FloatArray,
-    tolerance: float,
-    index: RowIndex | None,
-) -> npt.NDArray[np.bool_]:
-    """Which pixels lie within ``tolerance`` of the line through ``point`` across ``normal``."""
-    if index is None:
-        return np.asarray(np.abs(pixels @ normal - point @ normal) <= tolerance)
-    near = index.near(point, normal, tolerance)
-    out = np.zeros(len(pixels), dtype=bool)
-    out[near] = np.abs(pixels[near] @ normal - point @ normal) <= tolerance
-    return out
-
-
 def fit_shaft(
     pixels: FloatArray,
     near: npt.NDArray[np.int64],
@@ -100,13 +25,11 @@ def fit_shaft(
     seed: int,
     anchor: FloatArray,
     reach: float,
-    index: RowIndex | None = None,
 ) -> npt.NDArray[np.bool_]:
     """RANSAC inliers of the line through one pixel of ``near`` and one of ``pixels``.
 
     Only lines that pass within ``reach`` [px] of ``anchor`` (the handle's centre: the shaft's
     axis runs through the handle) count, so a neighbour's shaft near the handle is not taken.
-    ``index``: the :class:`RowIndex` of ``pixels`` (the same inliers, found faster).
     """
     rng = np.random.default_rng(seed)
     P = pixels
@@ -128,26 +51,23 @@ def fit_shaft(
     a, normal = a[through], normal[through]
     offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
     k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
-    return _within(P, a[k], normal[k], tolerance, index)
+    return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
 
 
 def widen(
-    pixels: FloatArray,
-    inliers: npt.NDArray[np.bool_],
-    shaft_width: float,
-    index: RowIndex | None = None,
+    pixels: FloatArray, inliers: npt.NDArray[np.bool_], shaft_width: float
 ) -> npt.NDArray[np.bool_]:
     """Grow RANSAC's core of the shaft to its full width.
 
     Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
-    runs close is left out), twice. ``index``: as for :func:`fit_shaft`.
+    runs close is left out), twice.
     """
     for _ in range(2):
         if inliers.sum() < 2:
             return inliers
         point, direction = fit_line(pixels[inliers])
         normal = np.array([-direction[1], direction[0]])
-        inliers = _within(pixels, point, normal, shaft_width / 2 + 2.0, index)
+        inliers = np.abs(pixels @ normal - point @ normal) <= shaft_width / 2 + 2.0
     return inliers
 
 
@@ -182,4 +102,4 @@ def strip_pixels(
     return np.column_stack([x[keep], y[keep]]).astype(np.int64)
 
 
-__all__ = ["RANSAC_DRAWS", "RowIndex", "fit_shaft", "strip_pixels", "widen"]
+__all__ = ["RANSAC_DRAWS", "fit_shaft", "strip_pixels", "widen"]
