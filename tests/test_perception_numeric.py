@@ -7,6 +7,7 @@ import pytest
 
 from trocar.perception.blobs import COARSE, coarse_samples
 from trocar.perception.numeric import cross3, median
+from trocar.perception.stereo import fit_line
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 10, 11, 600, 2001])
@@ -37,3 +38,16 @@ def test_coarse_samples_are_the_strided_pixels(shape: tuple[int, ...]) -> None:
     image = np.random.default_rng(len(shape)).integers(0, 256, size=shape, dtype=np.uint8)
     for view in (image, image[3:, 1:]):
         np.testing.assert_array_equal(coarse_samples(view), view[::COARSE, ::COARSE])
+
+
+def test_fit_line_mean_is_numpys_sum() -> None:
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 100, 2201):
+        points = rng.normal(size=(n, 2)) * 300.0
+        mean, direction = fit_line(points)
+        np.testing.assert_array_equal(mean, points.sum(axis=0) / n)
+        assert abs(float(np.linalg.norm(direction)) - 1.0) < 1e-12
+    # Points on a line: its direction (up to sign).
+    t = rng.uniform(-50.0, 50.0, size=30)
+    _, direction = fit_line(np.column_stack([3.0 + 0.6 * t, -1.0 + 0.8 * t]))
+    assert abs(abs(float(direction @ np.array([0.6, 0.8]))) - 1.0) < 1e-12
