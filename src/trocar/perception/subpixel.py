@@ -58,11 +58,16 @@ def edge_centre_points(
     if len(along) > 1 and not bool(np.all(along[1:] >= along[:-1])):
         order = np.argsort(along, kind="stable")
         along, across = along[order], across[order]
-    starts = np.flatnonzero(np.r_[True, along[1:] != along[:-1]])
+    change = np.empty(len(along), dtype=bool)
+    change[0] = True
+    np.not_equal(along[1:], along[:-1], out=change[1:])
+    starts = np.flatnonzero(change)
     rows = along[starts]
     lo = np.minimum.reduceat(across, starts)
     hi = np.maximum.reduceat(across, starts)
-    count = np.diff(np.r_[starts, len(along)])
+    count = np.empty_like(starts)
+    count[:-1] = starts[1:] - starts[:-1]
+    count[-1] = len(along) - starts[-1]
     width = img.shape[1]
     run = hi - lo + 1
     # A run with a gap, or much wider than the strip's median run, holds another object's pixels.
@@ -72,15 +77,19 @@ def edge_centre_points(
     if len(rows) == 0:
         return np.zeros((0, 2))
     # The colours of the ten pixels each row reads: lo - 3 .. lo + 1 and hi - 1 .. hi + 3;
-    # column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]).
+    # column k of v_lo is pixel lo + offsets[k] (of v_hi: hi - offsets[k]). Both edges are read
+    # at once: the first n rows of ``raw`` are the lo edge's, the other n the hi edge's.
     offsets = np.array([-3, -2, -1, 0, 1])
-    raw_lo = img[rows[:, None], lo[:, None] + offsets]
-    raw_hi = img[rows[:, None], hi[:, None] - offsets]
+    n = len(rows)
+    raw = img[
+        np.concatenate([rows, rows])[:, None],
+        np.concatenate([lo[:, None] + offsets, hi[:, None] - offsets]),
+    ]
     # The background two and three pixels out must be one flat colour (the table): where another
     # object's edge lies there (a neighbour's shaft close by, a finger), the row is not read.
-    flat = _flat(raw_lo[:, 0], raw_lo[:, 1]) & _flat(raw_hi[:, 0], raw_hi[:, 1])
-    v_lo = raw_lo[:, 1:].astype(np.float32)
-    v_hi = raw_hi[:, 1:].astype(np.float32)
+    flat_both = _flat(raw[:, 0], raw[:, 1])
+    flat = flat_both[:n] & flat_both[n:]
+    v = raw[:, 1:].astype(np.float32)
 
     def coverage(v: FloatArray) -> FloatArray:
         """The coverages (n, 2) of the pixels one and two outside the edge (columns 2 and 1)."""
@@ -92,7 +101,8 @@ def edge_centre_points(
         dot = ((v[:, 1:3] - c_out[:, None]) * span[:, None]).sum(axis=2)
         return np.asarray(np.clip(dot / norm[:, None], 0.0, 1.0))
 
-    a_lo, a_hi = coverage(v_lo), coverage(v_hi)
+    a_both = coverage(v)
+    a_lo, a_hi = a_both[:n], a_both[n:]
     left = lo + 0.5 - a_lo[:, 1] - a_lo[:, 0]
     right = hi - 0.5 + a_hi[:, 1] + a_hi[:, 0]
     mid = (left + right) / 2.0
