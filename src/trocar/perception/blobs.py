@@ -98,7 +98,9 @@ def grown_box(box: Box, grow: int, shape: tuple[int, ...]) -> tuple[slice, slice
 
 def pixels_of(mask: npt.NDArray[np.uint8] | BoolImage) -> npt.NDArray[np.int64]:
     """The (x, y) of a mask's nonzero pixels (n, 2)."""
-    found = cv2.findNonZero(mask.astype(np.uint8))
+    # A contiguous bool mask is read as its bytes (0 or 1) without a copy.
+    plain = mask.dtype == np.bool_ and mask.flags.c_contiguous
+    found = cv2.findNonZero(mask.view(np.uint8) if plain else mask.astype(np.uint8))
     return np.zeros((0, 2), np.int64) if found is None else found.reshape(-1, 2).astype(np.int64)
 
 

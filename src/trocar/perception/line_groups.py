@@ -70,15 +70,17 @@ def line_group(
     normal = np.array([-direction[1], direction[0]])
     rel = kept - mean
     t, off = rel @ direction, rel @ normal
-    spread = float(np.sqrt(np.mean(t * t)))
-    two = np.stack([mean - spread * direction, mean + spread * direction])
+    # Means as sums over counts: the same operations as np.mean, without its argument handling.
+    spread = float(np.sqrt((t * t).sum() / len(t)))
+    two = np.empty((2, 2))
+    two[0], two[1] = mean - spread * direction, mean + spread * direction
     return LineGroup(
         camera,
         np.asarray(start_I, dtype=float),
         np.asarray(end_I, dtype=float),
         two,
         float(np.sqrt(len(kept) / 2.0)),
-        float(np.sqrt(np.mean(off * off))),
+        float(np.sqrt((off * off).sum() / len(off))),
     )
 
 
