@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
-from trocar.perception.blobs import COARSE, coarse_samples
+from trocar.perception.blobs import COARSE, coarse_area, coarse_samples
 from trocar.perception.numeric import cross3, median
 from trocar.perception.stereo import fit_line
 
@@ -51,3 +52,14 @@ def test_fit_line_mean_is_numpys_sum() -> None:
     t = rng.uniform(-50.0, 50.0, size=30)
     _, direction = fit_line(np.column_stack([3.0 + 0.6 * t, -1.0 + 0.8 * t]))
     assert abs(abs(float(direction @ np.array([0.6, 0.8]))) - 1.0) < 1e-12
+
+
+def test_coarse_area_is_opencvs_area_resize() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(60):
+        h, w = (int(v) for v in rng.integers(4, 300, size=2))
+        if rng.random() < 0.7:
+            h, w = h // COARSE * COARSE + COARSE, w // COARSE * COARSE + COARSE
+        mask = (rng.random((h, w)) < rng.random()).astype(np.uint8)
+        expected = cv2.resize(mask, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
+        np.testing.assert_array_equal(coarse_area(mask), expected)

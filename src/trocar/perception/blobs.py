@@ -73,6 +73,26 @@ def coarse_samples(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
     return np.asarray(cv2.resize(image, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
 
 
+def coarse_area(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """A 0/1 mask (H, W) down-scaled by :data:`COARSE` with ``cv2.INTER_AREA``.
+
+    Each coarse pixel is the mean of its ``COARSE x COARSE`` block rounded half to even: for a
+    0/1 mask, 1 where more than half the block is set. That count is taken with strided sums
+    when the size is a multiple of :data:`COARSE` (the same result as OpenCV's, faster).
+    """
+    h, w = mask.shape
+    if h % COARSE or w % COARSE:
+        size = (w // COARSE, h // COARSE)
+        return np.asarray(cv2.resize(mask, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
+    rows = mask[0::COARSE].copy()
+    for k in range(1, COARSE):
+        rows += mask[k::COARSE]
+    count = rows[:, 0::COARSE].copy()
+    for k in range(1, COARSE):
+        count += rows[:, k::COARSE]
+    return np.asarray(count > COARSE * COARSE // 2).view(np.uint8)
+
+
 def bounds(mask: BoolImage) -> tuple[int, int, int, int]:
     """Bounding box (x, y, w, h) of a mask's pixels (the mask must hold some)."""
     rows = np.flatnonzero(mask.any(axis=1))
@@ -162,7 +182,7 @@ def handle_blobs(
     """
     h, w = body.shape
     filled = body.astype(np.uint8)
-    small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
+    small = coarse_area(filled)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
     names = sorted(bands)
@@ -250,6 +270,7 @@ __all__ = [
     "Box",
     "bounds",
     "centroid",
+    "coarse_area",
     "coarse_samples",
     "code_bands",
     "disc",
