@@ -119,26 +119,52 @@ def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) ->
 
     See the module docstring; rows (or columns) that fail a check give no point.
     """
+    return edges_points(image, [(p0, p1)])[0]
+
+
+def _rows_of(
+    p0: FloatArray, p1: FloatArray, height: int, width: int
+) -> tuple[bool, FloatArray, FloatArray, npt.NDArray[np.int64]] | None:
+    """(steep, rows, predicted crossings, window starts) of an edge, in its (along, across)."""
     a, b = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
     d = b - a
     steep = abs(d[1]) >= abs(d[0])
-    img = image if steep else image.transpose(1, 0, 2)
     if not steep:
         a, b, d = a[::-1], b[::-1], d[::-1]
+        height, width = width, height
     if d[1] < 0.0:
         a, b, d = b, a, -d
     if d[1] < 1.0:
-        return np.zeros((0, 2))
+        return None
     trim = END_TRIM * float(np.hypot(*d))
     rows = np.arange(int(np.ceil(a[1] + trim)), int(np.floor(b[1] - trim)) + 1)
     predicted = a[0] + (rows - a[1]) * (d[0] / d[1])
     start = np.rint(predicted).astype(np.int64) - HALF_WINDOW
-    height, width = img.shape[:2]
     inside = (rows >= 0) & (rows < height) & (start >= 0) & (start + 2 * HALF_WINDOW < width)
-    rows, predicted, start = rows[inside], predicted[inside], start[inside]
-    if len(rows) == 0:
-        return np.zeros((0, 2))
-    v = img[rows[:, None], start[:, None] + np.arange(2 * HALF_WINDOW + 1)].astype(np.float32)
+    if not inside.any():
+        return None
+    return bool(steep), rows[inside], predicted[inside], start[inside]
+
+
+def edges_points(
+    image: npt.NDArray[np.uint8], segments: list[tuple[FloatArray, FloatArray]]
+) -> list[FloatArray]:
+    """:func:`edge_points` of several predicted edges (p0, p1), their windows read at once."""
+    height, width = image.shape[:2]
+    setups = [_rows_of(p0, p1, height, width) for p0, p1 in segments]
+    found = [x for x in setups if x is not None]
+    out = [np.zeros((0, 2)) for _ in segments]
+    if not found:
+        return out
+    window = np.arange(2 * HALF_WINDOW + 1)
+    # Each edge's windows in image (y, x): a row and columns when steep, else the transpose.
+    ys, xs = [], []
+    for steep, rows, _, start in found:
+        across = start[:, None] + window
+        along = np.broadcast_to(rows[:, None], across.shape)
+        ys.append(along if steep else across)
+        xs.append(across if steep else along)
+    v = image[np.concatenate(ys), np.concatenate(xs)].astype(np.float32)
     flat = (np.abs(v[:, 0] - v[:, 1]).max(axis=1) <= FLAT_LEVELS) & (
         np.abs(v[:, -1] - v[:, -2]).max(axis=1) <= FLAT_LEVELS
     )
@@ -147,10 +173,21 @@ def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) ->
     norm = (span * span).sum(axis=1)
     norm = np.where(norm < MIN_CONTRAST**2, np.nan, norm)
     alpha = np.clip(((v - c_a[:, None]) * span[:, None]).sum(axis=2) / norm[:, None], 0.0, 1.0)
-    edge = start - 0.5 + (1.0 - alpha).sum(axis=1)
-    keep = flat & np.isfinite(edge) & (np.abs(edge - predicted) <= MAX_SHIFT_PX)
-    points = np.column_stack([edge, rows])[keep].astype(float)
-    return np.asarray(points if steep else points[:, ::-1])
+    ones = (1.0 - alpha).sum(axis=1)
+    first = 0
+    k = 0
+    for i, setup in enumerate(setups):
+        if setup is None:
+            continue
+        steep, rows, predicted, start = found[k]
+        k += 1
+        part = np.s_[first : first + len(rows)]
+        first += len(rows)
+        edge = start - 0.5 + ones[part]
+        keep = flat[part] & np.isfinite(edge) & (np.abs(edge - predicted) <= MAX_SHIFT_PX)
+        points = np.column_stack([edge, rows])[keep].astype(float)
+        out[i] = np.asarray(points if steep else points[:, ::-1])
+    return out
 
 
 def handle_edges(
@@ -160,11 +197,11 @@ def handle_edges(
     uv = _edge_images(X_WI, camera)
     if not np.all(np.isfinite(uv)):
         return []
+    readable = _readable(X_WI, camera, uv)
+    points = edges_points(image, [(uv[k, 0], uv[k, 1]) for k in readable])
     return [
-        EdgeObservation(
-            (float(_EDGES[k, 0]), float(_EDGES[k, 1])), edge_points(image, uv[k, 0], uv[k, 1])
-        )
-        for k in _readable(X_WI, camera, uv)
+        EdgeObservation((float(_EDGES[k, 0]), float(_EDGES[k, 1])), found)
+        for k, found in zip(readable, points, strict=True)
     ]
 
 
@@ -176,6 +213,7 @@ __all__ = [
     "MIN_FACE_PX",
     "EdgeObservation",
     "edge_points",
+    "edges_points",
     "handle_edges",
     "visible_long_edges",
 ]
