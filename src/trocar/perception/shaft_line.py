@@ -49,8 +49,11 @@ def fit_shaft(
     if not through.any():
         return np.zeros(len(P), dtype=bool)
     a, normal = a[through], normal[through]
-    offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
-    k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
+    # The distances of the scored pixels from every line, in place (no temporaries).
+    offsets = score @ normal.T
+    offsets -= np.einsum("ij,ij->i", a, normal)
+    np.abs(offsets, out=offsets)
+    k = int(np.argmax(np.count_nonzero(offsets <= tolerance, axis=0)))
     return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
 
 
