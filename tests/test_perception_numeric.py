@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from trocar.perception.blobs import COARSE, coarse_area, coarse_samples
-from trocar.perception.numeric import cross3, median
+from trocar.perception.numeric import cross3, median, pixels_at
 from trocar.perception.stereo import fit_line
 
 
@@ -63,3 +63,14 @@ def test_coarse_area_is_opencvs_area_resize() -> None:
         mask = (rng.random((h, w)) < rng.random()).astype(np.uint8)
         expected = cv2.resize(mask, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
         np.testing.assert_array_equal(coarse_area(mask), expected)
+
+
+def test_pixels_at_is_fancy_indexing() -> None:
+    rng = np.random.default_rng(5)
+    image = rng.integers(0, 256, size=(40, 70, 3), dtype=np.uint8)
+    ys = rng.integers(0, 40, size=(25, 7))
+    xs = rng.integers(0, 70, size=(25, 7))
+    for im in (image, image.transpose(1, 0, 2)[:, :40]):  # contiguous, then a strided view
+        y, x = (ys, xs) if im is image else (xs % im.shape[0], ys % im.shape[1])
+        np.testing.assert_array_equal(pixels_at(im, y, x), im[y, x])
+    np.testing.assert_array_equal(pixels_at(image[..., 0].copy(), ys, xs), image[..., 0][ys, xs])

@@ -35,6 +35,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, project
+from trocar.perception.numeric import pixels_at
 from trocar.perception.subpixel import FLAT_LEVELS
 from trocar.robots import instrument
 
@@ -164,7 +165,7 @@ def edges_points(
         along = np.broadcast_to(rows[:, None], across.shape)
         ys.append(along if steep else across)
         xs.append(across if steep else along)
-    v = image[np.concatenate(ys), np.concatenate(xs)].astype(np.float32)
+    v = pixels_at(image, np.concatenate(ys), np.concatenate(xs)).astype(np.float32)
     flat = (np.abs(v[:, 0] - v[:, 1]).max(axis=1) <= FLAT_LEVELS) & (
         np.abs(v[:, -1] - v[:, -2]).max(axis=1) <= FLAT_LEVELS
     )

@@ -7,7 +7,10 @@ calls them dozens of times:
 - :func:`median`: a partition at the middle (the two middles for an even count, averaged as
   :func:`numpy.median` does, ``(a + b) / 2``); the values must not hold NaN;
 - :func:`cross3`: the cross product of two 3-vectors with numpy's formulas, term by term (the
-  same IEEE operations, so the same bits).
+  same IEEE operations, so the same bits);
+- :func:`pixels_at`: ``image[ys, xs]`` of a contiguous image as one ``take`` of flat indices
+  (numpy's two-array fancy indexing is several times slower for the few thousand pixels that
+  the sub-pixel edges read).
 """
 
 from __future__ import annotations
@@ -37,4 +40,15 @@ def cross3(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
-__all__ = ["cross3", "median"]
+def pixels_at(
+    image: npt.NDArray[np.uint8], ys: npt.NDArray[np.int64], xs: npt.NDArray[np.int64]
+) -> npt.NDArray[np.uint8]:
+    """``image[ys, xs]`` (the index arrays' shape, then the channels) for indices inside it."""
+    if not image.flags.c_contiguous:
+        return np.asarray(image[ys, xs])
+    h, w = image.shape[:2]
+    flat = image.reshape(h * w, *image.shape[2:])
+    return np.asarray(flat.take(ys * w + xs, axis=0))
+
+
+__all__ = ["cross3", "median", "pixels_at"]

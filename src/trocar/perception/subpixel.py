@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.perception.numeric import median
+from trocar.perception.numeric import median, pixels_at
 
 #: Largest difference [levels] between the background pixels two and three pixels outside an
 #: edge for the row to be read (the table's shading changes a level or two over a pixel).
@@ -81,10 +81,13 @@ def edge_centre_points(
     # at once: the first n rows of ``raw`` are the lo edge's, the other n the hi edge's.
     offsets = np.array([-3, -2, -1, 0, 1])
     n = len(rows)
-    raw = img[
-        np.concatenate([rows, rows])[:, None],
-        np.concatenate([lo[:, None] + offsets, hi[:, None] - offsets]),
-    ]
+    along_idx = np.broadcast_to(np.concatenate([rows, rows])[:, None], (2 * n, len(offsets)))
+    across_idx = np.concatenate([lo[:, None] + offsets, hi[:, None] - offsets])
+    raw = (
+        pixels_at(image, along_idx, across_idx)
+        if steep
+        else pixels_at(image, across_idx, along_idx)
+    )
     # The background two and three pixels out must be one flat colour (the table): where another
     # object's edge lies there (a neighbour's shaft close by, a finger), the row is not read.
     flat_both = _flat(raw[:, 0], raw[:, 1])
