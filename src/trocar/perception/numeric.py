@@ -15,10 +15,14 @@ calls them dozens of times:
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+
+ScalarT = TypeVar("ScalarT", bound=np.generic)
 
 
 def median(values: npt.NDArray[np.floating] | npt.NDArray[np.integer]) -> float:
@@ -41,8 +45,8 @@ def cross3(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
 
 
 def pixels_at(
-    image: npt.NDArray[np.uint8], ys: npt.NDArray[np.int64], xs: npt.NDArray[np.int64]
-) -> npt.NDArray[np.uint8]:
+    image: npt.NDArray[ScalarT], ys: npt.NDArray[np.int64], xs: npt.NDArray[np.int64]
+) -> npt.NDArray[ScalarT]:
     """``image[ys, xs]`` (the index arrays' shape, then the channels) for indices inside it."""
     if not image.flags.c_contiguous:
         return np.asarray(image[ys, xs])

@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.perception.numeric import pixels_at
 from trocar.perception.stereo import fit_line
 
 #: RANSAC draws of the shaft line.
@@ -101,7 +102,7 @@ def strip_pixels(
     u, v = u[inside], v[inside]
     x, y = (u, v) if steep else (v, u)
     off = (x - point[0]) * -direction[1] + (y - point[1]) * direction[0]
-    keep = (np.abs(off) <= half_width) & mask[y, x]
+    keep = (np.abs(off) <= half_width) & pixels_at(mask, y, x)
     return np.column_stack([x[keep], y[keep]]).astype(np.int64)
 
 

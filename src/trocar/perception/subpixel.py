@@ -94,7 +94,7 @@ def edge_centre_points(
     flat = flat_both[:n] & flat_both[n:]
     v = raw[:, 1:].astype(np.float32)
 
-    def coverage(v: FloatArray) -> FloatArray:
+    def coverage(v: npt.NDArray[np.float32]) -> FloatArray:
         """The coverages (n, 2) of the pixels one and two outside the edge (columns 2 and 1)."""
         c_in, c_out = v[:, 3], v[:, 0]
         span = c_in - c_out
