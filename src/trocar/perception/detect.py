@@ -256,7 +256,8 @@ def _detection(
     mask = box_handle.copy()
     for pixels in (shaft, gap):
         if len(pixels):
-            mask[pixels[:, 1] - all_box[1], pixels[:, 0] - all_box[0]] = True
+            flat = (pixels[:, 1] - all_box[1]) * all_box[2] + (pixels[:, 0] - all_box[0])
+            mask.reshape(-1)[flat] = True
     return Detection2D(
         name=name,
         box=all_box,
