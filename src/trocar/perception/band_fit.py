@@ -84,9 +84,10 @@ def centroids(uv: FloatArray) -> FloatArray:
     xn, yn = x[..., _NEXT], y[..., _NEXT]
     cross = x * yn - xn * y
     area = cross.sum(axis=-1) / 2.0
-    cx = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
-    cy = ((y + yn) * cross).sum(axis=-1) / (6.0 * area)
-    return np.stack([cx, cy], axis=-1)
+    out = np.empty((*area.shape, 2))
+    out[..., 0] = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
+    out[..., 1] = ((y + yn) * cross).sum(axis=-1) / (6.0 * area)
+    return out
 
 
 def band_fit(

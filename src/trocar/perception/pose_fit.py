@@ -89,14 +89,16 @@ def _centroids(uv: FloatArray) -> FloatArray:
     xn, yn = x[..., _NEXT], y[..., _NEXT]
     cross = x * yn - xn * y
     six_area = 3.0 * cross.sum(axis=-1)
-    return np.stack(
-        [((x + xn) * cross).sum(axis=-1) / six_area, ((y + yn) * cross).sum(axis=-1) / six_area],
-        axis=-1,
-    )
+    out = np.empty((*six_area.shape, 2))
+    out[..., 0] = ((x + xn) * cross).sum(axis=-1) / six_area
+    out[..., 1] = ((y + yn) * cross).sum(axis=-1) / six_area
+    return out
 
 
 #: The next corner of each of a quadrilateral's four.
 _NEXT = np.array([1, 2, 3, 0])
+#: Turns a direction (x, y) reversed into its normal: (y, x) * (-1, 1) = (-y, x) (exact).
+_TURN = np.array([-1.0, 1.0])
 
 
 class _View:
@@ -127,7 +129,7 @@ class _View:
         uv = Q[..., :2] / Q[..., 2:3]
         lines = uv[:, : 2 * self.n].reshape(len(R), self.n, 2, 2)
         d = lines[:, :, 1] - lines[:, :, 0]
-        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+        normal = d[..., ::-1] * _TURN  # (-d_y, d_x)
         normal /= np.sqrt((normal * normal).sum(axis=-1, keepdims=True))
         rel = self.seen[None] - lines[:, :, :1]
         far = (rel * normal[:, :, None, :]).sum(axis=-1)
