@@ -49,8 +49,7 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     same coarse pixels as on the whole image), clipped to the image.
     """
     h, w = image.shape[:2]
-    small = to_hsv(np.ascontiguousarray(image[: h // COARSE * COARSE : COARSE, ::COARSE]))
-    small = small[:, : w // COARSE]
+    small = to_hsv(coarse_samples(image[: h // COARSE * COARSE, : w // COARSE * COARSE]))
     found = _LOOSE.mask(small)
     if not found.any():
         return None
@@ -59,6 +58,39 @@ def region_of_interest(image: npt.NDArray[np.uint8]) -> Box | None:
     x1 = min(w, (x + bw) * COARSE + ROI_MARGIN)
     y1 = min(h, (y + bh) * COARSE + ROI_MARGIN)
     return x0, y0, x1 - x0, y1 - y0
+
+
+def coarse_samples(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """Every :data:`COARSE`-th pixel of every :data:`COARSE`-th row: ``image[::COARSE, ::COARSE]``.
+
+    For sizes that are multiples of :data:`COARSE`, OpenCV's nearest-neighbour resize by the
+    exact factor picks the same pixels (source ``COARSE * i``) without numpy's strided copy.
+    """
+    h, w = image.shape[:2]
+    if h % COARSE or w % COARSE:
+        return np.ascontiguousarray(image[::COARSE, ::COARSE])
+    size = (w // COARSE, h // COARSE)
+    return np.asarray(cv2.resize(image, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
+
+
+def coarse_area(mask: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """A 0/1 mask (H, W) down-scaled by :data:`COARSE` with ``cv2.INTER_AREA``.
+
+    Each coarse pixel is the mean of its ``COARSE x COARSE`` block rounded half to even: for a
+    0/1 mask, 1 where more than half the block is set. That count is taken with strided sums
+    when the size is a multiple of :data:`COARSE` (the same result as OpenCV's, faster).
+    """
+    h, w = mask.shape
+    if h % COARSE or w % COARSE:
+        size = (w // COARSE, h // COARSE)
+        return np.asarray(cv2.resize(mask, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
+    rows = mask[0::COARSE].copy()
+    for k in range(1, COARSE):
+        rows += mask[k::COARSE]
+    count = rows[:, 0::COARSE].copy()
+    for k in range(1, COARSE):
+        count += rows[:, k::COARSE]
+    return np.asarray(count > COARSE * COARSE // 2).view(np.uint8)
 
 
 def bounds(mask: BoolImage) -> tuple[int, int, int, int]:
@@ -86,7 +118,9 @@ def grown_box(box: Box, grow: int, shape: tuple[int, ...]) -> tuple[slice, slice
 
 def pixels_of(mask: npt.NDArray[np.uint8] | BoolImage) -> npt.NDArray[np.int64]:
     """The (x, y) of a mask's nonzero pixels (n, 2)."""
-    found = cv2.findNonZero(mask.astype(np.uint8))
+    # A contiguous bool mask is read as its bytes (0 or 1) without a copy.
+    plain = mask.dtype == np.bool_ and mask.flags.c_contiguous
+    found = cv2.findNonZero(mask.view(np.uint8) if plain else mask.astype(np.uint8))
     return np.zeros((0, 2), np.int64) if found is None else found.reshape(-1, 2).astype(np.int64)
 
 
@@ -96,7 +130,7 @@ def code_bands(hsv: npt.NDArray[np.uint8]) -> dict[str, tuple[BoolImage, Box]]:
     Blobs are found on the image down-scaled by :data:`COARSE` and cut out at full resolution.
     """
     h, w = hsv.shape[:2]
-    coarse = np.ascontiguousarray(hsv[::COARSE, ::COARSE])
+    coarse = coarse_samples(hsv)
     # One labelling of all the code colours' coarse pixels; each blob's pixels counted per colour
     # (the bands of two instruments never touch: each sits inside its handle's blue frame).
     classes = np.zeros(coarse.shape[:2], dtype=np.uint8)
@@ -148,7 +182,7 @@ def handle_blobs(
     """
     h, w = body.shape
     filled = body.astype(np.uint8)
-    small = cv2.resize(filled, (w // COARSE, h // COARSE), interpolation=cv2.INTER_AREA)
+    small = coarse_area(filled)
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, disc(3.0 * shaft_width / COARSE))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(opened, connectivity=8)
     names = sorted(bands)
@@ -236,6 +270,8 @@ __all__ = [
     "Box",
     "bounds",
     "centroid",
+    "coarse_area",
+    "coarse_samples",
     "code_bands",
     "disc",
     "grown_box",

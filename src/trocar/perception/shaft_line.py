@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.perception.numeric import pixels_at
 from trocar.perception.stereo import fit_line
 
 #: RANSAC draws of the shaft line.
@@ -49,8 +50,11 @@ def fit_shaft(
     if not through.any():
         return np.zeros(len(P), dtype=bool)
     a, normal = a[through], normal[through]
-    offsets = score @ normal.T - np.einsum("ij,ij->i", a, normal)
-    k = int(np.argmax((np.abs(offsets) <= tolerance).sum(axis=0)))
+    # The distances of the scored pixels from every line, in place (no temporaries).
+    offsets = score @ normal.T
+    offsets -= np.einsum("ij,ij->i", a, normal)
+    np.abs(offsets, out=offsets)
+    k = int(np.argmax(np.count_nonzero(offsets <= tolerance, axis=0)))
     return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
 
 
@@ -98,7 +102,7 @@ def strip_pixels(
     u, v = u[inside], v[inside]
     x, y = (u, v) if steep else (v, u)
     off = (x - point[0]) * -direction[1] + (y - point[1]) * direction[0]
-    keep = (np.abs(off) <= half_width) & mask[y, x]
+    keep = (np.abs(off) <= half_width) & pixels_at(mask, y, x)
     return np.column_stack([x[keep], y[keep]]).astype(np.int64)
 
 
