@@ -22,7 +22,13 @@ from multiprocessing.connection import Connection
 from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
 
-from trocar.results.plotting import FigureFile, FigureOptions, FigureSpec, write_figure
+from trocar.results.plotting import (
+    FigureFile,
+    FigureOptions,
+    FigureSpec,
+    write_figure,
+    write_figures,
+)
 from trocar.results.series import TimeSeries
 
 #: How long the helper may take for its share of the figures [s] before its share is redrawn here.
@@ -91,8 +97,7 @@ def write_figures_shared(
     out_dir.mkdir(parents=True, exist_ok=True)
     n = figure_processes() if processes is None else processes
     if n < 2 or len(specs) < 2:
-        drawn = {i: write_figure(ts, out_dir, spec, options) for i, spec in enumerate(specs)}
-        return [file for _, file in sorted(drawn.items()) if file is not None]
+        return write_figures(ts, out_dir, specs, options)
     ctx = multiprocessing.get_context("fork")
     counter: Synchronized[int] = ctx.Value("i", 0)
     receive, send = ctx.Pipe(duplex=False)
