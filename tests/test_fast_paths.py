@@ -7,6 +7,9 @@ on random inputs: equal, not merely close (the physics run's time series must no
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from typing import Any
+
 import mujoco
 import numpy as np
 import pytest
@@ -99,6 +102,18 @@ def test_the_rcm_error_of_one_update_equals_rcm_error_vector() -> None:
         assert step.e_rcm == float(np.linalg.norm(expected))
 
 
+def _instrument_near(
+    world: Any, X_WF: np.ndarray, rng: np.random.Generator, n: int
+) -> Iterator[int]:
+    """Put instrument_1 at ``n`` random poses near the port (5 cm, mostly upright), one per item."""
+    d, a = world.data, world.scene.instrument_qpos
+    for k in range(n):
+        d.qpos[a : a + 3] = X_WF[:3, 3] + rng.normal(scale=0.05, size=3)
+        quaternion = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
+        d.qpos[a + 3 : a + 7] = quaternion / np.linalg.norm(quaternion)
+        yield k
+
+
 def test_the_wall_applies_the_force_of_wall_contact() -> None:
     from trocar.sim.wall import AbdominalWall
     from trocar.sim.world import World
@@ -109,13 +124,9 @@ def test_the_wall_applies_the_force_of_wall_contact() -> None:
         assert d is not None
         X_WF = world.scene.fulcrum_pose("F2")
         wall = AbdominalWall(world.model, instrument="instrument_1", X_WF=X_WF, capture_radius=1.0)
-        a = world.scene.instrument_qpos
         body = world.model.body("instrument_1").id
         active = 0
-        for _ in range(300):
-            d.qpos[a : a + 3] = X_WF[:3, 3] + rng.normal(scale=0.05, size=3)
-            quaternion = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
-            d.qpos[a + 3 : a + 7] = quaternion / np.linalg.norm(quaternion)
+        for _ in _instrument_near(world, X_WF, rng, 300):
             force = wall.apply(d)
             p = np.array(d.site_xpos[wall._axis])
             x = np.array(d.site_xmat[wall._axis]).reshape(3, 3)[:, 2]
@@ -374,12 +385,8 @@ def test_the_walls_tick_force_equals_its_full_result() -> None:
         assert d is not None
         X_WF = world.scene.fulcrum_pose("F2")
         wall = AbdominalWall(world.model, instrument="instrument_1", X_WF=X_WF, capture_radius=1.0)
-        a = world.scene.instrument_qpos
         active = 0
-        for _ in range(200):
-            d.qpos[a : a + 3] = X_WF[:3, 3] + rng.normal(scale=0.05, size=3)
-            quaternion = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
-            d.qpos[a + 3 : a + 7] = quaternion / np.linalg.norm(quaternion)
+        for _ in _instrument_near(world, X_WF, rng, 200):
             full = wall.apply(d)
             applied = np.array(d.qfrc_applied)
             on, force, size = wall.apply_force(d)

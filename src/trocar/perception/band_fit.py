@@ -79,7 +79,7 @@ _NEXT = np.array([1, 2, 3, 0])
 
 
 def centroids(uv: FloatArray) -> FloatArray:
-    """Area centroids (n, 2) of quadrilaterals (n, 4, 2) (shoelace formula)."""
+    """Area centroids (..., 2) of quadrilaterals (..., 4, 2) (shoelace formula)."""
     x, y = uv[..., 0], uv[..., 1]
     xn, yn = x[..., _NEXT], y[..., _NEXT]
     cross = x * yn - xn * y

@@ -37,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.perception.band_fit import centroids
 from trocar.perception.camera import Calibration
 from trocar.perception.handle_edges import HZ, handle_edges
 from trocar.perception.line_groups import AXIS_REACH, LineGroup, line_group
@@ -83,20 +84,6 @@ _PROBES = np.vstack([np.zeros(6), STEP * np.eye(6)])
 _PROBE_TURNS, _PROBE_SHIFTS = _poses(np.eye(4), _PROBES)
 
 
-def _centroids(uv: FloatArray) -> FloatArray:
-    """Area centroids (..., 2) of quadrilaterals (..., 4, 2)."""
-    x, y = uv[..., 0], uv[..., 1]
-    xn, yn = x[..., _NEXT], y[..., _NEXT]
-    cross = x * yn - xn * y
-    six_area = 3.0 * cross.sum(axis=-1)
-    out = np.empty((*six_area.shape, 2))
-    out[..., 0] = ((x + xn) * cross).sum(axis=-1) / six_area
-    out[..., 1] = ((y + yn) * cross).sum(axis=-1) / six_area
-    return out
-
-
-#: The next corner of each of a quadrilateral's four.
-_NEXT = np.array([1, 2, 3, 0])
 #: Turns a direction (x, y) reversed into its normal: (y, x) * (-1, 1) = (-y, x) (exact).
 _TURN = np.array([-1.0, 1.0])
 
@@ -133,7 +120,7 @@ class _View:
         normal /= np.sqrt((normal * normal).sum(axis=-1, keepdims=True))
         rel = self.seen[None] - lines[:, :, :1]
         far = (rel * normal[:, :, None, :]).sum(axis=-1)
-        return far, _centroids(uv[:, 2 * self.n :]) - self.band
+        return far, centroids(uv[:, 2 * self.n :]) - self.band
 
 
 class _Problem:
