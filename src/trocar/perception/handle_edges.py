@@ -35,7 +35,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, project
-from trocar.perception.numeric import pixels_at
+from trocar.perception.edge_kernels import step_windows
 from trocar.perception.subpixel import FLAT_LEVELS
 from trocar.robots import instrument
 
@@ -125,7 +125,7 @@ def edge_points(image: npt.NDArray[np.uint8], p0: FloatArray, p1: FloatArray) ->
 
 def _rows_of(
     p0: FloatArray, p1: FloatArray, height: int, width: int
-) -> tuple[bool, FloatArray, FloatArray, npt.NDArray[np.int64]] | None:
+) -> tuple[bool, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.int64]] | None:
     """(steep, rows, predicted crossings, window starts) of an edge, in its (along, across)."""
     a, b = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
     d = b - a
@@ -150,44 +150,21 @@ def _rows_of(
 def edges_points(
     image: npt.NDArray[np.uint8], segments: list[tuple[FloatArray, FloatArray]]
 ) -> list[FloatArray]:
-    """:func:`edge_points` of several predicted edges (p0, p1), their windows read at once."""
+    """:func:`edge_points` of several predicted edges (p0, p1)."""
     height, width = image.shape[:2]
-    setups = [_rows_of(p0, p1, height, width) for p0, p1 in segments]
-    found = [x for x in setups if x is not None]
-    out = [np.zeros((0, 2)) for _ in segments]
-    if not found:
-        return out
-    window = np.arange(2 * HALF_WINDOW + 1)
-    # Each edge's windows in image (y, x): a row and columns when steep, else the transpose.
-    ys, xs = [], []
-    for steep, rows, _, start in found:
-        across = start[:, None] + window
-        along = np.broadcast_to(rows[:, None], across.shape)
-        ys.append(along if steep else across)
-        xs.append(across if steep else along)
-    v = pixels_at(image, np.concatenate(ys), np.concatenate(xs)).astype(np.float32)
-    flat = (np.abs(v[:, 0] - v[:, 1]).max(axis=1) <= FLAT_LEVELS) & (
-        np.abs(v[:, -1] - v[:, -2]).max(axis=1) <= FLAT_LEVELS
-    )
-    c_a, c_b = (v[:, 0] + v[:, 1]) / 2.0, (v[:, -1] + v[:, -2]) / 2.0
-    span = c_b - c_a
-    norm = (span * span).sum(axis=1)
-    norm = np.where(norm < MIN_CONTRAST**2, np.nan, norm)
-    alpha = np.clip(((v - c_a[:, None]) * span[:, None]).sum(axis=2) / norm[:, None], 0.0, 1.0)
-    ones = (1.0 - alpha).sum(axis=1)
-    first = 0
-    k = 0
-    for i, setup in enumerate(setups):
+    out = []
+    for p0, p1 in segments:
+        setup = _rows_of(p0, p1, height, width)
         if setup is None:
+            out.append(np.zeros((0, 2)))
             continue
-        steep, rows, predicted, start = found[k]
-        k += 1
-        part = np.s_[first : first + len(rows)]
-        first += len(rows)
-        edge = start - 0.5 + ones[part]
-        keep = flat[part] & np.isfinite(edge) & (np.abs(edge - predicted) <= MAX_SHIFT_PX)
+        steep, rows, predicted, start = setup
+        edge, flat = step_windows(
+            image, steep, rows, start, HALF_WINDOW, FLAT_LEVELS, MIN_CONTRAST**2
+        )
+        keep = flat & np.isfinite(edge) & (np.abs(edge - predicted) <= MAX_SHIFT_PX)
         points = np.column_stack([edge, rows])[keep].astype(float)
-        out[i] = np.asarray(points if steep else points[:, ::-1])
+        out.append(np.asarray(points if steep else points[:, ::-1]))
     return out
 
 

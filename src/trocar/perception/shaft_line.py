@@ -12,8 +12,8 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
+from trocar.kinematics.compiled import compiled
 from trocar.perception.numeric import pixels_at
-from trocar.perception.stereo import fit_line
 
 #: RANSAC draws of the shaft line.
 RANSAC_DRAWS = 128
@@ -50,12 +50,27 @@ def fit_shaft(
     if not through.any():
         return np.zeros(len(P), dtype=bool)
     a, normal = a[through], normal[through]
-    # The distances of the scored pixels from every line, in place (no temporaries).
-    offsets = score @ normal.T
-    offsets -= np.einsum("ij,ij->i", a, normal)
-    np.abs(offsets, out=offsets)
-    k = int(np.argmax(np.count_nonzero(offsets <= tolerance, axis=0)))
+    k = _best_line(score, a, normal, tolerance)
     return np.asarray(np.abs(P @ normal[k] - a[k] @ normal[k]) <= tolerance)
+
+
+@compiled
+def _best_line(score: FloatArray, a: FloatArray, normal: FloatArray, tolerance: float) -> int:
+    """The first line that has the most points of ``score`` (m, 2) within ``tolerance``.
+
+    Line j passes through ``a[j]`` with unit normal ``normal[j]``.
+    """
+    best, best_count = 0, -1
+    for j in range(len(a)):
+        n0, n1 = normal[j, 0], normal[j, 1]
+        c = a[j, 0] * n0 + a[j, 1] * n1
+        count = 0
+        for i in range(len(score)):
+            if abs(score[i, 0] * n0 + score[i, 1] * n1 - c) <= tolerance:
+                count += 1
+        if count > best_count:
+            best, best_count = j, count
+    return best
 
 
 def widen(
@@ -63,16 +78,38 @@ def widen(
 ) -> npt.NDArray[np.bool_]:
     """Grow RANSAC's core of the shaft to its full width.
 
-    Refit the line, keep the pixels within half a width and 2 px of it (a neighbour's shaft that
-    runs close is left out), twice.
+    Refit the line (total least squares, :func:`trocar.perception.stereo.fit_line`), keep the
+    pixels within half a width and 2 px of it (a neighbour's shaft that runs close is left out),
+    twice.
     """
+    return np.asarray(_widen(pixels, inliers, shaft_width / 2 + 2.0))
+
+
+@compiled
+def _widen(
+    pixels: FloatArray, inliers: npt.NDArray[np.bool_], reach: float
+) -> npt.NDArray[np.bool_]:
+    """:func:`widen` with the band's half-width ``reach`` [px], in one pass per refit."""
+    keep = inliers.copy()
     for _ in range(2):
-        if inliers.sum() < 2:
-            return inliers
-        point, direction = fit_line(pixels[inliers])
-        normal = np.array([-direction[1], direction[0]])
-        inliers = np.abs(pixels @ normal - point @ normal) <= shaft_width / 2 + 2.0
-    return inliers
+        n, sx, sy = 0, 0.0, 0.0
+        for i in range(len(pixels)):
+            if keep[i]:
+                n, sx, sy = n + 1, sx + pixels[i, 0], sy + pixels[i, 1]
+        if n < 2:
+            return keep
+        mx, my = sx / n, sy / n
+        sxx = sxy = syy = 0.0
+        for i in range(len(pixels)):
+            if keep[i]:
+                dx, dy = pixels[i, 0] - mx, pixels[i, 1] - my
+                sxx, sxy, syy = sxx + dx * dx, sxy + dx * dy, syy + dy * dy
+        angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+        n0, n1 = -np.sin(angle), np.cos(angle)
+        c = mx * n0 + my * n1
+        for i in range(len(pixels)):
+            keep[i] = abs(pixels[i, 0] * n0 + pixels[i, 1] * n1 - c) <= reach
+    return keep
 
 
 def strip_pixels(
