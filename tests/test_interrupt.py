@@ -113,26 +113,51 @@ def test_a_ctrl_c_inside_a_compiled_call_is_an_interrupt_with_the_ticks_kept(
     assert n == 200
 
 
-# Early in the run, and late in its physics (on a quiet machine the whole run takes about 24 s).
-@pytest.mark.parametrize("after_s", [7.0, 17.0])
+class Reached:
+    """A monitor that writes ``path`` once the simulated time reaches ``t`` [s]."""
+
+    name = "reached"
+
+    def __init__(self, t: float, path: str) -> None:
+        self.t, self.path, self.done = t, path, False
+
+    def check(self, k: int, sample: WorldSample, previous: Command | None) -> str | None:
+        if not self.done and sample.t >= self.t:
+            self.done = True
+            Path(self.path).write_text(f"{sample.t}")
+        return None
+
+
+# Early in the pick, and in the pivot (from 27.1 to 34.9 s of rp3b's 63 simulated seconds): the
+# Ctrl-C is sent as soon as the child's simulation has reached that time, whatever the speed of
+# the machine.
+@pytest.mark.parametrize(("after_sim_s", "phase"), [(3.0, "pick"), (31.0, "pivot")])
 def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
-    tmp_path: Path, after_s: float
+    tmp_path: Path, after_sim_s: float, phase: str
 ) -> None:
-    out = tmp_path / "interrupted"
+    out, marker = tmp_path / "interrupted", tmp_path / "reached"
     code = (  # Ctrl-C as in a terminal, whatever the shell that started the tests ignores
-        "import signal\n"
+        "import signal, sys\n"
         "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_interrupt import Reached\n"
         "from trocar.scenario import load_scenario, resolve_scenario\n"
         "from trocar.task import run_scenario\n"
-        f"run_scenario(load_scenario(resolve_scenario('rp3b')), out={str(out)!r})\n"
+        "from trocar.task.context import PhysicsOptions\n"
+        f"options = PhysicsOptions(monitors=(Reached({after_sim_s}, {str(marker)!r}),))\n"
+        f"run_scenario(load_scenario(resolve_scenario('rp3b')), out={str(out)!r},"
+        " physics_options=options)\n"
     )
     child = subprocess.Popen(
         [sys.executable, "-c", code], env={**os.environ}, stderr=subprocess.PIPE
     )
-    time.sleep(after_s)
-    if child.poll() is not None:
+    deadline = time.monotonic() + 600.0
+    while not marker.exists() and child.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    if not marker.exists():
+        child.kill()
         pytest.fail(
-            f"the run ended before the interrupt: {child.communicate()[1].decode()[-2000:]}"
+            f"the run never reached {after_sim_s} s: {child.communicate()[1].decode()[-2000:]}"
         )
     child.send_signal(signal.SIGINT)
     _, err = child.communicate(timeout=120)
@@ -142,8 +167,8 @@ def test_ctrl_c_keeps_the_time_series_the_report_and_the_phase_it_stopped_in(
     assert summary["status"] == "interrupted"
     phases = summary["phases"]
     stopped = [row for row in phases if row["status"] == "interrupted"]
-    assert len(stopped) == 1
-    assert summary["failure"] == {"phase": stopped[0]["name"], "reason": "interrupted (Ctrl-C)"}
+    assert [row["name"] for row in stopped] == [phase]
+    assert summary["failure"] == {"phase": phase, "reason": "interrupted (Ctrl-C)"}
     k = phases.index(stopped[0])
     assert all(row["status"] == "success" for row in phases[:k])
     assert all(row["status"] == "skipped" for row in phases[k + 1 :])
