@@ -15,6 +15,7 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, centre, triangulate
+from trocar.perception.fit_kernels import band_centroids
 from trocar.perception.numeric import cross3
 from trocar.robots import instrument
 
@@ -74,6 +75,12 @@ def project_many(camera: Calibration, points: FloatArray) -> FloatArray:
     return np.asarray(P[..., :2] / P[..., 2:3])
 
 
+def _projection(camera: Calibration) -> tuple[FloatArray, FloatArray]:
+    """``(M, m)`` of a camera: a world point P maps to the homogeneous pixel ``M P + m``."""
+    M = np.asarray(camera.K, dtype=float) @ camera.X_WC[:3, :3].T
+    return np.ascontiguousarray(M), np.asarray(-M @ camera.X_WC[:3, 3])
+
+
 #: The next corner of each of a quadrilateral's four.
 _NEXT = np.array([1, 2, 3, 0])
 
@@ -111,9 +118,11 @@ def band_fit(
     target = np.concatenate(uv)
     steps = np.array([[0.0, 0.0], [1e-7, 0.0], [0.0, 1e-7]])
 
+    views = [_projection(c) for c in cams]
+
     def residuals(x: FloatArray) -> FloatArray:
         corners = band.corners(x)
-        return np.concatenate([centroids(project_many(c, corners)) for c in cams], axis=1) - target
+        return np.concatenate([band_centroids(corners, M, m) for M, m in views], axis=1) - target
 
     best: tuple[float, float, float] | None = None
     starts = (np.arctan2(v @ band.e2, v @ band.e1), np.arctan2(toward @ band.e2, toward @ band.e1))

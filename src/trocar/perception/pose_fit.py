@@ -37,8 +37,8 @@ import numpy as np
 import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
-from trocar.perception.band_fit import centroids
 from trocar.perception.camera import Calibration
+from trocar.perception.fit_kernels import view_distances
 from trocar.perception.handle_edges import HZ, handle_edges
 from trocar.perception.line_groups import AXIS_REACH, LineGroup, line_group
 from trocar.robots import instrument
@@ -84,10 +84,6 @@ _PROBES = np.vstack([np.zeros(6), STEP * np.eye(6)])
 _PROBE_TURNS, _PROBE_SHIFTS = _poses(np.eye(4), _PROBES)
 
 
-#: Turns a direction (x, y) reversed into its normal: (y, x) * (-1, 1) = (-y, x) (exact).
-_TURN = np.array([-1.0, 1.0])
-
-
 class _View:
     """One image's share of the problem: its groups' 3-D points and the band's, projected at once.
 
@@ -104,23 +100,21 @@ class _View:
         self.n = len(groups)
         ends = [np.stack([g.start_I, g.end_I]) for g in groups]
         self.points_I = np.vstack([*ends, BAND_CORNERS_I]) if ends else BAND_CORNERS_I
-        self.seen = np.array([g.points for g in groups]).reshape(self.n, 2, 2)
+        self.seen = np.array([g.points for g in groups], dtype=float).reshape(self.n, 2, 2)
         self.weights = np.array([g.weight for g in groups])
-        self.band, self.band_weight = band, weight
+        self.band, self.band_weight = np.asarray(band, dtype=float), weight
 
     def distances(self, R: FloatArray, p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The groups' signed distances (B, n, 2) [px] and the band centroid's offset (B, 2)."""
-        A = self.M @ R  # (B, 3, 3)
-        b = p @ self.M.T + self.m  # (B, 3)
-        Q = self.points_I @ A.transpose(0, 2, 1) + b[:, None, :]
-        uv = Q[..., :2] / Q[..., 2:3]
-        lines = uv[:, : 2 * self.n].reshape(len(R), self.n, 2, 2)
-        d = lines[:, :, 1] - lines[:, :, 0]
-        normal = d[..., ::-1] * _TURN  # (-d_y, d_x)
-        normal /= np.sqrt((normal * normal).sum(axis=-1, keepdims=True))
-        rel = self.seen[None] - lines[:, :, :1]
-        far = (rel * normal[:, :, None, :]).sum(axis=-1)
-        return far, centroids(uv[:, 2 * self.n :]) - self.band
+        return view_distances(
+            self.M,
+            self.m,
+            self.points_I,
+            self.seen,
+            self.band,
+            np.ascontiguousarray(R),
+            np.ascontiguousarray(p),
+        )
 
 
 class _Problem:
