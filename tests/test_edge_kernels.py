@@ -44,7 +44,7 @@ def strip_reference(image, steep, rows, lo, hi):
     return (left + right) / 2.0, flat(raw_lo) & flat(raw_hi)
 
 
-def window_reference(image, steep, rows, start, half, min_norm):
+def window_reference(image, steep, rows, start, half=3, min_norm=400.0):
     v = _pixels(image, steep, rows[:, None], start[:, None] + np.arange(2 * half + 1))
     v = v.astype(np.float32)
     flat = (np.abs(v[:, 0] - v[:, 1]).max(axis=1) <= FLAT_LEVELS) & (
@@ -70,40 +70,39 @@ def _image(rng: np.random.Generator) -> np.ndarray:
     return np.clip(np.round(noisy), 0, 255).astype(np.uint8)
 
 
+def _strip_case(rng, image, steep, n_across):
+    lo = rng.integers(3, n_across - 12, 200)
+    hi = lo + rng.integers(2, 8, 200)
+    return (lo, hi), (FLAT_LEVELS, MIN_NORM), ()
+
+
+def _window_case(rng, image, steep, n_across):
+    start = rng.integers(0, n_across - 7, 200)
+    return (start,), (3, FLAT_LEVELS, 400.0), (3, 400.0)
+
+
+CASES = {
+    "strip_rows": (strip_rows, strip_reference, _strip_case),
+    "step_windows": (step_windows, window_reference, _window_case),
+}
+
+
 @pytest.mark.parametrize("steep", [True, False])
-def test_strip_rows_equal_the_numpy_expressions(steep: bool) -> None:
+@pytest.mark.parametrize("kernel", sorted(CASES))
+def test_kernels_equal_the_numpy_expressions(kernel: str, steep: bool) -> None:
+    compiled, reference, case = CASES[kernel]
     rng = np.random.default_rng(4)
     nan = finite = 0
     for _ in range(30):
         image = _image(rng)
         n_along, n_across = (image.shape[0], image.shape[1]) if steep else image.shape[1::-1]
         rows = rng.integers(0, n_along, 200)
-        lo = rng.integers(3, n_across - 12, 200)
-        hi = lo + rng.integers(2, 8, 200)
-        mid, flat = strip_rows(image, steep, rows, lo, hi, FLAT_LEVELS, MIN_NORM)
-        ref_mid, ref_flat = strip_reference(image, steep, rows, lo, hi)
+        where, settings, reference_settings = case(rng, image, steep, n_across)
+        value, flat = compiled(image, steep, rows, *where, *settings)
+        ref_value, ref_flat = reference(image, steep, rows, *where, *reference_settings)
         assert np.array_equal(flat, ref_flat)
-        assert np.array_equal(mid, ref_mid, equal_nan=True)
-        nan, finite = nan + np.isnan(mid).sum(), finite + np.isfinite(mid).sum()
-    # Both the unread rows and the read ones were compared.
-    assert nan > 100
-    assert finite > 1000
-
-
-@pytest.mark.parametrize("steep", [True, False])
-def test_step_windows_equal_the_numpy_expressions(steep: bool) -> None:
-    rng = np.random.default_rng(5)
-    nan = finite = 0
-    for _ in range(30):
-        image = _image(rng)
-        n_along, n_across = (image.shape[0], image.shape[1]) if steep else image.shape[1::-1]
-        rows = rng.integers(0, n_along, 200)
-        start = rng.integers(0, n_across - 7, 200)
-        edge, flat = step_windows(image, steep, rows, start, 3, FLAT_LEVELS, 400.0)
-        ref_edge, ref_flat = window_reference(image, steep, rows, start, 3, 400.0)
-        assert np.array_equal(flat, ref_flat)
-        assert np.array_equal(edge, ref_edge, equal_nan=True)
-        nan, finite = nan + np.isnan(edge).sum(), finite + np.isfinite(edge).sum()
+        assert np.array_equal(value, ref_value, equal_nan=True)
+        nan, finite = nan + np.isnan(value).sum(), finite + np.isfinite(value).sum()
     # Both the unread rows and the read ones were compared.
     assert nan > 100
     assert finite > 1000
