@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from trocar.geometry.so3 import axis_angle
-from trocar.perception.band_fit import centroids, project_many
-from trocar.perception.camera import PinholeCamera
-from trocar.perception.fit_kernels import band_centroids, view_distances
+from trocar.perception.camera import PinholeCamera, project
+from trocar.perception.fit_kernels import band_centroids, camera_map, view_distances
 
 
 def exp_so3(w: np.ndarray) -> np.ndarray:
@@ -27,9 +26,20 @@ def _camera(rng: np.random.Generator) -> PinholeCamera:
     return PinholeCamera(K, X, 1280, 720)
 
 
-def _projection(camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:
-    M = camera.K @ camera.X_WC[:3, :3].T
-    return np.ascontiguousarray(M), -M @ camera.X_WC[:3, 3]
+def centroids(uv: np.ndarray) -> np.ndarray:
+    """Area centroids (B, 2) of quadrilaterals (B, 4, 2): the shoelace formula as numpy."""
+    x, y = uv[..., 0], uv[..., 1]
+    xn, yn = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    cross = x * yn - xn * y
+    area = cross.sum(axis=-1) / 2.0
+    return np.stack([((x + xn) * cross).sum(axis=-1), ((y + yn) * cross).sum(axis=-1)], axis=-1) / (
+        6.0 * area[..., None]
+    )
+
+
+def project_many(camera: PinholeCamera, points: np.ndarray) -> np.ndarray:
+    """:func:`trocar.perception.camera.project` of points (..., 3)."""
+    return project(camera, points.reshape(-1, 3)).reshape(*points.shape[:-1], 2)
 
 
 def test_view_distances_equal_the_projected_lines_and_band() -> None:
@@ -42,7 +52,7 @@ def test_view_distances_equal_the_projected_lines_and_band() -> None:
         band = rng.uniform(300.0, 900.0, 2)
         R = np.stack([exp_so3(rng.normal(0.0, 0.3, 3)) for _ in range(batch)])
         p = rng.normal(0.0, 0.02, (batch, 3))
-        far, offset = view_distances(*_projection(camera), points_I, seen, band, R, p)
+        far, offset = view_distances(*camera_map(camera), points_I, seen, band, R, p)
         for k in range(batch):
             world = points_I @ R[k].T + p[k]
             uv = project_many(camera, world)
@@ -60,13 +70,13 @@ def test_band_centroids_are_the_projected_quadrilaterals_area_centroids() -> Non
     square = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
     turns = [exp_so3(rng.normal(0.0, 0.5, 3)) for _ in range(50)]
     corners = np.stack([0.01 * square @ R.T + rng.normal(0.0, 0.05, 3) for R in turns])
-    found = band_centroids(corners, *_projection(camera))
+    found = band_centroids(corners, *camera_map(camera))
     np.testing.assert_allclose(found, centroids(project_many(camera, corners)), atol=1e-9)
     # A square facing the camera squarely: its image is a square, the centroid its centre's image.
     facing = 0.01 * square @ camera.X_WC[:3, :3].T + camera.X_WC[:3, 3] + 0.5 * camera.X_WC[:3, 2]
     centre = camera.X_WC[:3, 3] + 0.5 * camera.X_WC[:3, 2]
     np.testing.assert_allclose(
-        band_centroids(facing[None], *_projection(camera))[0],
+        band_centroids(facing[None], *camera_map(camera))[0],
         project_many(camera, centre[None])[0],
         atol=1e-9,
     )

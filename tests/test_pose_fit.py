@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from trocar.geometry.so3 import axis_angle
-from trocar.perception.band_fit import centroids, project_many
 from trocar.perception.camera import PinholeCamera, project
+from trocar.perception.fit_kernels import band_centroids, camera_map
 from trocar.perception.handle_edges import HX, HY, HZ, edge_points, visible_long_edges
 from trocar.perception.line_groups import LineGroup, line_group
 from trocar.perception.pose_fit import BAND_CORNERS_I, refine_pose
@@ -115,7 +115,7 @@ def exact_groups(X: np.ndarray, cameras: tuple[PinholeCamera, PinholeCamera]) ->
 
 def band_centres(X: np.ndarray, cameras: tuple[PinholeCamera, PinholeCamera]) -> tuple:
     corners = BAND_CORNERS_I @ X[:3, :3].T + X[:3, 3]
-    return tuple(centroids(project_many(c, corners[None]))[0] for c in cameras)
+    return tuple(band_centroids(corners[None], *camera_map(c))[0] for c in cameras)
 
 
 @pytest.mark.parametrize("yaw_deg", [80.0, 100.0, 125.0])

@@ -15,7 +15,7 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration, centre, triangulate
-from trocar.perception.fit_kernels import band_centroids
+from trocar.perception.fit_kernels import band_centroids, camera_map
 from trocar.perception.numeric import cross3
 from trocar.robots import instrument
 
@@ -68,35 +68,6 @@ class Band:
         return np.asarray(np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
 
 
-def project_many(camera: Calibration, points: FloatArray) -> FloatArray:
-    """Pixels (..., 2) of world points (..., 3) in front of the camera."""
-    R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
-    P = (points - t) @ R @ np.asarray(camera.K).T
-    return np.asarray(P[..., :2] / P[..., 2:3])
-
-
-def _projection(camera: Calibration) -> tuple[FloatArray, FloatArray]:
-    """``(M, m)`` of a camera: a world point P maps to the homogeneous pixel ``M P + m``."""
-    M = np.asarray(camera.K, dtype=float) @ camera.X_WC[:3, :3].T
-    return np.ascontiguousarray(M), np.asarray(-M @ camera.X_WC[:3, 3])
-
-
-#: The next corner of each of a quadrilateral's four.
-_NEXT = np.array([1, 2, 3, 0])
-
-
-def centroids(uv: FloatArray) -> FloatArray:
-    """Area centroids (..., 2) of quadrilaterals (..., 4, 2) (shoelace formula)."""
-    x, y = uv[..., 0], uv[..., 1]
-    xn, yn = x[..., _NEXT], y[..., _NEXT]
-    cross = x * yn - xn * y
-    area = cross.sum(axis=-1) / 2.0
-    out = np.empty((*area.shape, 2))
-    out[..., 0] = ((x + xn) * cross).sum(axis=-1) / (6.0 * area)
-    out[..., 1] = ((y + yn) * cross).sum(axis=-1) / (6.0 * area)
-    return out
-
-
 def band_fit(
     cams: tuple[Calibration, Calibration],
     uv: tuple[FloatArray, FloatArray],
@@ -118,7 +89,7 @@ def band_fit(
     target = np.concatenate(uv)
     steps = np.array([[0.0, 0.0], [1e-7, 0.0], [0.0, 1e-7]])
 
-    views = [_projection(c) for c in cams]
+    views = [camera_map(c) for c in cams]
 
     def residuals(x: FloatArray) -> FloatArray:
         corners = band.corners(x)
@@ -149,4 +120,4 @@ def band_fit(
     return best
 
 
-__all__ = ["CODE_HEIGHT", "CODE_Z", "Band", "band_fit", "centroids", "project_many", "quad_area"]
+__all__ = ["CODE_HEIGHT", "CODE_Z", "Band", "band_fit", "quad_area"]

@@ -17,6 +17,13 @@ import numpy as np
 
 from trocar.geometry.arrays import FloatArray
 from trocar.kinematics.compiled import compiled
+from trocar.perception.camera import Calibration
+
+
+def camera_map(camera: Calibration) -> tuple[FloatArray, FloatArray]:
+    """``(M, m)`` of a camera (module docstring): contiguous (3, 3) and (3,)."""
+    M = np.ascontiguousarray(np.asarray(camera.K, dtype=float) @ camera.X_WC[:3, :3].T)
+    return M, np.asarray(-M @ camera.X_WC[:3, 3])
 
 
 @compiled
@@ -109,4 +116,4 @@ def band_centroids(corners: FloatArray, M: FloatArray, m: FloatArray) -> FloatAr
     return out
 
 
-__all__ = ["band_centroids", "view_distances"]
+__all__ = ["band_centroids", "camera_map", "view_distances"]

@@ -42,12 +42,11 @@ from trocar.perception.band_fit import (
     CODE_Z,
     Band,
     band_fit,
-    centroids,
-    project_many,
     quad_area,
 )
 from trocar.perception.camera import Calibration, project
 from trocar.perception.detect import Detection2D, detect_instruments
+from trocar.perception.fit_kernels import band_centroids, camera_map
 from trocar.perception.line_groups import shaft_group
 from trocar.perception.numeric import cross3
 from trocar.perception.pose_fit import BAND_CORNERS_I, CONVERGED, refine
@@ -140,7 +139,7 @@ def _band_rms(
     """RMS distance [px] in the two images between the band blobs' and the fitted band's centres."""
     corners = X[:3, :3] @ BAND_CORNERS_I.T
     P = corners.T + X[:3, 3]
-    r = [centroids(project_many(c, P[None]))[0] - u for c, u in zip(cams, uv, strict=True)]
+    r = [band_centroids(P[None], *camera_map(c))[0] - u for c, u in zip(cams, uv, strict=True)]
     return float(np.sqrt(np.mean(np.square(r)) * 2))
 
 

@@ -38,7 +38,7 @@ import numpy.typing as npt
 
 from trocar.geometry.arrays import FloatArray
 from trocar.perception.camera import Calibration
-from trocar.perception.fit_kernels import view_distances
+from trocar.perception.fit_kernels import camera_map, view_distances
 from trocar.perception.handle_edges import HZ, handle_edges
 from trocar.perception.line_groups import AXIS_REACH, LineGroup, line_group
 from trocar.robots import instrument
@@ -94,9 +94,7 @@ class _View:
     def __init__(
         self, camera: Calibration, groups: list[LineGroup], band: FloatArray, weight: float
     ) -> None:
-        R, t = camera.X_WC[:3, :3], camera.X_WC[:3, 3]
-        self.M = np.asarray(camera.K) @ R.T
-        self.m = -self.M @ t
+        self.M, self.m = camera_map(camera)
         self.n = len(groups)
         ends = [np.stack([g.start_I, g.end_I]) for g in groups]
         self.points_I = np.vstack([*ends, BAND_CORNERS_I]) if ends else BAND_CORNERS_I
