@@ -1,4 +1,5 @@
-"""trocar view in headless Chromium: the page draws the robot, and the timeline moves it."""
+"""trocar view in headless Chromium: the page draws the robot, the timeline moves it, and software
+WebGL draws it without antialiasing."""
 
 from __future__ import annotations
 
@@ -12,6 +13,13 @@ from browser import Page, canvas, chromium, colour_mask, wait_for
 from replay_run import GeomTruth, replay_run  # noqa: F401 (a fixture)
 from trocar.sim.posing import body_meshes
 from trocar.viewer.replay_viewer import ReplayViewer
+
+#: Whether the page found software WebGL, and whether its 3-D canvas is antialiased.
+ANTIALIAS = (
+    "[window.__trocarSoftwareWebGL, [...document.querySelectorAll('canvas')].sort((a, b) => "
+    "b.width * b.height - a.width * a.height)[0].getContext('webgl2').getContextAttributes()"
+    ".antialias]"
+)
 
 
 def robot_colour(viewer: ReplayViewer) -> tuple[float, float, float]:
@@ -49,3 +57,8 @@ def test_the_page_draws_the_robot_and_the_timeline_moves_it(viewer: ReplayViewer
         assert (after ^ robot(first)).mean() > 2e-3
         shift = np.argwhere(after).mean(axis=0) - np.argwhere(robot(first)).mean(axis=0)
         assert np.linalg.norm(shift) > 3.0  # the arm's pixels moved [px]
+        # SwiftShader is a software renderer: the page turned the canvas's antialiasing off.
+        assert page.evaluate(ANTIALIAS) == [True, False]
+        page.open(viewer.url + "?antialias=1")  # kept on when asked for
+        wait_for(page, lambda image: robot(image).mean() > 0.003)
+        assert page.evaluate(ANTIALIAS) == [True, True]

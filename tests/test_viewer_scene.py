@@ -1,13 +1,18 @@
-"""What the viewer draws, without a browser: simplified paths, the floor cut, the shaft's pose."""
+"""What the viewer draws, without a browser: simplified paths and their tubes, the floor cut, the
+shaft's pose, the served page."""
 
 from __future__ import annotations
+
+import urllib.request
 
 import numpy as np
 import pytest
 
 from trocar.geometry.so3 import matrix_from_quaternion
 from trocar.sim.posing import FLOOR_MARGIN, VISIBLE_GROUPS, ScenePoser, body_meshes, fit_planes
-from trocar.viewer.polyline import polyline, simplified
+from trocar.viewer.page import SCRIPT, page_html, stock_page
+from trocar.viewer.polyline import polyline, simplified, tube
+from trocar.viewer.replay_viewer import HOST, start_server
 from trocar.viewer.scene import z_to
 
 
@@ -52,6 +57,70 @@ def test_no_tolerance_keeps_every_finite_point_and_nan_rows_are_skipped() -> Non
     assert len(segments) == len(points) - 2
     assert np.isfinite(segments).all()
     assert polyline(points[:1]).shape == (0, 2, 3)
+
+
+@pytest.mark.parametrize("sides", [3, 4, 8])
+def test_the_tube_surrounds_each_segment_at_its_radius(sides: int) -> None:
+    segments = polyline(helix(2000), tolerance=1e-3)
+    segments = np.concatenate([segments, [[[0.0, 0.0, 0.0], [0.0, 0.0, 0.2]]]])  # one along z
+    radius = 2e-3
+    vertices, faces = tube(segments, radius, sides)
+    m = len(segments)
+    assert vertices.shape == (2 * sides * m, 3)
+    assert faces.shape == (2 * sides * m, 3)
+    ring = vertices.reshape(m, 2, sides, 3)
+    a, b = segments[:, None, None, 0], segments[:, None, None, 1]
+    d = (b - a) / np.linalg.norm(b - a, axis=-1, keepdims=True)
+    rel = ring - a
+    along = (rel * d).sum(-1)
+    # The first ring lies in the plane through the start, the second through the end, each
+    # vertex at the radius from the segment's line, evenly spaced around it.
+    np.testing.assert_allclose(along[:, 0], 0.0, atol=1e-12)
+    length = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
+    np.testing.assert_allclose(along[:, 1], np.repeat(length[:, None], sides, 1), rtol=1e-12)
+    off_axis = rel - along[..., None] * d
+    np.testing.assert_allclose(np.linalg.norm(off_axis, axis=-1), radius, rtol=1e-9)
+    gap = np.linalg.norm(off_axis - np.roll(off_axis, 1, axis=2), axis=-1)
+    np.testing.assert_allclose(gap, 2.0 * radius * np.sin(np.pi / sides), rtol=1e-9)
+    # Every triangle faces away from its segment's axis, with nonzero area.
+    tri = vertices[faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    seg = np.repeat(np.arange(m), 2 * sides)
+    mid = tri.mean(axis=1) - segments[seg, 0]
+    axis = (segments[seg, 1] - segments[seg, 0]) / np.linalg.norm(
+        segments[seg, 1] - segments[seg, 0], axis=1, keepdims=True
+    )
+    outward = mid - (mid * axis).sum(1, keepdims=True) * axis
+    assert ((normal * outward).sum(1) > 0.0).all()
+    assert faces.min() == 0
+    assert faces.max() == len(vertices) - 1
+
+
+def test_a_tube_leaves_out_zero_length_segments_and_refuses_bad_sizes() -> None:
+    segments = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]])
+    vertices, faces = tube(segments, 1e-3, 4)
+    assert vertices.shape == (8, 3)
+    assert faces.shape == (8, 3)
+    for radius, sides in ((0.0, 4), (1e-3, 2)):
+        with pytest.raises(ValueError, match="sides must be >= 3 and radius > 0"):
+            tube(segments, radius, sides)
+
+
+def test_the_served_page_is_visers_with_the_antialiasing_script_first() -> None:
+    stock = stock_page().read_text(encoding="utf-8")
+    page = page_html(stock)
+    head = page.index("<head>") + len("<head>")
+    assert page[head:].lstrip().startswith(SCRIPT)
+    assert page.replace("\n" + SCRIPT, "", 1) == stock  # nothing else changed
+    with pytest.raises(ValueError, match="no <head>"):
+        page_html("<html><body></body></html>")
+    server = start_server(0)
+    try:
+        with urllib.request.urlopen(f"http://{HOST}:{server.get_port()}/") as reply:
+            served = reply.read().decode("utf-8")
+    finally:
+        server.stop()
+    assert served == page
 
 
 def test_the_floor_is_cut_to_the_scene_above_it_plus_the_margin() -> None:

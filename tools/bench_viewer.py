@@ -17,7 +17,10 @@
   SwiftShader, ``renderer`` the page's script and layout) in cores; and
   ``gpu_cpu_ms_per_webgl_frame``, the GPU process's CPU per frame drawn;
 - ``canvas_px``: the size of the 3-D canvas's drawing buffer (viser lowers its pixel ratio to
-  0.75 when frames come slowly; ``--fixed-dpr 1`` holds it at 1, for comparisons).
+  0.75 when frames come slowly; ``--fixed-dpr 1`` holds it at 1, for comparisons);
+- ``software_webgl`` and ``antialias``: whether the page found a software WebGL renderer and
+  whether the canvas is antialiased (off in software, see :mod:`trocar.viewer.page`;
+  ``--antialias`` keeps it on, for comparisons).
 """
 
 from __future__ import annotations
@@ -43,6 +46,12 @@ RAF = (
     "else { const s = (performance.now() - t0) / 1000; "
     "done([n / s, (window.__webglFrames - d0) / s]); } }; requestAnimationFrame(f); })"
 )
+#: Whether the page found software WebGL, and whether the 3-D canvas is antialiased.
+ANTIALIAS = (
+    "[window.__trocarSoftwareWebGL ?? null, [...document.querySelectorAll('canvas')]"
+    ".sort((a, b) => b.width * b.height - a.width * a.height)[0]"
+    ".getContext('webgl2').getContextAttributes().antialias]"
+)
 #: Counts the canvas's clears (one per frame drawn), installed before the page loads.
 COUNT_FRAMES = """
 window.__webglFrames = 0;
@@ -59,6 +68,7 @@ def main() -> None:
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--play-s", type=float, default=10.0)
     parser.add_argument("--fixed-dpr", type=float, default=None)
+    parser.add_argument("--antialias", action="store_true")
     args = parser.parse_args()
     start = time.perf_counter()
     viewer = ReplayViewer(args.run_dir, port=0)
@@ -70,7 +80,8 @@ def main() -> None:
         with Page() as page:
             page.call("Page.enable")
             page.call("Page.addScriptToEvaluateOnNewDocument", source=COUNT_FRAMES)
-            query = "" if args.fixed_dpr is None else f"?fixedDpr={args.fixed_dpr}"
+            params = [] if args.fixed_dpr is None else [f"fixedDpr={args.fixed_dpr}"]
+            query = "?" + "&".join(params + (["antialias=1"] if args.antialias else []))
             opened = time.monotonic()
             page.open(viewer.url + query)
             while colour_mask(canvas(page.screenshot()), orange).mean() < 0.001:
@@ -99,6 +110,7 @@ def main() -> None:
                 "[...document.querySelectorAll('canvas')].map(c => [c.width, c.height])"
                 ".sort((a, b) => b[0] * b[1] - a[0] * a[1])[0]"
             )
+            out["software_webgl"], out["antialias"] = page.evaluate(ANTIALIAS)
             viewer.serve(max(0.0, args.play_s - (time.perf_counter() - wall)))
             elapsed = time.perf_counter() - wall
             out["server_frames_per_s"] = drawn[0] / elapsed

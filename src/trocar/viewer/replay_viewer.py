@@ -24,6 +24,7 @@ from trocar.geometry.arrays import FloatArray
 from trocar.results.metrics import RCM_PHASES
 from trocar.sim.posing import ScenePoser
 from trocar.viewer.cameras import CameraPresets
+from trocar.viewer.page import viser_server
 from trocar.viewer.replay import ReplayLog, load_replay
 from trocar.viewer.scene import SceneView, ViewState
 
@@ -35,9 +36,9 @@ READOUT_RATE = 10.0
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
-#: Intensities of the hemisphere (fill) and directional (key) lights that replace the
-#: environment map's light.
-HEMI, KEY = 0.8, 1.5
+#: Intensities of the hemisphere (fill) and directional (key) lights that replace viser's
+#: default lights and environment map, and where the key light shines from (world frame).
+HEMI, KEY, KEY_FROM = 0.8, 4.3, (0.6, -0.4, 3.0)
 
 
 def start_server(port: int) -> viser.ViserServer:
@@ -49,7 +50,7 @@ def start_server(port: int) -> viser.ViserServer:
     if not 0 <= port <= 65535:
         raise TrocarError(f"--port must be 0-65535, got {port}")
     try:
-        server = viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
+        server = viser_server(HOST, port or _free_port())
     except OSError as error:
         raise TrocarError(f"cannot listen on {HOST}:{port}: {error.strerror or error}") from error
     light(server.scene)
@@ -57,19 +58,21 @@ def start_server(port: int) -> viser.ViserServer:
 
 
 def light(scene: viser.SceneApi) -> None:
-    """Light the scene cheaply: viser's default lights without shadows, a key and a sky light.
+    """Light the scene cheaply: a key light and a sky light, no environment map, no shadows.
 
     viser's default image-based lighting makes the browser prefilter an environment map before
     its first frame: in software WebGL (no GPU) that alone took about 10 s. Shadows cost every
-    frame. A directional key light from above the front and a hemisphere light (sky above, grey
-    below) stand in for the environment's light.
+    frame, and so does every light, for every pixel covered: viser's two default directional
+    lights are replaced by one directional key light from above the front and a hemisphere
+    light (sky above, grey below), set to the picture the four of them gave (a mean difference
+    of 1.8 of 255 per pixel in the overview).
     """
     scene.configure_environment_map(None)
-    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.configure_default_lights(enabled=False, cast_shadow=False)
     scene.add_light_hemisphere(
         "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=HEMI
     )
-    scene.add_light_directional("/lights/key", intensity=KEY, position=(2.0, -2.0, 3.0))
+    scene.add_light_directional("/lights/key", intensity=KEY, position=KEY_FROM)
 
 
 def _free_port() -> int:

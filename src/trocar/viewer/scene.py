@@ -2,7 +2,8 @@
 
 :class:`SceneView` adds every visible geom of the MJCF (one mesh per body and colour, under a
 frame per body, :func:`~trocar.sim.posing.body_meshes`) and the markers of the RCM task: the
-trocar point, the shaft line, the planned and the actual tip paths and the wall-force arrow.
+trocar point, the shaft line, the planned and the actual tip paths (thin tubes) and the
+wall-force arrow.
 :meth:`SceneView.show` poses the bodies from a :class:`ViewState` (a row of the log in a replay,
 the latest sample in the live view); viser sends only what changed, batched per call.
 """
@@ -17,7 +18,7 @@ import viser
 
 from trocar.geometry.arrays import FloatArray
 from trocar.sim.posing import ScenePoser, body_meshes, fit_planes
-from trocar.viewer.polyline import polyline
+from trocar.viewer.polyline import polyline, tube
 
 #: Colours of the markers (RGB 0-255).
 FULCRUM_RGB, SHAFT_RGB = (255, 200, 0), (255, 255, 255)
@@ -110,20 +111,26 @@ class SceneView:
             head_radius=0.005, head_length=0.01, visible=False,
         )  # fmt: skip
         self._sent = np.full((poser.model.nbody, 7), np.nan)
-        self.planned: viser.LineSegmentsHandle | None = None
-        self.actual: viser.LineSegmentsHandle | None = None
+        self.planned: viser.MeshHandle | None = None
+        self.actual: viser.MeshHandle | None = None
 
     def set_paths(self, planned: npt.ArrayLike, actual: npt.ArrayLike) -> None:
-        """Draw the planned and the actual tip paths (points (n, 3) [m]; NaN rows skipped)."""
+        """Draw the planned and the actual tip paths (points (n, 3) [m]; NaN rows skipped).
+
+        Each is simplified (:func:`~trocar.viewer.polyline.polyline`) and drawn as one mesh of
+        thin prisms (:func:`~trocar.viewer.polyline.tube`).
+        """
         for name, points, rgb in (
             ("planned", planned, PLANNED_RGB),
             ("actual", actual, ACTUAL_RGB),
         ):
             segments = polyline(points)
-            if len(segments):
-                handle = self.server.scene.add_line_segments(
-                    f"/markers/{name}_tip_path", segments, rgb, thickness=2.0,
-                    thickness_units="screen",
+            if len(segments):  # one mesh: in software WebGL each line instance costs ~15 us
+                vertices, faces = tube(segments)
+                handle = self.server.scene.add_mesh_simple(
+                    f"/markers/{name}_tip_path", vertices.astype(np.float32),
+                    faces.astype(np.uint32), color=rgb, flat_shading=True, cast_shadow=False,
+                    receive_shadow=False,
                 )  # fmt: skip
                 setattr(self, name, handle)
 
