@@ -74,10 +74,26 @@ def test_play_advances_by_the_speed_per_frame_and_phases_jump(viewer: ReplayView
     set_value(viewer.playing, True)
     for _ in range(3):
         viewer.step()
-    assert viewer.timeline.value == pytest.approx(3 * 2.0 / FRAME_RATE, abs=1e-3)
-    set_value(viewer.playing, False)
+    played = 3 * 2.0 / FRAME_RATE
+    assert viewer.time == pytest.approx(played, abs=1e-3)
+    k = viewer.log.row_at(viewer.time)  # the scene shows that row (the slider may lag)
+    reference = ScenePoser()
+    reference.set(*viewer.log.state(k))
+    hand = reference.model.body("bh_palm").id
+    np.testing.assert_allclose(
+        viewer.view.frames[hand].position, reference.body_poses()[0][hand], rtol=0, atol=1e-9
+    )
+    set_value(viewer.playing, False)  # paused: the slider shows the time at once
+    assert viewer.timeline.value == pytest.approx(played, abs=1e-3)
     viewer.step()
-    assert viewer.timeline.value == pytest.approx(3 * 2.0 / FRAME_RATE, abs=1e-3)
+    assert viewer.time == pytest.approx(played, abs=1e-3)
+    assert viewer.timeline.value == pytest.approx(played, abs=1e-3)
+    viewer.seek(viewer.log.duration - 0.01)  # playing past the end stops at the end
+    set_value(viewer.playing, True)
+    viewer.step()
+    assert not viewer.playing.value
+    assert viewer.time == pytest.approx(viewer.timeline.max, abs=1e-9)
+    assert viewer.timeline.value == pytest.approx(viewer.timeline.max, abs=1e-9)
     pivot = next(s for s in viewer.log.spans if s.name == "pivot")
     option = next(o for o in viewer.phase_jump.options if o.startswith("pivot"))
     set_value(viewer.phase_jump, option)

@@ -5,9 +5,11 @@ a GUI: a timeline slider (simulated time), play and pause, the playback speed (0
 to the start of each phase, readouts of the time, the phase, the RCM error, the wall force and
 the grasp slip, and camera presets (overview, the port, the hand camera). Playback advances the
 timeline at :data:`FRAME_RATE` frames per wall-clock second, each ``speed / FRAME_RATE`` of
-simulated time. While it plays, the readout text is rewritten at most :data:`READOUT_RATE`
-times per wall-clock second (the browser lays it out anew each time); a paused timeline shows
-the readout of its row at once.
+simulated time. While it plays, the readout text and the timeline slider are rewritten at most
+:data:`READOUT_RATE` times per wall-clock second (the browser lays them out and paints them anew
+each time: the slider at every frame cost the page about 0.08 of a core in software
+rendering); the scene moves at every frame, and a paused timeline shows its time and readout at
+once. :attr:`ReplayViewer.time` is the time shown.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from trocar.viewer.scene import SceneView, ViewState
 
 #: Playback frames per wall-clock second.
 FRAME_RATE = 30.0
-#: Readout updates per wall-clock second at most while playing.
+#: Readout and timeline-slider updates per wall-clock second at most while playing.
 READOUT_RATE = 10.0
 #: The host the viewer listens on: this computer only.
 HOST = "127.0.0.1"
@@ -125,9 +127,11 @@ class ReplayViewer:
         self.cameras = CameraPresets(self.server, self.poser, self.log.fulcrum)
         self._lock = threading.Lock()
         self._shown = -1
+        self._time = float(self.log.t[0])
         self._readout_at, self._readout_row = -np.inf, -1
+        self._slider_at = -np.inf
         self._build_gui()
-        self.show(0.0)
+        self.show(self._time)
 
     @property
     def url(self) -> str:
@@ -153,6 +157,13 @@ class ReplayViewer:
     def _on_play(self) -> None:
         with self._lock:  # paused: the readout of the row shown, at once
             self._show_readout(self._shown, force=True)
+        if not self.playing.value:  # and the slider at the time shown
+            self._show_slider(force=True)
+
+    @property
+    def time(self) -> float:
+        """The simulated time shown [s] (the slider's, which lags it while playing)."""
+        return self._time
 
     def _on_timeline(self) -> None:
         self.show(float(self.timeline.value))
@@ -164,6 +175,7 @@ class ReplayViewer:
     def show(self, t: float) -> int:
         """Pose the scene at simulated time ``t`` [s]; returns the row shown."""
         with self._lock:
+            self._time = float(t)
             k = self.log.row_at(t)
             if k != self._shown:
                 q, hand, inst = self.log.state(k)
@@ -185,15 +197,28 @@ class ReplayViewer:
             self.readout.content = readout(self.log, k)
             self._readout_at, self._readout_row = now, k
 
+    def _show_slider(self, *, force: bool) -> None:
+        """Move the slider to :attr:`time` (playing: at most :data:`READOUT_RATE` a second)."""
+        now = time.perf_counter()
+        if force or now - self._slider_at >= 1.0 / READOUT_RATE:
+            self._slider_at = now
+            if float(self.timeline.value) != self._time:
+                set_value(self.timeline, self._time)
+
     def step(self) -> None:
-        """One playback frame: advance the timeline by ``speed / FRAME_RATE`` when playing."""
+        """One playback frame: advance the time by ``speed / FRAME_RATE`` when playing.
+
+        At the end of the run the playback stops there.
+        """
         if not self.playing.value:
             return
-        t = float(self.timeline.value) + float(self.speed.value) / FRAME_RATE
-        if t >= self.timeline.max:
-            t = float(self.timeline.max)
-            set_value(self.playing, False)
-        self.seek(t)
+        t = self._time + float(self.speed.value) / FRAME_RATE
+        end = t >= self.timeline.max
+        self.show(min(t, float(self.timeline.max)))
+        if end:
+            set_value(self.playing, False)  # which moves the slider to the end
+        else:
+            self._show_slider(force=False)
 
     def serve_forever(self) -> None:
         """Play at :data:`FRAME_RATE` until interrupted (Ctrl-C), then stop the server."""
