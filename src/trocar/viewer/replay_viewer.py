@@ -5,9 +5,11 @@ a GUI: a timeline slider (simulated time), play and pause, the playback speed (0
 to the start of each phase, readouts of the time, the phase, the RCM error, the wall force and
 the grasp slip, and camera presets (overview, the port, the hand camera). Playback advances the
 timeline at :data:`FRAME_RATE` frames per wall-clock second, each ``speed / FRAME_RATE`` of
-simulated time. While it plays, the readout text is rewritten at most :data:`READOUT_RATE`
-times per wall-clock second (the browser lays it out anew each time); a paused timeline shows
-the readout of its row at once.
+simulated time. While it plays, the readout text and the timeline slider are rewritten at most
+:data:`READOUT_RATE` times per wall-clock second (the browser lays them out and paints them anew
+each time: the slider at every frame cost the page about 0.08 of a core in software
+rendering); the scene moves at every frame, and a paused timeline shows its time and readout at
+once. :attr:`ReplayViewer.time` is the time shown.
 """
 
 from __future__ import annotations
@@ -24,20 +26,21 @@ from trocar.geometry.arrays import FloatArray
 from trocar.results.metrics import RCM_PHASES
 from trocar.sim.posing import ScenePoser
 from trocar.viewer.cameras import CameraPresets
+from trocar.viewer.page import viser_server
 from trocar.viewer.replay import ReplayLog, load_replay
 from trocar.viewer.scene import SceneView, ViewState
 
 #: Playback frames per wall-clock second.
 FRAME_RATE = 30.0
-#: Readout updates per wall-clock second at most while playing.
+#: Readout and timeline-slider updates per wall-clock second at most while playing.
 READOUT_RATE = 10.0
 #: The host the viewer listens on: this computer only.
 HOST = "127.0.0.1"
 #: Speeds of the playback (simulated seconds per wall-clock second).
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
-#: Intensities of the hemisphere (fill) and directional (key) lights that replace the
-#: environment map's light.
-HEMI, KEY = 0.8, 1.5
+#: Intensities of the hemisphere (fill) and directional (key) lights that replace viser's
+#: default lights and environment map, and where the key light shines from (world frame).
+HEMI, KEY, KEY_FROM = 0.8, 4.3, (0.6, -0.4, 3.0)
 
 
 def start_server(port: int) -> viser.ViserServer:
@@ -49,7 +52,7 @@ def start_server(port: int) -> viser.ViserServer:
     if not 0 <= port <= 65535:
         raise TrocarError(f"--port must be 0-65535, got {port}")
     try:
-        server = viser.ViserServer(host=HOST, port=port or _free_port(), verbose=False)
+        server = viser_server(HOST, port or _free_port())
     except OSError as error:
         raise TrocarError(f"cannot listen on {HOST}:{port}: {error.strerror or error}") from error
     light(server.scene)
@@ -57,19 +60,21 @@ def start_server(port: int) -> viser.ViserServer:
 
 
 def light(scene: viser.SceneApi) -> None:
-    """Light the scene cheaply: viser's default lights without shadows, a key and a sky light.
+    """Light the scene cheaply: a key light and a sky light, no environment map, no shadows.
 
     viser's default image-based lighting makes the browser prefilter an environment map before
     its first frame: in software WebGL (no GPU) that alone took about 10 s. Shadows cost every
-    frame. A directional key light from above the front and a hemisphere light (sky above, grey
-    below) stand in for the environment's light.
+    frame, and so does every light, for every pixel covered: viser's two default directional
+    lights are replaced by one directional key light from above the front and a hemisphere
+    light (sky above, grey below), set to the picture the four of them gave (a mean difference
+    of 1.8 of 255 per pixel in the overview).
     """
     scene.configure_environment_map(None)
-    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.configure_default_lights(enabled=False, cast_shadow=False)
     scene.add_light_hemisphere(
         "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=HEMI
     )
-    scene.add_light_directional("/lights/key", intensity=KEY, position=(2.0, -2.0, 3.0))
+    scene.add_light_directional("/lights/key", intensity=KEY, position=KEY_FROM)
 
 
 def _free_port() -> int:
@@ -122,9 +127,11 @@ class ReplayViewer:
         self.cameras = CameraPresets(self.server, self.poser, self.log.fulcrum)
         self._lock = threading.Lock()
         self._shown = -1
+        self._time = float(self.log.t[0])
         self._readout_at, self._readout_row = -np.inf, -1
+        self._slider_at = -np.inf
         self._build_gui()
-        self.show(0.0)
+        self.show(self._time)
 
     @property
     def url(self) -> str:
@@ -150,6 +157,13 @@ class ReplayViewer:
     def _on_play(self) -> None:
         with self._lock:  # paused: the readout of the row shown, at once
             self._show_readout(self._shown, force=True)
+        if not self.playing.value:  # and the slider at the time shown
+            self._show_slider(force=True)
+
+    @property
+    def time(self) -> float:
+        """The simulated time shown [s] (the slider's, which lags it while playing)."""
+        return self._time
 
     def _on_timeline(self) -> None:
         self.show(float(self.timeline.value))
@@ -161,6 +175,7 @@ class ReplayViewer:
     def show(self, t: float) -> int:
         """Pose the scene at simulated time ``t`` [s]; returns the row shown."""
         with self._lock:
+            self._time = float(t)
             k = self.log.row_at(t)
             if k != self._shown:
                 q, hand, inst = self.log.state(k)
@@ -182,15 +197,28 @@ class ReplayViewer:
             self.readout.content = readout(self.log, k)
             self._readout_at, self._readout_row = now, k
 
+    def _show_slider(self, *, force: bool) -> None:
+        """Move the slider to :attr:`time` (playing: at most :data:`READOUT_RATE` a second)."""
+        now = time.perf_counter()
+        if force or now - self._slider_at >= 1.0 / READOUT_RATE:
+            self._slider_at = now
+            if float(self.timeline.value) != self._time:
+                set_value(self.timeline, self._time)
+
     def step(self) -> None:
-        """One playback frame: advance the timeline by ``speed / FRAME_RATE`` when playing."""
+        """One playback frame: advance the time by ``speed / FRAME_RATE`` when playing.
+
+        At the end of the run the playback stops there.
+        """
         if not self.playing.value:
             return
-        t = float(self.timeline.value) + float(self.speed.value) / FRAME_RATE
-        if t >= self.timeline.max:
-            t = float(self.timeline.max)
-            set_value(self.playing, False)
-        self.seek(t)
+        t = self._time + float(self.speed.value) / FRAME_RATE
+        end = t >= self.timeline.max
+        self.show(min(t, float(self.timeline.max)))
+        if end:
+            set_value(self.playing, False)  # which moves the slider to the end
+        else:
+            self._show_slider(force=False)
 
     def serve_forever(self) -> None:
         """Play at :data:`FRAME_RATE` until interrupted (Ctrl-C), then stop the server."""
