@@ -8,9 +8,10 @@ point stays within :data:`PATH_TOLERANCE` of the drawn segments. Drawing an even
 2000 of the rp3b run's 48 089 planned points, as the viewer did before, strayed up to 92 um from
 them in 1999 segments; the simplified path keeps to 50 um in about 530.
 
-Even 530 line instances cost the browser about 8 ms a frame in software WebGL, so the viewer
-draws a path as one triangle mesh instead (:func:`tube`): a thin prism around each segment,
-one draw call whatever the number of segments.
+Even 530 line instances cost the browser's GPU process about 17 ms a frame in software WebGL
+(rp3b at 1280x577, see the README), so the viewer draws a path as one triangle mesh instead
+(:func:`tube`): a thin prism around each segment, one draw call whatever the number of
+segments.
 """
 
 from __future__ import annotations

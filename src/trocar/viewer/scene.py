@@ -125,7 +125,7 @@ class SceneView:
             ("actual", actual, ACTUAL_RGB),
         ):
             segments = polyline(points)
-            if len(segments):  # one mesh: in software WebGL each line instance costs ~15 us
+            if len(segments):  # one mesh, not a line per segment (see polyline)
                 vertices, faces = tube(segments)
                 handle = self.server.scene.add_mesh_simple(
                     f"/markers/{name}_tip_path", vertices.astype(np.float32),
