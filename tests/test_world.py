@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from trocar.control import ComputedTorqueController
-from trocar.errors import ShapeError, TrocarError, UnknownNameError
+from trocar.errors import NonFiniteError, ShapeError, TrocarError, UnknownNameError
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.dynamics_model import ArmDynamicsModel
 from trocar.sim.world import TrackerNoise, World
@@ -115,8 +115,14 @@ def test_step_clips_torque_and_reports_it() -> None:
     np.testing.assert_allclose(world.tau, [0.0, 320.0, 0.0, 0.0, 0.0, -40.0, 0.0])
     assert world.clipped_steps == 1
     assert world.tactile().shape == (len(bh282.TACTILE_SENSORS),) == (96,)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"shape \(7,\).*got shape \(6,\)"):
         world.step(np.zeros(6))
+    with pytest.raises(NonFiniteError, match="iiwa_joint_3=nan, iiwa_joint_7=inf"):
+        world.step([0.0, 0.0, np.nan, 0.0, 0.0, 0.0, np.inf])
+    with pytest.raises(ShapeError, match=r"hand_ctrl must have shape \(4,\)"):
+        world.step(np.zeros(7), np.zeros(3))
+    with pytest.raises(NonFiniteError, match="bh_f2_flex=nan"):
+        world.step(np.zeros(7), [0.0, 0.0, np.nan, 0.0])
     with pytest.raises(UnknownNameError, match="instrument_1"):
         world.tracker_pose("scalpel")
     with pytest.raises(TrocarError, match="joint limits"):

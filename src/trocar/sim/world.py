@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from trocar.errors import ShapeError, TrocarError, UnknownNameError
+from trocar.errors import NonFiniteError, ShapeError, TrocarError, UnknownNameError
 from trocar.geometry.arrays import FloatArray, as_float_array, index_span
 from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
@@ -52,6 +52,13 @@ from trocar.sim.sample import WorldSample
 from trocar.sim.scene import SceneModel
 from trocar.sim.tick_kernels import pose_of_qpos, rim_contact
 from trocar.sim.wall import AbdominalWall
+
+
+def _not_finite(name: str, values: FloatArray, labels: tuple[str, ...], unit: str) -> str:
+    """The message for a command with NaN or infinite entries: which ones, and their values."""
+    bad = [f"{labels[i]}={float(values[i])}" for i in np.flatnonzero(~np.isfinite(values))]
+    return f"{name} must be finite [{unit}], got {', '.join(bad)}"
+
 
 #: Control period of the arm [s] (the real iiwa's 1 kHz servo rate).
 CONTROL_PERIOD = 1e-3
@@ -311,27 +318,30 @@ class World:
             Whether any arm torque was clipped.
 
         Raises:
-            ShapeError: Wrong shapes or non-finite values.
+            ShapeError: A wrong shape.
+            NonFiniteError: A NaN or infinite torque or target (the message names which).
         """
         d = self._live()
         v = self._views if self._views.data is d else self._refresh(d)
         tau = np.asarray(tau_arm, dtype=np.float64)
         if tau.shape != (iiwa14.N_JOINTS,):
-            raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
+            raise ShapeError(f"tau_arm must have shape (7,) [N m], got shape {tau.shape}")
         if self.faults is not None and np.isfinite(tau).all():
             tau = self.faults.torque(tau)
         finite, clipped = clip_into(tau, self._tau_min, self._tau_max, v.ctrl, self._arm_u)
         if not finite:
-            raise ShapeError(f"tau_arm must be 7 finite torques [N m], got {tau!r}")
+            raise NonFiniteError(_not_finite("tau_arm", tau, iiwa14.JOINT_NAMES, "N m"))
         if hand_ctrl is None:
             v.ctrl[v.hand_u] = 0.0
         else:
             hand = np.asarray(hand_ctrl, dtype=np.float64)
-            if (
-                hand.shape != (len(self._hand_u),)
-                or not clip_into(hand, self._hand_lo, self._hand_hi, v.ctrl, self._hand_u)[0]
-            ):
-                raise ShapeError(f"hand_ctrl must be 4 finite targets [rad], got {hand!r}")
+            if hand.shape != (len(self._hand_u),):
+                raise ShapeError(
+                    f"hand_ctrl must have shape ({len(self._hand_u)},) [rad] "
+                    f"({', '.join(bh282.ACTUATOR_NAMES)}), got shape {hand.shape}"
+                )
+            if not clip_into(hand, self._hand_lo, self._hand_hi, v.ctrl, self._hand_u)[0]:
+                raise NonFiniteError(_not_finite("hand_ctrl", hand, bh282.ACTUATOR_NAMES, "rad"))
         if self._primed:  # the sense computed the first half of this step
             self._primed = False
             mujoco.mj_step2(self.model, d)
