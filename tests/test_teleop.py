@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from trocar.cli.bench_teleop import bench_teleop
 from trocar.errors import TrocarError
 from trocar.kinematics import fk
 from trocar.rcm.metrics import rcm_error
@@ -83,6 +85,13 @@ def test_the_target_keeps_its_speed_acceleration_and_jerk_limits() -> None:
     assert np.abs(a).max() <= 0.004 + 1e-9
     assert np.abs(np.diff(a, axis=0)).max() / c.period <= 0.5 + 1e-6
     np.testing.assert_allclose(c.position, c.raw, rtol=0, atol=1e-7)  # and gets there
+
+
+def test_the_latency_bench_defaults_are_the_teleops() -> None:
+    defaults = TeleopOptions()
+    parameters = inspect.signature(bench_teleop).parameters
+    for name in ("tremor_hz", "max_acceleration", "max_jerk"):
+        assert parameters[name].default == getattr(defaults, name), name
 
 
 def test_bad_options_name_the_field() -> None:

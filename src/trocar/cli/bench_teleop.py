@@ -26,13 +26,13 @@ def bench_teleop(
     ] = True,
     tremor_hz: Annotated[
         float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
-    ] = 2.0,
+    ] = 2.0,  # TeleopOptions' default
     max_acceleration: Annotated[
         float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
-    ] = 0.005,  # TeleopOptions' default
+    ] = 0.02,  # TeleopOptions' default
     max_jerk: Annotated[
         float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
-    ] = 0.1,  # TeleopOptions' default
+    ] = 1.0,  # TeleopOptions' default
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,

@@ -120,6 +120,17 @@ TOTAL_MASS = MASS_ADAPTER + MASS_PALM + N_FINGERS * (MASS_KNUCKLE + MASS_PROXIMA
 #: servo gives the proximal joint 0.75^2 kp = 56 N m/rad and 0.75^2 kv = 0.34 N m s/rad, about
 #: critical damping for its 6e-4 kg m^2 (links and armature): a 20 ms period, stiff at 1 ms steps.
 COUPLING_STIFFNESS = 3.0
+#: The worm drives' hold (:mod:`trocar.sim.finger_hold`): after HOLD_TIME [s] with the same target
+#: and the servo below its force limit, a motor's servo stiffens to its hold gains (kp [N m/rad
+#: per tendon rad], kv; the same damping ratio) and a finger's coupling to COUPLING_HOLD_STIFFNESS
+#: [N m/rad]. Measured on teleoperated presses of a held instrument, with trial models whose
+#: couplings were stiffer throughout: 30 N m/rad let the instrument move 4 to 10 times less in
+#: the hand than 3 N m/rad, 100 and 300 N m/rad little less again (the arm's own error was then
+#: what was left); flex 400 and spread 200 halved the error left (1000 and 500 gained 20 % more).
+COUPLING_HOLD_STIFFNESS = 30.0
+HOLD_FLEX_GAINS = (400.0, 1.2)
+HOLD_SPREAD_GAINS = (200.0, 0.95)
+HOLD_TIME = 0.1
 FLEX_KP = 100.0
 FLEX_KV = 0.6
 FLEX_FORCE_MAX = 2.5

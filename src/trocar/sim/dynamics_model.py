@@ -74,6 +74,22 @@ def controller_spec(trimmed: bool = True) -> mujoco.MjSpec:
 
 
 @functools.cache
+def instrument_inertia() -> FloatArray:
+    """An instrument's inertia about its centre of mass, in its body frame I (3, 3) [kg m^2].
+
+    As MuJoCo computes it from the instrument's geoms in the scene (handle and shaft).
+    """
+    model = mujoco.MjModel.from_xml_path(str(asset_path("scene")))
+    body = model.body(scene.INSTRUMENT_NAMES[0]).id
+    axes = np.zeros(9)
+    mujoco.mju_quat2Mat(axes, model.body_iquat[body])
+    R = axes.reshape(3, 3)
+    inertia: FloatArray = R @ np.diag(model.body_inertia[body]) @ R.T
+    inertia.setflags(write=False)
+    return inertia
+
+
+@functools.cache
 def _compiled() -> mujoco.MjModel:
     """The controller's model, compiled once per process (:func:`controller_spec`)."""
     try:
@@ -160,10 +176,15 @@ class ArmDynamicsModel:
     def hold_instrument(self, X_EI: npt.ArrayLike) -> None:
         """Set the payload to an instrument held at ``X_EI`` (its body pose in the flange frame).
 
-        The instrument's mass at its centre of mass, as a point mass (:meth:`set_payload`).
+        The instrument's mass at its centre of mass and its inertia (:func:`instrument_inertia`).
         """
         X = as_float_array(X_EI, "X_EI", trailing=(4, 4)).reshape(4, 4)
-        self.set_payload(instrument.MASS, p_EC=X[:3, :3] @ instrument.P_I_COM + X[:3, 3])
+        R = X[:3, :3]
+        self.set_payload(
+            instrument.MASS,
+            p_EC=R @ instrument.P_I_COM + X[:3, 3],
+            I_C=R @ instrument_inertia() @ R.T,
+        )
 
     def _kinematics(self, q: FloatArray, qd: FloatArray) -> None:
         # Only the arm's entries of qvel (and qacc) are ever written: the hand's stay zero.

@@ -5,6 +5,11 @@ limits) and the hand by its 4 position servos (``bh282.ACTUATOR_NAMES``). The in
 bodies: nothing but contacts ties them to the hand. Each :meth:`World.step` holds the commands for
 one control period and advances ``substeps`` physics steps of ``period / substeps`` each.
 
+The hand's motors hold like the real hand's worm drives: once a motor's target has stayed the
+same (and its servo unsaturated) for ``bh282.HOLD_TIME``, its servo and its finger's coupling
+stiffen without a jump in force (:class:`~trocar.sim.finger_hold.FingerHold`, checked after every
+step, released by a new target and at each reset).
+
 Determinism: the same construction arguments, ``reset`` state and command sequence give
 bit-identical states (MuJoCo is deterministic on one machine). The only randomness is the
 tracker noise, drawn from a :class:`numpy.random.Generator` seeded by ``seed``.
@@ -47,6 +52,7 @@ from trocar.geometry.se3 import perturb_pose
 from trocar.geometry.so3 import quaternion_from_matrix
 from trocar.robots import bh282, iiwa14, scene
 from trocar.sim.actuation import clip_into
+from trocar.sim.finger_hold import FingerHold
 from trocar.sim.grip_sense import GripSense
 from trocar.sim.sample import WorldSample
 from trocar.sim.scene import SceneModel
@@ -150,6 +156,8 @@ class World:
         #: (a task sets it for the ticks whose controller reads them: a grasp's).
         self.sense_tactile = sense_tactile
         self.data: mujoco.MjData | None = mujoco.MjData(self.model)
+        #: The fingers' worm-drive hold (checked after every step).
+        self.finger_hold = FingerHold(self.model, CONTROL_PERIOD)
         self.substeps = substeps
         self.tracker_noise = tracker_noise or TrackerNoise()
         self._rng = np.random.default_rng(seed)
@@ -288,6 +296,7 @@ class World:
         if np.any(q_arr < iiwa14.Q_MIN) or np.any(q_arr > iiwa14.Q_MAX):
             raise TrocarError(f"q must lie inside the joint limits +-{np.round(iiwa14.Q_MAX, 4)}")
         d = self._live()
+        self.finger_hold.reset()
         mujoco.mj_resetData(self.model, d)
         d.qpos[:] = self._rest_qpos
         d.qpos[self._hand_q] = 0.0
@@ -349,6 +358,7 @@ class World:
                 mujoco.mj_step(self.model, d, self.substeps - 1)
         else:
             mujoco.mj_step(self.model, d, self.substeps)
+        self.finger_hold.update(d)
         self.clipped_steps += clipped
         return clipped
 

@@ -17,16 +17,15 @@ integrated every control period. Physiological tremor (8-12 Hz) is attenuated by
 ``(1 + (f / tremor_hz)^2)^(-3/2)``: 1/130-1/450 at the default 2 Hz. The filtered target ``s``
 is then followed by a jerk-limited online trajectory (Ruckig, re-planned every period, each axis
 within ``max_speed``, ``max_acceleration`` and ``max_jerk``): the tip target the arm tracks.
-Its acceleration and jerk bound how far the shaft leaves the trocar point while the tip moves,
-because the instrument gives in the compliant grasp of the fingers: on rp3b in physics, with the
-shaft's distance measured on the simulated instrument, the give along world x is about 0.3-0.4 mm
-of shaft at the port per m/s^2 of tip acceleration, lagging it by about 15 ms (a lightly damped
-mode near 16 Hz), and the arm's joint error (the fingers' reaction on the hand) partly offsets it.
-Presses of 1 mm along x, y and z (0.05 m/s^2, 5 m/s^3, 6 Hz) left the shaft 20, 3.1 and 0.8 um off
-the port. A jerk-limited ramp of the acceleration that lasts longer than that mode's period
-(about 60 ms) excites it less: the defaults (5 mm/s^2, 0.1 m/s^3: a 50 ms ramp) keep it at 0.8 um
-and reach 0.1 mm of a 1 mm step in 224 ms; 2 mm/s^2 with 0.2 m/s^3 (a 10 ms ramp) took 321 ms
-for 0.73 um, 7 mm/s^2 with 0.15 m/s^3 took 193 ms for 1.09 um.
+Its acceleration and jerk bound how far the shaft leaves the trocar point while the tip moves:
+the instrument gives a little in the hand and the arm's joints lag a little. On rp3b in physics
+(shaft distance measured on the simulated instrument, `trocar bench teleop --no-live`), with the
+hand's motors holding (:mod:`trocar.sim.finger_hold`), presses of 1 mm along x, y and z at
+0.05 m/s^2, 5 m/s^3 and 6 Hz left the shaft 4.2, 0.73 and 0.92 um off the port (20, 3.1 and
+0.8 um with the soft grasp of the servos alone). The defaults (2 Hz, 0.02 m/s^2, 1 m/s^3) reach
+0.1 mm of a 1 mm step in 132 ms and keep the shaft within 0.50 um (0.84 um on a 3 mm move, whose
+error peaks near its top speed); 0.03 m/s^2 with 1.5 m/s^3 took 124 ms for 0.57 um, but 1.01 um
+on the 3 mm move (at 7.3 mm/s); 3 Hz with 0.03 m/s^2 and 1.5 m/s^3 99 ms for 0.97 um.
 """
 
 from __future__ import annotations
@@ -58,8 +57,8 @@ class TeleopOptions:
     scale: float = 1.0 / 3.0
     tremor_hz: float = 2.0
     max_speed: float = 0.01
-    max_acceleration: float = 0.005
-    max_jerk: float = 0.1
+    max_acceleration: float = 0.02
+    max_jerk: float = 1.0
     min_depth: float = 0.005
     retract_speed: float = 0.03
 
