@@ -88,25 +88,42 @@ class FingerHold:
         self._bias: FloatArray = np.array(model.actuator_biasprm[self._actuators, :3])
         if np.any(self._bias[:, 0] != 0.0) or np.any(self._bias[:, 1] >= 0.0):
             raise ModelError(f"the hand actuators must be position servos, bias {self._bias}")
-        self._hold_gains: FloatArray = np.array(gains, dtype=np.float64)
-        self._limit: FloatArray = np.array(model.actuator_forcerange[self._actuators, 1])
         self._tendons: IndexArray = np.array(tendons, dtype=np.intp)
-        self._qadr: IndexArray = np.array(qadr, dtype=np.intp)
-        self._coef: FloatArray = np.array(coef, dtype=np.float64)
         coupled = self._tendons >= 0
         self._soft: FloatArray = np.zeros(len(tendons))
         self._soft[coupled] = model.tendon_stiffness[self._tendons[coupled]]
         self._rest: FloatArray = np.zeros((len(tendons), 2))
         self._rest[coupled] = model.tendon_lengthspring[self._tendons[coupled]]
         self.hold_ticks = round(hold_time / period)
-        self._ticks = np.zeros(len(actuators), dtype=np.int64)
-        self._last = np.full(len(actuators), np.nan)
-        self._held = np.zeros(len(actuators), dtype=np.bool_)
+        # One row per drive, packed for the kernel (its columns are named in _update).
+        self._index: IndexArray = np.column_stack([self._actuators, self._tendons, qadr])
+        self._param: FloatArray = np.column_stack(
+            [
+                model.actuator_forcerange[self._actuators, 1],
+                self._bias,
+                np.array(gains, dtype=np.float64),
+                np.array(coef, dtype=np.float64),
+                self._soft,
+                self._rest,
+                np.full(len(tendons), bh282.COUPLING_HOLD_STIFFNESS),
+                np.full(len(tendons), float(self.hold_ticks)),
+            ]
+        )
+        # Per drive: periods since its last change, its last target, whether held (1.0).
+        self._state: FloatArray = np.zeros((len(tendons), 3))
+        self._state[:, 1] = np.nan
+        self._model_views = (
+            model.actuator_biasprm,
+            model.tendon_stiffness,
+            model.tendon_lengthspring,
+        )
+        self._data: mujoco.MjData | None = None
+        self._data_views: tuple[FloatArray, ...] = ()
 
     @property
     def engaged(self) -> BoolArray:
         """Whether each drive's hold is engaged (``bh282.ACTUATOR_NAMES`` order)."""
-        return self._held.copy()
+        return np.asarray(self._state[:, 2] == 1.0)
 
     def reset(self) -> None:
         """Release every hold and forget the targets (the next update counts from zero)."""
@@ -114,34 +131,28 @@ class FingerHold:
         coupled = self._tendons >= 0
         self.model.tendon_stiffness[self._tendons[coupled]] = self._soft[coupled]
         self.model.tendon_lengthspring[self._tendons[coupled]] = self._rest[coupled]
-        self._ticks[:] = 0
-        self._last[:] = np.nan
-        self._held[:] = False
+        self._state[:, 0] = 0.0
+        self._state[:, 1] = np.nan
+        self._state[:, 2] = 0.0
 
     def update(self, data: mujoco.MjData) -> None:
         """Count, engage or release each drive's hold from ``data``'s last step."""
+        if data is not self._data:  # each MjData attribute access makes a new view
+            self._data = data
+            self._data_views = (data.ctrl, data.actuator_force, data.actuator_length, data.qpos)
+        ctrl, force, length, qpos = self._data_views
+        biasprm, stiffness, lengthspring = self._model_views
         _update(
-            data.ctrl,
-            data.actuator_force,
-            data.actuator_length,
-            data.qpos,
-            self._actuators,
-            self._limit,
-            self._bias,
-            self._hold_gains,
-            self._tendons,
-            self._qadr,
-            self._coef,
-            self._soft,
-            self._rest,
-            bh282.COUPLING_HOLD_STIFFNESS,
-            self.hold_ticks,
-            self._ticks,
-            self._last,
-            self._held,
-            self.model.actuator_biasprm,
-            self.model.tendon_stiffness,
-            self.model.tendon_lengthspring,
+            ctrl,
+            force,
+            length,
+            qpos,
+            self._index,
+            self._param,
+            self._state,
+            biasprm,
+            stiffness,
+            lengthspring,
         )
 
 
@@ -151,50 +162,45 @@ def _update(
     force: FloatArray,
     length: FloatArray,
     qpos: FloatArray,
-    actuators: IndexArray,
-    limit: FloatArray,
-    bias: FloatArray,
-    hold_gains: FloatArray,
-    tendons: IndexArray,
-    qadr: IndexArray,
-    coef: FloatArray,
-    soft: FloatArray,
-    rest: FloatArray,
-    k_hold: float,
-    hold_ticks: int,
-    ticks: IndexArray,
-    last: FloatArray,
-    held: BoolArray,
+    index: IndexArray,
+    param: FloatArray,
+    state: FloatArray,
     biasprm: FloatArray,
     stiffness: FloatArray,
     lengthspring: FloatArray,
 ) -> None:
-    """One period of :class:`FingerHold` (in place: the counters, the model's gains and springs)."""
-    for n in range(actuators.shape[0]):
-        a, t = actuators[n], tendons[n]
-        if ctrl[a] != last[n] or abs(force[a]) >= limit[n]:
-            ticks[n] = 0
-            last[n] = ctrl[a]
-            if held[n]:
-                held[n] = False
+    """One period of :class:`FingerHold` (in place: ``state``, the model's gains and springs).
+
+    ``index`` rows: actuator, coupling tendon (-1: none), the coupling's two qpos addresses.
+    ``param`` rows: force limit, the servo's bias (0, -kp, -kv), hold kp and kv, the coupling's
+    two coefficients, its stiffness and rest lengths, the hold stiffness, the hold's periods.
+    """
+    for n in range(index.shape[0]):
+        a, t = index[n, 0], index[n, 1]
+        if ctrl[a] != state[n, 1] or abs(force[a]) >= param[n, 0]:
+            state[n, 0] = 0.0
+            state[n, 1] = ctrl[a]
+            if state[n, 2] == 1.0:
+                state[n, 2] = 0.0
                 for j in range(3):
-                    biasprm[a, j] = bias[n, j]
+                    biasprm[a, j] = param[n, 1 + j]
                 if t >= 0:
-                    stiffness[t] = soft[n]
-                    lengthspring[t, 0] = rest[n, 0]
-                    lengthspring[t, 1] = rest[n, 1]
+                    stiffness[t] = param[n, 8]
+                    lengthspring[t, 0] = param[n, 9]
+                    lengthspring[t, 1] = param[n, 10]
             continue
-        ticks[n] += 1
-        if held[n] or ticks[n] < hold_ticks:
+        state[n, 0] += 1.0
+        if state[n, 2] == 1.0 or state[n, 0] < param[n, 12]:
             continue
-        held[n] = True
-        kp, kp_h, kv_h = -bias[n, 1], hold_gains[n, 0], hold_gains[n, 1]
+        state[n, 2] = 1.0
+        kp, kp_h, kv_h = -param[n, 2], param[n, 4], param[n, 5]
         biasprm[a, 0] = (kp_h - kp) * length[a]
         biasprm[a, 1] = -kp_h
         biasprm[a, 2] = -kv_h
         if t >= 0:
-            c = coef[n, 0] * qpos[qadr[n, 0]] + coef[n, 1] * qpos[qadr[n, 1]]
-            r = c - soft[n] * (c - rest[n, 0]) / k_hold
+            c = param[n, 6] * qpos[index[n, 2]] + param[n, 7] * qpos[index[n, 3]]
+            k_hold = param[n, 11]
+            r = c - param[n, 8] * (c - param[n, 9]) / k_hold
             stiffness[t] = k_hold
             lengthspring[t, 0] = r
             lengthspring[t, 1] = r
