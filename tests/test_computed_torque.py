@@ -18,8 +18,8 @@ import pytest
 from trocar.control import ComputedTorqueController, Gains, computed_torque
 from trocar.errors import TrocarError
 from trocar.kinematics import fk
-from trocar.robots import iiwa14, scene
-from trocar.sim.dynamics_model import ArmDynamicsModel
+from trocar.robots import iiwa14, instrument, scene
+from trocar.sim.dynamics_model import ArmDynamicsModel, instrument_inertia
 from trocar.sim.tracking import track
 from trocar.sim.world import CONTROL_PERIOD, World
 
@@ -86,6 +86,42 @@ def test_payload_adds_the_gradient_of_its_potential_energy(dynamics: ArmDynamics
         dynamics.set_payload(0.0)
     np.testing.assert_allclose(added, mass * 9.81 * grad, atol=1e-7)
     np.testing.assert_allclose(dynamics.bias(q, np.zeros(7)), before, atol=1e-12)
+
+
+def test_the_held_instruments_inertia_is_its_box_and_cylinder_about_their_centre() -> None:
+    # Handle: a 0.10 x 0.05 x 0.15 m box of 0.15 kg centred 0.075 m behind the body origin;
+    # shaft: a 10 mm, 0.415 m cylinder of 0.05 kg centred 0.2075 m ahead (instrument.xml).
+    m_h, (a, b, c), z_h = 0.15, (0.10, 0.05, 0.15), -0.075
+    m_s, r, length, z_s = 0.05, 0.005, 0.415, 0.2075
+    z_c = (m_h * z_h + m_s * z_s) / (m_h + m_s)
+    box = m_h / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+    rod = m_s * np.array([(3 * r * r + length**2) / 12] * 2 + [r * r / 2])
+    shift = np.array([1.0, 1.0, 0.0])  # the parallel axis term is across the shaft only
+    expected = np.diag(box + m_h * (z_h - z_c) ** 2 * shift + rod + m_s * (z_s - z_c) ** 2 * shift)
+    np.testing.assert_allclose(instrument_inertia(), expected, rtol=1e-9, atol=1e-15)
+
+
+def test_holding_the_instrument_adds_its_rigid_body_inertia(dynamics: ArmDynamicsModel) -> None:
+    # M(q) gains J^T [m I, m [p]x^T; ...; I_C] J of the payload: checked through its kinetic
+    # energy along a joint velocity, 1/2 (m |v_C|^2 + w^T I_C w), with v_C and w by differences.
+    q, qd, h = Q0 + 0.1, np.linspace(0.3, -0.2, 7), 1e-6
+    X_EI = np.eye(4)
+    X_EI[:3, 3] = [0.0, 0.02, 0.1]
+    X_EI[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    before = dynamics.mass_matrix(q)
+    dynamics.hold_instrument(X_EI)
+    try:
+        added = dynamics.mass_matrix(q) - before
+    finally:
+        dynamics.set_payload(0.0)
+    p_EC = X_EI[:3, :3] @ instrument.P_I_COM + X_EI[:3, 3]
+    X0, X1 = fk(q - h * qd), fk(q + h * qd)
+    v = (X1[:3, :3] @ p_EC + X1[:3, 3] - X0[:3, :3] @ p_EC - X0[:3, 3]) / (2 * h)
+    dR = (X1[:3, :3] - X0[:3, :3]) / (2 * h) @ fk(q)[:3, :3].T
+    w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+    R_WI = fk(q)[:3, :3] @ X_EI[:3, :3]
+    energy = instrument.MASS * v @ v + w @ R_WI @ instrument_inertia() @ R_WI.T @ w
+    assert qd @ added @ qd == pytest.approx(energy, rel=1e-6)
 
 
 def test_gains_from_bandwidth_place_a_triple_pole() -> None:

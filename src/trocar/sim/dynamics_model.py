@@ -172,6 +172,9 @@ class ArmDynamicsModel:
         m.body_ipos[b] = p
         m.body_inertia[b] = np.maximum(principal, 0.0)
         m.body_iquat[b] = quaternion_from_matrix(axes)
+        # The compiler marked the massless payload's inertial frame as the body's (ipos, iquat
+        # zero): MuJoCo would then place it with the body's rotation and ignore iquat.
+        m.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
 
     def hold_instrument(self, X_EI: npt.ArrayLike) -> None:
         """Set the payload to an instrument held at ``X_EI`` (its body pose in the flange frame).
