@@ -164,7 +164,7 @@ def test_the_trimmed_dynamics_model_gives_the_inverse_dynamics_of_the_full_one(
         fast.hold_instrument(X_EI)
         b = m.body(PAYLOAD_BODY).id
         b_fast = fast.model.body(PAYLOAD_BODY).id
-        for name in ("body_mass", "body_ipos", "body_inertia", "body_iquat"):
+        for name in ("body_mass", "body_ipos", "body_inertia", "body_iquat", "body_sameframe"):
             getattr(m, name)[b] = getattr(fast.model, name)[b_fast]
     hand = np.array([m.joint(n).qposadr[0] for n in fast_hand_joints()])
     rne = np.zeros(m.nv)
