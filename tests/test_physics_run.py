@@ -3,9 +3,9 @@
 What the run shows (measured, seed 0, RCM loop on, the default): the grasp holds with force
 closure, the arm carries the instrument above port F2 (the instrument shifts 0.7 mm in the hand as
 it turns from horizontal to nearly vertical), the tool is measured again and the shaft ends the
-approach 1.1 um from the trocar point. The RCM loop re-measures the tool-in-hand transform from the
-tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.056 um, max
-0.32 um; still 0.049 um. The instrument is then put back 0.97 mm from where it was picked and the
+approach 1.7 um from the trocar point. The RCM loop re-measures the tool-in-hand transform from the
+tracker every 10 ms and an integral removes the rest: pivoting RCM error mean 0.033 um, max
+0.29 um; still 0.016 um. The instrument is then put back 1.03 mm from where it was picked and the
 arm returns home, with the hand clear of it.
 """
 
@@ -181,7 +181,7 @@ def test_every_free_space_move_is_planned_clear_of_the_scene_and_of_singularitie
 def test_the_pivoting_rcm_error_is_bounded(run) -> None:  # type: ignore[no-untyped-def]
     _, summary, ts = run
     pivoting = summary["rcm"]["pivoting"]
-    # Measured (seed 0, deterministic): mean 0.056 um, max 0.32 um; still 0.049 um. The bounds
+    # Measured (seed 0, deterministic): mean 0.033 um, max 0.29 um; still 0.016 um. The bounds
     # leave a factor of about 3 for a change of platform or of the MuJoCo build.
     assert pivoting["mean_m"] < 2e-7
     assert pivoting["max_m"] < 1e-6
