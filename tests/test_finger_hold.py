@@ -108,6 +108,30 @@ def test_a_held_finger_gives_as_its_hold_gains_say(hold: bool) -> None:
         assert hand.hold.engaged.all()
 
 
+def test_an_overload_on_a_held_finger_lets_the_hold_go_and_it_engages_again() -> None:
+    ctrl = [0.0, 0.0, 0.0, 1.0]
+    kp_h = bh282.HOLD_FLEX_GAINS[0]
+    # The torque whose deflection just exceeds the coupling's breakaway (the stiffness matrix's
+    # coupling deflection per unit distal torque), and one well within it.
+    K = finger_stiffness(kp_h, bh282.COUPLING_HOLD_STIFFNESS)
+    dc = G_COUPLING @ np.linalg.solve(K, [0.0, 1.0])
+    dL = A_FLEX @ np.linalg.solve(K, [0.0, 1.0])
+    limit = min(
+        bh282.HOLD_BREAKAWAY[1] / (bh282.COUPLING_HOLD_STIFFNESS * abs(dc)),
+        bh282.HOLD_BREAKAWAY[0] / (kp_h * abs(dL)),
+    )
+    # A step of torque overshoots its static deflection (at most twice, undamped).
+    for tau, held in ((0.45 * limit, True), (1.5 * limit, False)):
+        hand = Hand()
+        assert hand.hold is not None
+        hand.run(0.5, ctrl)
+        assert hand.hold.engaged[FLEX_3]
+        hand.run(0.05, ctrl, distal_torque=-tau)
+        assert bool(hand.hold.engaged[FLEX_3]) is held, tau
+        hand.run(2 * bh282.HOLD_TIME, ctrl, distal_torque=-tau)
+        assert hand.hold.engaged[FLEX_3]  # still again: held again
+
+
 def test_a_finger_stalled_against_a_block_is_not_held_and_still_breaks_away() -> None:
     hand = Hand(obstacle=True)
     assert hand.hold is not None

@@ -131,6 +131,13 @@ COUPLING_HOLD_STIFFNESS = 30.0
 HOLD_FLEX_GAINS = (400.0, 1.2)
 HOLD_SPREAD_GAINS = (200.0, 0.95)
 HOLD_TIME = 0.1
+#: The hold lets go (like the TorqueSwitch's clutch under an overload) when, since it engaged, the
+#: held servo's force has changed by more than HOLD_BREAKAWAY[0] [N] or the coupling's torque by
+#: more than HOLD_BREAKAWAY[1] [N m]; it engages again after HOLD_TIME. Teleoperated presses of
+#: 1 mm at 0.05 m/s^2 change them by at most 0.05 N and 0.022 N m; a 20 N push on the instrument
+#: by up to 1.2 N and 0.35 N m, and held stiffly it drove the shaft against the wall harder (wall
+#: force 2.04-2.18 N on the retraction, above the safety limit of 2 N; 1.75 N with the soft grasp).
+HOLD_BREAKAWAY = (0.3, 0.1)
 FLEX_KP = 100.0
 FLEX_KV = 0.6
 FLEX_FORCE_MAX = 2.5

@@ -107,10 +107,13 @@ class FingerHold:
                 self._rest,
                 np.full(len(tendons), bh282.COUPLING_HOLD_STIFFNESS),
                 np.full(len(tendons), float(self.hold_ticks)),
+                np.full(len(tendons), bh282.HOLD_BREAKAWAY[0]),
+                np.full(len(tendons), bh282.HOLD_BREAKAWAY[1]),
             ]
         )
-        # Per drive: periods since its last change, its last target, whether held (1.0).
-        self._state: FloatArray = np.zeros((len(tendons), 3))
+        # Per drive: periods since its last change, its last target, whether held (1.0), and the
+        # servo length and coupling angle it was engaged at.
+        self._state: FloatArray = np.zeros((len(tendons), 5))
         self._state[:, 1] = np.nan
         self._model_views = (
             model.actuator_biasprm,
@@ -173,11 +176,19 @@ def _update(
 
     ``index`` rows: actuator, coupling tendon (-1: none), the coupling's two qpos addresses.
     ``param`` rows: force limit, the servo's bias (0, -kp, -kv), hold kp and kv, the coupling's
-    two coefficients, its stiffness and rest lengths, the hold stiffness, the hold's periods.
+    two coefficients, its stiffness and rest lengths, the hold stiffness, the hold's periods, the
+    breakaway force of the servo and torque of the coupling.
     """
     for n in range(index.shape[0]):
         a, t = index[n, 0], index[n, 1]
-        if ctrl[a] != state[n, 1] or abs(force[a]) >= param[n, 0]:
+        c = 0.0
+        if t >= 0:
+            c = param[n, 6] * qpos[index[n, 2]] + param[n, 7] * qpos[index[n, 3]]
+        overload = state[n, 2] == 1.0 and (
+            param[n, 4] * abs(length[a] - state[n, 3]) > param[n, 13]
+            or (t >= 0 and param[n, 11] * abs(c - state[n, 4]) > param[n, 14])
+        )
+        if ctrl[a] != state[n, 1] or abs(force[a]) >= param[n, 0] or overload:
             state[n, 0] = 0.0
             state[n, 1] = ctrl[a]
             if state[n, 2] == 1.0:
@@ -193,12 +204,13 @@ def _update(
         if state[n, 2] == 1.0 or state[n, 0] < param[n, 12]:
             continue
         state[n, 2] = 1.0
+        state[n, 3] = length[a]
+        state[n, 4] = c
         kp, kp_h, kv_h = -param[n, 2], param[n, 4], param[n, 5]
         biasprm[a, 0] = (kp_h - kp) * length[a]
         biasprm[a, 1] = -kp_h
         biasprm[a, 2] = -kv_h
         if t >= 0:
-            c = param[n, 6] * qpos[index[n, 2]] + param[n, 7] * qpos[index[n, 3]]
             k_hold = param[n, 11]
             r = c - param[n, 8] * (c - param[n, 9]) / k_hold
             stiffness[t] = k_hold
