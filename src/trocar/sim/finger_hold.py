@@ -19,7 +19,10 @@ the length ``L_h`` it has then, and a flex's coupling spring stiffens to ``k_hol
     servo:    kp u - kp_h L - kv_h dL/dt + (kp_h - kp) L_h      (= kp (u - L_h) at L = L_h)
     coupling: k_hold (c - r),  r = c_h - k_soft (c_h - r_0) / k_hold
 
-A new target or a saturated servo releases the hold (the model's own gains and spring again).
+A new target, a saturated servo, or an overload releases the hold (the model's own gains and
+spring again): since it engaged, the held servo's force has changed by more than
+``bh282.HOLD_BREAKAWAY[0]`` or the coupling's torque by more than ``bh282.HOLD_BREAKAWAY[1]``,
+as the TorqueSwitch's clutch lets go under an overload. It engages again after the hold time.
 Checked once per control period, after the step. A grasp's closing, the tactile force loop's
 corrections and the breakaway all happen with the model's own gains, as without the hold.
 """
