@@ -21,11 +21,11 @@ Its acceleration and jerk bound how far the shaft leaves the trocar point while 
 the instrument gives a little in the hand and the arm's joints lag a little. On rp3b in physics
 (shaft distance measured on the simulated instrument, `trocar bench teleop --no-live`), with the
 hand's motors holding (:mod:`trocar.sim.finger_hold`), presses of 1 mm along x, y and z at
-0.05 m/s^2, 5 m/s^3 and 6 Hz left the shaft 4.2, 0.73 and 0.92 um off the port (20, 3.1 and
+0.05 m/s^2, 5 m/s^3 and 6 Hz left the shaft 4.2, 0.74 and 0.92 um off the port (20, 3.1 and
 0.8 um with the soft grasp of the servos alone). The defaults (2 Hz, 0.02 m/s^2, 1 m/s^3) reach
-0.1 mm of a 1 mm step in 132 ms and keep the shaft within 0.50 um (0.84 um on a 3 mm move, whose
-error peaks near its top speed); 0.03 m/s^2 with 1.5 m/s^3 took 124 ms for 0.57 um, but 1.01 um
-on the 3 mm move (at 7.3 mm/s); 3 Hz with 0.03 m/s^2 and 1.5 m/s^3 99 ms for 0.97 um.
+0.1 mm of a 1 mm step in 132 ms and keep the shaft within 0.49 um (0.84 um on a 3 mm move, whose
+error peaks near its top speed); 0.03 m/s^2 with 1.5 m/s^3 took 124 ms for 0.55 um, but 1.01 um
+on the 3 mm move (at 7.3 mm/s); 3 Hz with 0.03 m/s^2 and 1.5 m/s^3 99 ms for 0.94 um.
 """
 
 from __future__ import annotations
