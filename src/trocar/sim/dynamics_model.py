@@ -77,10 +77,10 @@ def controller_spec(trimmed: bool = True) -> mujoco.MjSpec:
 def instrument_inertia() -> FloatArray:
     """An instrument's inertia about its centre of mass, in its body frame I (3, 3) [kg m^2].
 
-    As MuJoCo computes it from the instrument's geoms in the scene (handle and shaft).
+    As MuJoCo computes it from the instrument's geoms (handle and shaft, ``instrument.xml``).
     """
-    model = mujoco.MjModel.from_xml_path(str(asset_path("scene")))
-    body = model.body(scene.INSTRUMENT_NAMES[0]).id
+    model = mujoco.MjModel.from_xml_path(str(asset_path("instrument")))
+    body = model.body(instrument.BODY).id
     axes = np.zeros(9)
     mujoco.mju_quat2Mat(axes, model.body_iquat[body])
     R = axes.reshape(3, 3)
