@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -183,3 +184,18 @@ def test_a_run_that_raises_leaves_no_temporary_folder_of_its_video(tmp_path: Pat
         failing_run()
     assert not folder.exists()
     assert not (tmp_path / "video.mp4").exists()  # nothing was recorded, nothing is moved
+
+
+def test_the_json_of_trocar_video_is_strict_json(run_dir: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from trocar.cli.app import app
+
+    out = tmp_path / "v.mp4"
+    args = ["video", str(run_dir), "--json", "--size", "320x180", "--out", str(out), "--quiet"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout, parse_constant=lambda word: pytest.fail(f"{word} in JSON"))
+    assert data["frames"] == 18
+    assert data["path"] == str(out)
+    assert data["wait_s"] is None  # not a run with --video: no wait

@@ -6,7 +6,6 @@ each one.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Callable
@@ -26,6 +25,7 @@ from trocar.cli import view as view_cli
 from trocar.cli.bench_faults import bench_faults
 from trocar.cli.bench_profile import bench_profile
 from trocar.cli.bench_teleop import bench_teleop
+from trocar.cli.output import echo_json
 from trocar.cli.perceive import register as register_perceive
 from trocar.cli.progress import RunProgress, stage
 from trocar.cli.study import register_study_commands
@@ -131,7 +131,7 @@ def bench_ik(
         stage(_progress_console(quiet), text),
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print_table(f"trocar bench ik ({poses} poses, seed {seed})", result)
 
@@ -162,7 +162,7 @@ def bench_rcm(
         stage(_progress_console(quiet), text),
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print_table(f"trocar bench rcm ({tasks} tasks, seed {seed})", result)
     types = Table(title="planning time per path type (median)")
@@ -225,7 +225,7 @@ def bench_sim(
         stage(console, text),
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print_table(f"trocar bench sim ({runs} runs, seeds from {seed})", result)
     per_run = Table(title="per run")
@@ -289,7 +289,7 @@ def bench_plan(
         stage(_progress_console(quiet), text),
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print_table(f"trocar bench plan ({queries} queries, seed {seed})", result)
     planners = Table(title="per planner")

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+from trocar.cli.output import echo_json
 
 
 def bench_faults(
@@ -86,7 +87,7 @@ def bench_faults(
         on_run=one,
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     table = Table(title=f"trocar bench faults ({seeds} seeds)")
     for column in ("type", "runs", "survived", "aborted safely", "unsafe", "NaN", "max e_rcm [m]"):

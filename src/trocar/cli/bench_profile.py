@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any, Literal
 
 import typer
@@ -10,6 +9,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from trocar.cli.output import echo_json
 from trocar.cli.progress import stage
 
 #: How the physics pick finds the instrument.
@@ -48,7 +48,7 @@ def bench_profile(
     with stage(console, f"bench profile: {runs} physics runs of {scenario}"):
         result = run_profile(scenario, cprofile=cprofile, perception=perception)
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print(result)
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
+from trocar.cli.output import echo_json
 from trocar.cli.progress import stage
 
 
@@ -62,7 +62,7 @@ def bench_teleop(
             ),
         )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     _print(result)
 

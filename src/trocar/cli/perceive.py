@@ -7,7 +7,6 @@ does not import it: the app imports this one).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from types import ModuleType
 from typing import Annotated, Any
@@ -16,6 +15,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+from trocar.cli.output import echo_json
 
 #: The ``trocar.cli.app`` module, set by :func:`register`.
 _cli: dict[str, ModuleType] = {}
@@ -78,7 +79,7 @@ def perceive(
     result = cli._guarded(err, work)
     located = all(row["reason"] == "" for row in result["instruments"])
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
     else:
         _print_perception(result)
     raise typer.Exit(cli.EXIT_OK if located else cli.EXIT_FAILED)
@@ -154,7 +155,7 @@ def bench_vision(
         stage(cli._progress_console(quiet), text),
     )
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     cli._print_table(f"trocar bench vision ({placements} placements, seed {seed})", result)
 

@@ -6,7 +6,6 @@ simulator is imported inside each command, so that ``trocar --help`` stays fast.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -19,6 +18,8 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
+
+from trocar.cli.output import echo_json
 
 T = TypeVar("T")
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
@@ -286,7 +287,7 @@ def bench_study(
         _fail(EXIT_BAD_INPUT, f"error: --out {str(out)!r} exists and is not empty")
     result = _guard(lambda: run_study_benchmark(runs=runs, seed=seed, workdir=out))
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        echo_json(result)
         return
     table = Table(title=f"trocar bench study ({runs} runs)")
     table.add_column("metric")

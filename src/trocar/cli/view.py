@@ -8,7 +8,6 @@ run, a bad option, the extra not installed), 130 for Ctrl-C.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, NoReturn, TypeVar
@@ -17,6 +16,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
+
+from trocar.cli.output import echo_json
 
 if TYPE_CHECKING:
     from trocar.viewer.video import VideoResult
@@ -161,7 +162,10 @@ def video(
     it. The report of the run directory embeds RUN_DIR/video.mp4 once it exists.
     """
     result = write_video(run_dir, camera=camera, fps=fps, size=size, out=out, quiet=quiet)
-    typer.echo(json.dumps(result.as_dict(), indent=2) if as_json else str(result.path))
+    if as_json:
+        echo_json(result.as_dict())
+    else:
+        typer.echo(str(result.path))
 
 
 def view(
