@@ -1,4 +1,4 @@
-"""The worm drives' hold: engaged without a jump, as stiff as its gains say, released by a move."""
+"""The worm drives' lock: engaged without a jump, carrying loads by statics, released by a move."""
 
 from __future__ import annotations
 
@@ -48,79 +48,85 @@ def finger_stiffness(kp: float, k_coupling: float) -> np.ndarray:
     return kp * np.outer(A_FLEX, A_FLEX) + k_coupling * np.outer(G_COUPLING, G_COUPLING)
 
 
-def test_the_hold_engages_after_the_hold_time_without_a_jump_in_force() -> None:
+def lock_loads(distal_torque: float) -> tuple[float, float]:
+    """The loads of a locked finger's two locks under a distal torque, by statics.
+
+    ``A_FLEX f + G_COUPLING m = (0, tau)``: tendon force ``f`` [N], coupling torque ``m`` [N m].
+    """
+    f, m = np.linalg.solve(np.column_stack([A_FLEX, G_COUPLING]), [0.0, distal_torque])
+    return abs(float(f)), abs(float(m))
+
+
+def locks_of(model: mujoco.MjModel, drive: int) -> list[int]:
+    """The ids of the locks of drive ``drive`` (``bh282.ACTUATOR_NAMES`` order)."""
+    name = bh282.ACTUATOR_NAMES[drive]
+    names = [f"{name}_lock"] + ([name.replace("_flex", "_coupling_lock")] if drive else [])
+    return [int(model.equality(n).id) for n in names]
+
+
+def test_the_lock_engages_after_the_hold_time_where_the_hand_is_without_a_jump() -> None:
     hand = Hand()
     assert hand.hold is not None
     assert hand.hold.hold_ticks == round(bh282.HOLD_TIME / 1e-3)
+    m, d = hand.model, hand.data
     ctrl = [0.3, 1.0, 1.0, 1.0]
     hand.run(bh282.HOLD_TIME / 2, ctrl)
     assert not hand.hold.engaged.any()  # still moving towards the targets
-    hand.run(0.5, ctrl)
-    assert hand.hold.engaged.all()
-    m = hand.model
-    for name in bh282.ACTUATOR_NAMES:
-        a = m.actuator(name).id
-        kp_h, kv_h = bh282.HOLD_SPREAD_GAINS if name == "bh_spread" else bh282.HOLD_FLEX_GAINS
-        assert m.actuator_biasprm[a, 1:3].tolist() == [-kp_h, -kv_h]
-    # Engaged in one update: evaluate both laws at the state it engaged on.
-    hand = Hand()
-    assert hand.hold is not None
-    hand.run(0.3, ctrl)
+    assert not d.eq_active[1:].any()
+    hand.run(0.6, ctrl)  # at rest
     hand.data.ctrl[FLEX_3] = 1.2  # a new target: released, then counted again
-    hand.hold.update(hand.data)
+    hand.hold.update(d)
     hand.data.ctrl[FLEX_3] = 1.0  # back: a change again, then hold_ticks periods unchanged
     for _ in range(hand.hold.hold_ticks):
-        hand.hold.update(hand.data)
+        hand.hold.update(d)
         assert not hand.hold.engaged[FLEX_3]
-    hand.hold.update(hand.data)
-    assert hand.hold.engaged[FLEX_3]
-    a, t = m.actuator("bh_f3_flex").id, m.tendon("bh_f3_coupling").id
-    u, length = hand.data.ctrl[a], hand.data.actuator_length[a]
-    gain, bias = hand.model.actuator_gainprm[a, 0], hand.model.actuator_biasprm[a]
-    assert gain * u + bias[0] + bias[1] * length == pytest.approx(
-        bh282.FLEX_KP * (u - length), rel=1e-12, abs=1e-12
-    )
-    q_p, q_d = hand.data.joint("bh_f3_proximal").qpos[0], hand.data.joint("bh_f3_distal").qpos[0]
-    c = q_d - q_p / 3.0
-    rest = hand.model.tendon_lengthspring[t]
-    assert rest[0] == rest[1]
-    assert hand.model.tendon_stiffness[t] * (c - rest[0]) == pytest.approx(
-        bh282.COUPLING_STIFFNESS * c, rel=1e-12, abs=1e-15
-    )
+    hand.hold.update(d)
+    assert hand.hold.engaged.all()
+    flex, coupling = m.tendon("bh_f3_flex_tendon").id, m.tendon("bh_f3_coupling").id
+    held = d.ten_length[[flex, coupling]].copy()
+    force = d.actuator_force.copy()
+    for e, t in zip(locks_of(m, FLEX_3), (flex, coupling), strict=True):
+        assert d.eq_active[e]
+        assert m.eq_data[e, 0] == d.ten_length[t] - m.tendon_length0[t]
+    hand.run(0.2, ctrl)
+    # The locks hold the lengths they were engaged at (to their softness: the servos, still
+    # converging when their targets had stayed for the hold time, push on them), and the servos
+    # carry what they carried: the locks' loads stay a tenth of their breakaway.
+    np.testing.assert_allclose(d.ten_length[[flex, coupling]], held, atol=2e-5)
+    np.testing.assert_allclose(d.actuator_force, force, atol=1e-3)
+    assert (hand.hold.loads < 0.1 * np.array(bh282.HOLD_BREAKAWAY)).all()
 
 
 @pytest.mark.parametrize("hold", [True, False])
-def test_a_held_finger_gives_as_its_hold_gains_say(hold: bool) -> None:
+def test_a_locked_finger_carries_a_load_by_statics_and_a_free_one_gives_by_its_gains(
+    hold: bool,
+) -> None:
     hand = Hand(hold=hold)
     ctrl = [0.0, 0.0, 0.0, 1.0]
     before = hand.run(0.5, ctrl)
+    loads = hand.hold.loads[FLEX_3] if hand.hold is not None else None
     tau = 0.05  # opening the distal link [N m]; the servos stay far from their force limits
     after = hand.run(1.0, ctrl, distal_torque=-tau)
-    K = (
-        finger_stiffness(bh282.HOLD_FLEX_GAINS[0], bh282.COUPLING_HOLD_STIFFNESS)
-        if hold
-        else finger_stiffness(bh282.FLEX_KP, bh282.COUPLING_STIFFNESS)
-    )
-    expected = np.linalg.solve(K, [0.0, -tau])
-    np.testing.assert_allclose(after - before, expected, rtol=0.03, atol=1e-5)
-    if hold:
-        assert hand.hold is not None
-        assert hand.hold.engaged.all()
+    free = np.linalg.solve(finger_stiffness(bh282.FLEX_KP, bh282.COUPLING_STIFFNESS), [0.0, -tau])
+    if not hold:
+        np.testing.assert_allclose(after - before, free, rtol=0.03, atol=1e-5)
+        return
+    assert hand.hold is not None
+    assert hand.hold.engaged.all()
+    assert np.abs(after - before).max() < 0.02 * np.abs(free).max()  # a worm drive's hold
+    # The locks carry the load, but for what the servo and the spring take as they give a little.
+    give = np.array([A_FLEX, G_COUPLING]) @ (after - before)
+    shares = np.abs(give) * [bh282.FLEX_KP, bh282.COUPLING_STIFFNESS]
+    carried = np.abs(hand.hold.loads[FLEX_3] - loads) + shares
+    np.testing.assert_allclose(carried, lock_loads(tau), rtol=0.01)
+    assert (shares < 0.1 * carried).all()
 
 
-def test_an_overload_on_a_held_finger_lets_the_hold_go_and_it_engages_again() -> None:
+def test_an_overload_on_a_locked_finger_lets_it_go_and_it_locks_again() -> None:
     ctrl = [0.0, 0.0, 0.0, 1.0]
-    kp_h = bh282.HOLD_FLEX_GAINS[0]
-    # The torque whose deflection just exceeds the coupling's breakaway (the stiffness matrix's
-    # coupling deflection per unit distal torque), and one well within it.
-    K = finger_stiffness(kp_h, bh282.COUPLING_HOLD_STIFFNESS)
-    dc = G_COUPLING @ np.linalg.solve(K, [0.0, 1.0])
-    dL = A_FLEX @ np.linalg.solve(K, [0.0, 1.0])
-    limit = min(
-        bh282.HOLD_BREAKAWAY[1] / (bh282.COUPLING_HOLD_STIFFNESS * abs(dc)),
-        bh282.HOLD_BREAKAWAY[0] / (kp_h * abs(dL)),
-    )
-    # A step of torque overshoots its static deflection (at most twice, undamped).
+    f, m = lock_loads(1.0)  # per unit distal torque
+    limit = min(bh282.HOLD_BREAKAWAY[0] / f, bh282.HOLD_BREAKAWAY[1] / m)
+    # A step of torque overshoots its static load (at most twice, undamped).
     for tau, held in ((0.45 * limit, True), (1.5 * limit, False)):
         hand = Hand()
         assert hand.hold is not None
@@ -128,8 +134,9 @@ def test_an_overload_on_a_held_finger_lets_the_hold_go_and_it_engages_again() ->
         assert hand.hold.engaged[FLEX_3]
         hand.run(0.05, ctrl, distal_torque=-tau)
         assert bool(hand.hold.engaged[FLEX_3]) is held, tau
+        assert all(bool(hand.data.eq_active[e]) is held for e in locks_of(hand.model, FLEX_3))
         hand.run(2 * bh282.HOLD_TIME, ctrl, distal_torque=-tau)
-        assert hand.hold.engaged[FLEX_3]  # still again: held again
+        assert hand.hold.engaged[FLEX_3]  # still again: locked again
 
 
 def test_a_finger_stalled_against_a_block_is_not_held_and_still_breaks_away() -> None:
@@ -141,28 +148,19 @@ def test_a_finger_stalled_against_a_block_is_not_held_and_still_breaks_away() ->
     assert hand.hold.engaged.tolist() == [True, True, True, False]
 
 
-def test_a_new_target_and_a_reset_release_the_hold() -> None:
+def test_a_new_target_and_a_reset_release_the_lock() -> None:
     hand = Hand()
     assert hand.hold is not None
-    m = hand.model
-    bias, stiffness, rest = (
-        m.actuator_biasprm.copy(),
-        m.tendon_stiffness.copy(),
-        m.tendon_lengthspring.copy(),
-    )
+    m, d = hand.model, hand.data
     hand.run(0.5, [0.3, 1.0, 1.0, 1.0])
     assert hand.hold.engaged.all()
+    assert d.eq_active[1:].all()
     hand.run(CONTROL_PERIOD, [0.3, 1.0, 1.0, 1.1])
     assert hand.hold.engaged.tolist() == [True, True, True, False]
-    a, t = m.actuator("bh_f3_flex").id, m.tendon("bh_f3_coupling").id
-    assert m.actuator_biasprm[a].tolist() == bias[a].tolist()
-    assert m.tendon_stiffness[t] == stiffness[t]
-    assert m.tendon_lengthspring[t].tolist() == rest[t].tolist()
-    hand.hold.reset()
+    assert [bool(d.eq_active[e]) for e in locks_of(m, FLEX_3)] == [False, False]
+    hand.hold.reset(d)
     assert not hand.hold.engaged.any()
-    np.testing.assert_array_equal(m.actuator_biasprm, bias)
-    np.testing.assert_array_equal(m.tendon_stiffness, stiffness)
-    np.testing.assert_array_equal(m.tendon_lengthspring, rest)
+    assert d.eq_active.tolist() == [True] + [False] * (m.neq - 1)  # the spread's mirror stays
 
 
 def test_the_world_holds_a_still_hand_and_releases_it_at_reset() -> None:
@@ -170,8 +168,9 @@ def test_the_world_holds_a_still_hand_and_releases_it_at_reset() -> None:
     world.reset(np.zeros(7))
     targets = np.array([0.0, 0.8, 0.8, 0.8])
     for _ in range(round(3 * bh282.HOLD_TIME / CONTROL_PERIOD)):
-        sample = world.sense()  # the arm held up by a stiff PD about its start
-        world.step(-2000.0 * sample.q - 50.0 * sample.qd, targets)
+        sample = world.sense()  # the arm held up by a PD about its start (a stiffer one, 2000
+        # and 50, chatters at 500 Hz and shakes the hand past the locks' breakaway)
+        world.step(-300.0 * sample.q - 5.0 * sample.qd, targets)
     assert world.finger_hold.engaged.all()
     world.reset(np.zeros(7))
     assert not world.finger_hold.engaged.any()
@@ -184,4 +183,8 @@ def test_bad_arguments_are_refused() -> None:
     spec = mujoco.MjSpec.from_file(str(asset_path("bh282")))
     spec.delete(spec.actuator("bh_spread"))
     with pytest.raises(ModelError, match="no hand actuator 'bh_spread'"):
+        FingerHold(spec.compile(), CONTROL_PERIOD)
+    spec = mujoco.MjSpec.from_file(str(asset_path("bh282")))
+    spec.delete(spec.equality("bh_f2_coupling_lock"))
+    with pytest.raises(ModelError, match="no hand lock 'bh_f2_coupling_lock'"):
         FingerHold(spec.compile(), CONTROL_PERIOD)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -40,11 +41,20 @@ def test_nothing_but_contacts_ties_the_instrument_to_the_hand() -> None:
             assert m.body_parentid[body] == 0  # a child of the world, not of the hand
             assert m.body_jntnum[body] == 1
             assert m.jnt_type[m.body_jntadr[body]] == 0  # free joint
-        # The only equality is the hand's spread mirror, a joint-joint constraint inside the hand.
+        # The only equalities are inside the hand: its spread mirror (joint to joint) and its
+        # worm drives' locks (each on one of its tendons, off until a motor has stopped).
         names = [m.equality(i).name for i in range(m.neq)]
-        assert names == ["bh_spread_mirror"]
+        assert names == ["bh_spread_mirror", *(lock for lock, _ in bh282.LOCKS)]
         for i in range(m.neq):
-            joints = {int(m.eq_obj1id[i]), int(m.eq_obj2id[i])}
+            if m.eq_type[i] == mujoco.mjtEq.mjEQ_JOINT:
+                joints = {int(m.eq_obj1id[i]), int(m.eq_obj2id[i])}
+            else:
+                assert m.eq_type[i] == mujoco.mjtEq.mjEQ_TENDON
+                assert m.eq_obj2id[i] == -1
+                t = int(m.eq_obj1id[i])
+                wraps = range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])
+                assert all(m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT for w in wraps)
+                joints = {int(m.wrap_objid[w]) for w in wraps}
             assert {int(m.jnt_bodyid[j]) for j in joints} <= hand
         assert m.body(bh282.PALM_BODY).id in hand
 

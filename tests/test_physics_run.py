@@ -20,6 +20,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from trocar.results.metrics import RCM_PHASES
+from trocar.robots import bh282
 from trocar.scenario import load_scenario, resolve_scenario, scenario_from_text
 from trocar.sim import World
 from trocar.task import run_scenario
@@ -99,7 +100,8 @@ def test_the_instrument_is_held_only_by_contacts() -> None:
         body = m.body(INSTRUMENT).id
         assert m.body_parentid[body] == 0
         assert m.jnt_type[m.body_jntadr[body]] == 0  # free joint
-        assert [m.equality(i).name for i in range(m.neq)] == ["bh_spread_mirror"]
+        hand = ["bh_spread_mirror", *(lock for lock, _ in bh282.LOCKS)]  # see test_grasp_physics
+        assert [m.equality(i).name for i in range(m.neq)] == hand
 
 
 def test_the_grasp_succeeds_with_force_closure_and_no_warnings(run) -> None:  # type: ignore[no-untyped-def]

@@ -77,6 +77,15 @@ def test_instruments_are_free_bodies_tied_to_nothing() -> None:
         ends = [model.eq_obj1id[i], model.eq_obj2id[i]]
         if model.eq_type[i] == mujoco.mjtEq.mjEQ_JOINT:
             bodies = {int(model.jnt_bodyid[j]) for j in ends if j >= 0}
+        elif model.eq_type[i] == mujoco.mjtEq.mjEQ_TENDON:  # the bodies of the tendons' joints
+            wraps = [
+                w
+                for t in ends
+                if t >= 0
+                for w in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t])
+            ]
+            assert all(model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT for w in wraps)
+            bodies = {int(model.jnt_bodyid[model.wrap_objid[w]]) for w in wraps}
         elif objtype == mujoco.mjtObj.mjOBJ_SITE:
             bodies = {int(model.site_bodyid[s]) for s in ends if s >= 0}
         else:

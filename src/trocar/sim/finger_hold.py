@@ -2,29 +2,30 @@
 
 Each of the hand's four motors (the spread and the three flexes) drives its links through a worm
 gear, which cannot be back-driven: a real finger whose motor has stopped holds its links where
-they are. The scene models each motor as a position servo (``bh_spread``, ``bh_f<k>_flex``) and a
-finger's 3:1 link ratio as the coupling spring of stiffness ``k_soft``
-(:data:`trocar.robots.bh282.COUPLING_STIFFNESS`) on ``c = q_distal - q_proximal / 3``, soft enough
-that the distal link keeps closing when the proximal one is blocked (the TorqueSwitch's
+they are. The scene models each motor as a position servo (``bh_spread``, ``bh_f<k>_flex``) on
+its tendon and a finger's 3:1 link ratio as the coupling spring of stiffness ``k_soft``
+(:data:`trocar.robots.bh282.COUPLING_STIFFNESS`) on ``c = q_distal - q_proximal / 3``, soft
+enough that the distal link keeps closing when the proximal one is blocked (the TorqueSwitch's
 breakaway). Those servos and that spring also let a held instrument push the fingers back: about
 0.3 mm per m/s^2 of its acceleration, on teleoperated presses.
 
-:class:`FingerHold` engages the worm drives' hold. Once a motor's target has stayed the same, and
-its servo has stayed below its force limit (it is not stalled against a block), for
-:data:`trocar.robots.bh282.HOLD_TIME`, its servo stiffens from ``kp, kv`` to the hold gains
-(:data:`trocar.robots.bh282.HOLD_FLEX_GAINS`, :data:`trocar.robots.bh282.HOLD_SPREAD_GAINS`) about
-the length ``L_h`` it has then, and a flex's coupling spring stiffens to ``k_hold``
-(:data:`trocar.robots.bh282.COUPLING_HOLD_STIFFNESS`). Neither force jumps:
+:class:`FingerHold` engages the worm drives' lock. Once a motor's target has stayed the same,
+and its servo has stayed below its force limit (it is not stalled against a block), for
+:data:`trocar.robots.bh282.HOLD_TIME`, the equality constraints of its drive
+(:data:`trocar.robots.bh282.LOCKS`: its tendon and, for a flex drive, its finger's coupling) are
+switched on at the lengths they have then:
 
-    servo:    kp u - kp_h L - kv_h dL/dt + (kp_h - kp) L_h      (= kp (u - L_h) at L = L_h)
-    coupling: k_hold (c - r),  r = c_h - k_soft (c_h - r_0) / k_hold
+    L_tendon = L_h,   c = c_h      (soft constraints: LOCK_SOLREF, LOCK_SOLIMP).
 
-A new target, a saturated servo, or an overload releases the hold (the model's own gains and
-spring again): since it engaged, the held servo's force has changed by more than
-``bh282.HOLD_BREAKAWAY[0]`` or the coupling's torque by more than ``bh282.HOLD_BREAKAWAY[1]``,
-as the TorqueSwitch's clutch lets go under an overload. It engages again after the hold time.
-Checked once per control period, after the step. A grasp's closing, the tactile force loop's
-corrections and the breakaway all happen with the model's own gains, as without the hold.
+Nothing jumps: at that instant the servo and the spring carry the load, and they keep carrying
+what they carry (the servo's length and the spring's angle stay where they were); the locks
+carry only what comes on the finger after it stopped. That is what the breakaway measures: a
+new target, a saturated servo, or an overload releases the lock (the servo and the spring alone
+again), an overload being a lock that carries more than ``bh282.HOLD_BREAKAWAY[0]`` along the
+drive's tendon or ``bh282.HOLD_BREAKAWAY[1]`` on a coupling, as the TorqueSwitch's clutch lets go
+under an overload. It locks again after the hold time. Checked once per control period, after
+the step, from the constraint forces of that step. A grasp's closing, the tactile force loop's
+corrections and the breakaway all happen with the servos and springs alone, as without the hold.
 """
 
 from __future__ import annotations
@@ -37,129 +38,138 @@ from trocar.geometry.arrays import BoolArray, FloatArray, IndexArray
 from trocar.kinematics.compiled import compiled
 from trocar.robots import bh282
 
+#: MuJoCo's code of an equality constraint's rows (they come first among a step's constraints).
+_EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+
 
 class FingerHold:
-    """The worm-drive hold of the hand's four motors in one MjModel (their gains and springs).
+    """The worm-drive locks of the hand's four motors in one MjModel and its MjData.
 
-    The four drives are ``bh282.ACTUATOR_NAMES`` (spread, flex 1..3); a flex drive also holds its
+    The four drives are ``bh282.ACTUATOR_NAMES`` (spread, flex 1..3); a flex drive also locks its
     finger's coupling tendon.
 
     Args:
-        model: A model with the hand's actuators and coupling tendons (hand alone or scene).
+        model: A model with the hand's actuators, tendons and locks (hand alone or scene).
         period: The period between :meth:`update` calls [s].
         hold_time: How long a motor's target must stay the same, its servo unsaturated, before
-            its hold engages [s], >= 0.
+            its lock engages [s], >= 0.
 
     Raises:
-        ModelError: An actuator or coupling tendon is missing or not as the hand defines it, or
+        ModelError: An actuator, tendon or lock is missing or not as the hand defines it, or
             ``period`` or ``hold_time`` is out of range.
     """
 
     def __init__(
         self, model: mujoco.MjModel, period: float, hold_time: float = bh282.HOLD_TIME
     ) -> None:
-        """Find the actuators, their couplings and the couplings' joint coordinates."""
+        """Find the actuators, their tendons and the locks of those tendons."""
         if not (period > 0.0 and hold_time >= 0.0):
             raise ModelError(f"need period > 0 and hold_time >= 0 s, got {period}, {hold_time}")
-        actuators, gains, tendons, qadr, coef = [], [], [], [], []
+        locks = {tendon: _lock(model, name, tendon) for name, tendon in bh282.LOCKS}
+        rows = []
         for name in bh282.ACTUATOR_NAMES:
             try:
-                actuators.append(int(model.actuator(name).id))
+                a = int(model.actuator(name).id)
             except KeyError as error:
                 raise ModelError(f"the model has no hand actuator {name!r}") from error
-            if name == "bh_spread":
-                gains.append(bh282.HOLD_SPREAD_GAINS)
-                tendons.append(-1)
-                qadr.append([0, 0])
-                coef.append([0.0, 0.0])
-                continue
-            gains.append(bh282.HOLD_FLEX_GAINS)
+            tendon = model.tendon(int(model.actuator_trnid[a, 0])).name
+            if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_TENDON or tendon not in locks:
+                raise ModelError(f"{name} must drive a locked tendon of the hand")
             coupling = name.replace("_flex", "_coupling")
-            try:
-                i = int(model.tendon(coupling).id)
-            except KeyError as error:
-                raise ModelError(f"the model has no coupling tendon {coupling!r}") from error
-            start, count = int(model.tendon_adr[i]), int(model.tendon_num[i])
-            wraps = range(start, start + count)
-            if count != 2 or any(model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT for w in wraps):
-                raise ModelError(f"{coupling} must be a fixed tendon of two joints")
-            tendons.append(i)
-            qadr.append([model.jnt_qposadr[model.wrap_objid[w]] for w in wraps])
-            coef.append([model.wrap_prm[w] for w in wraps])
+            row = [a, *locks[tendon], -1, -1]
+            if name != "bh_spread":
+                if coupling not in locks:
+                    raise ModelError(f"the model has no lock of the coupling {coupling!r}")
+                row[3:] = locks[coupling]
+            rows.append(row)
         self.model = model
-        self._actuators: IndexArray = np.array(actuators, dtype=np.intp)
-        self._bias: FloatArray = np.array(model.actuator_biasprm[self._actuators, :3])
-        if np.any(self._bias[:, 0] != 0.0) or np.any(self._bias[:, 1] >= 0.0):
-            raise ModelError(f"the hand actuators must be position servos, bias {self._bias}")
-        self._tendons: IndexArray = np.array(tendons, dtype=np.intp)
-        coupled = self._tendons >= 0
-        self._soft: FloatArray = np.zeros(len(tendons))
-        self._soft[coupled] = model.tendon_stiffness[self._tendons[coupled]]
-        self._rest: FloatArray = np.zeros((len(tendons), 2))
-        self._rest[coupled] = model.tendon_lengthspring[self._tendons[coupled]]
         self.hold_ticks = round(hold_time / period)
-        # One row per drive, packed for the kernel (its columns are named in _update).
-        self._index: IndexArray = np.column_stack([self._actuators, self._tendons, qadr])
+        # One row per drive: actuator, drive tendon, its lock, coupling tendon, its lock (-1).
+        self._index: IndexArray = np.array(rows, dtype=np.intp)
+        self._locks: IndexArray = self._index[:, [2, 4]]
         self._param: FloatArray = np.column_stack(
             [
-                model.actuator_forcerange[self._actuators, 1],
-                self._bias,
-                np.array(gains, dtype=np.float64),
-                np.array(coef, dtype=np.float64),
-                self._soft,
-                self._rest,
-                np.full(len(tendons), bh282.COUPLING_HOLD_STIFFNESS),
-                np.full(len(tendons), float(self.hold_ticks)),
-                np.full(len(tendons), bh282.HOLD_BREAKAWAY[0]),
-                np.full(len(tendons), bh282.HOLD_BREAKAWAY[1]),
+                model.actuator_forcerange[self._index[:, 0], 1],
+                np.full(len(rows), float(self.hold_ticks)),
+                np.full(len(rows), bh282.HOLD_BREAKAWAY[0]),
+                np.full(len(rows), bh282.HOLD_BREAKAWAY[1]),
+                model.tendon_length0[self._index[:, 1]],
+                np.where(self._index[:, 3] >= 0, model.tendon_length0[self._index[:, 3]], 0.0),
             ]
         )
-        # Per drive: periods since its last change, its last target, whether held (1.0), and the
-        # servo length and coupling angle it was engaged at.
-        self._state: FloatArray = np.zeros((len(tendons), 5))
+        # Per lock (equality constraint id): its drive and 0 (tendon) or 1 (coupling), or -1.
+        self._owner: IndexArray = np.full((model.neq, 2), -1, dtype=np.intp)
+        for n, (drive, coupling) in enumerate(self._locks):
+            self._owner[drive] = (n, 0)
+            if coupling >= 0:
+                self._owner[coupling] = (n, 1)
+        # Per drive: periods since its last change, its last target, whether locked (1.0), and
+        # the loads its two locks carried in the last step [N, N m].
+        self._state: FloatArray = np.zeros((len(rows), 5))
         self._state[:, 1] = np.nan
-        self._model_views = (
-            model.actuator_biasprm,
-            model.tendon_stiffness,
-            model.tendon_lengthspring,
-        )
+        self._eq_data: FloatArray = model.eq_data
         self._data: mujoco.MjData | None = None
         self._data_views: tuple[FloatArray, ...] = ()
 
     @property
     def engaged(self) -> BoolArray:
-        """Whether each drive's hold is engaged (``bh282.ACTUATOR_NAMES`` order)."""
+        """Whether each drive's lock is engaged (``bh282.ACTUATOR_NAMES`` order)."""
         return np.asarray(self._state[:, 2] == 1.0)
 
-    def reset(self) -> None:
-        """Release every hold and forget the targets (the next update counts from zero)."""
-        self.model.actuator_biasprm[self._actuators, :3] = self._bias
-        coupled = self._tendons >= 0
-        self.model.tendon_stiffness[self._tendons[coupled]] = self._soft[coupled]
-        self.model.tendon_lengthspring[self._tendons[coupled]] = self._rest[coupled]
+    @property
+    def loads(self) -> FloatArray:
+        """What each drive's locks carried in the last step (4, 2): tendon [N], coupling [N m].
+
+        Signed as MuJoCo's constraint forces (along the tendon's length); zero where unlocked.
+        """
+        return np.array(self._state[:, 3:5])
+
+    def reset(self, data: mujoco.MjData | None = None) -> None:
+        """Release every lock (in ``data``, if given) and forget the targets."""
+        if data is not None:
+            locks = self._locks[self._locks >= 0]
+            data.eq_active[locks] = False
         self._state[:, 0] = 0.0
         self._state[:, 1] = np.nan
-        self._state[:, 2] = 0.0
+        self._state[:, 2:] = 0.0
 
     def update(self, data: mujoco.MjData) -> None:
-        """Count, engage or release each drive's hold from ``data``'s last step."""
+        """Count, engage or release each drive's lock from ``data``'s last step."""
         if data is not self._data:  # each MjData attribute access makes a new view
             self._data = data
-            self._data_views = (data.ctrl, data.actuator_force, data.actuator_length, data.qpos)
-        ctrl, force, length, qpos = self._data_views
-        biasprm, stiffness, lengthspring = self._model_views
+            self._data_views = (data.ctrl, data.actuator_force, data.ten_length, data.eq_active)
+        ctrl, force, length, active = self._data_views
+        # The constraint rows change from step to step: their views are made anew.
         _update(
             ctrl,
             force,
             length,
-            qpos,
+            active,
+            self._eq_data,
+            data.efc_type,
+            data.efc_id,
+            data.efc_force,
+            self._owner,
             self._index,
             self._param,
             self._state,
-            biasprm,
-            stiffness,
-            lengthspring,
         )
+
+
+def _lock(model: mujoco.MjModel, name: str, tendon: str) -> tuple[int, int]:
+    """``(tendon id, lock id)`` of the lock ``name`` on ``tendon``, checked."""
+    try:
+        e, t = int(model.equality(name).id), int(model.tendon(tendon).id)
+    except KeyError as error:
+        raise ModelError(f"the model has no hand lock {name!r} on tendon {tendon!r}") from error
+    if (
+        model.eq_type[e] != mujoco.mjtEq.mjEQ_TENDON
+        or model.eq_obj1id[e] != t
+        or model.eq_obj2id[e] != -1
+        or model.eq_active0[e]
+    ):
+        raise ModelError(f"{name} must be an inactive equality of the tendon {tendon} alone")
+    return t, e
 
 
 @compiled
@@ -167,55 +177,50 @@ def _update(
     ctrl: FloatArray,
     force: FloatArray,
     length: FloatArray,
-    qpos: FloatArray,
+    active: BoolArray,
+    eq_data: FloatArray,
+    efc_type: IndexArray,
+    efc_id: IndexArray,
+    efc_force: FloatArray,
+    owner: IndexArray,
     index: IndexArray,
     param: FloatArray,
     state: FloatArray,
-    biasprm: FloatArray,
-    stiffness: FloatArray,
-    lengthspring: FloatArray,
 ) -> None:
-    """One period of :class:`FingerHold` (in place: ``state``, the model's gains and springs).
+    """One period of :class:`FingerHold` (in place: ``state``, the locks' activity and lengths).
 
-    ``index`` rows: actuator, coupling tendon (-1: none), the coupling's two qpos addresses.
-    ``param`` rows: force limit, the servo's bias (0, -kp, -kv), hold kp and kv, the coupling's
-    two coefficients, its stiffness and rest lengths, the hold stiffness, the hold's periods, the
-    breakaway force of the servo and torque of the coupling.
+    ``index`` rows: actuator, drive tendon, its lock, coupling tendon, its lock (-1: none).
+    ``param`` rows: the servo's force limit, the hold's periods, the breakaway load of the drive
+    tendon and of the coupling, the two tendons' lengths at ``qpos0`` (a lock holds
+    ``L - L0 = eq_data[0]``).
     """
+    state[:, 3:5] = 0.0
+    for r in range(efc_type.shape[0]):  # the equality rows come first
+        if efc_type[r] != _EQUALITY:
+            break
+        n, which = owner[efc_id[r], 0], owner[efc_id[r], 1]
+        if n >= 0:
+            state[n, 3 + which] = efc_force[r]
     for n in range(index.shape[0]):
-        a, t = index[n, 0], index[n, 1]
-        c = 0.0
-        if t >= 0:
-            c = param[n, 6] * qpos[index[n, 2]] + param[n, 7] * qpos[index[n, 3]]
+        a, drive, coupling = index[n, 0], index[n, 2], index[n, 4]
         overload = state[n, 2] == 1.0 and (
-            param[n, 4] * abs(length[a] - state[n, 3]) > param[n, 13]
-            or (t >= 0 and param[n, 11] * abs(c - state[n, 4]) > param[n, 14])
+            abs(state[n, 3]) > param[n, 2] or abs(state[n, 4]) > param[n, 3]
         )
         if ctrl[a] != state[n, 1] or abs(force[a]) >= param[n, 0] or overload:
             state[n, 0] = 0.0
             state[n, 1] = ctrl[a]
             if state[n, 2] == 1.0:
                 state[n, 2] = 0.0
-                for j in range(3):
-                    biasprm[a, j] = param[n, 1 + j]
-                if t >= 0:
-                    stiffness[t] = param[n, 8]
-                    lengthspring[t, 0] = param[n, 9]
-                    lengthspring[t, 1] = param[n, 10]
+                active[drive] = False
+                if coupling >= 0:
+                    active[coupling] = False
             continue
         state[n, 0] += 1.0
-        if state[n, 2] == 1.0 or state[n, 0] < param[n, 12]:
+        if state[n, 2] == 1.0 or state[n, 0] < param[n, 1]:
             continue
         state[n, 2] = 1.0
-        state[n, 3] = length[a]
-        state[n, 4] = c
-        kp, kp_h, kv_h = -param[n, 2], param[n, 4], param[n, 5]
-        biasprm[a, 0] = (kp_h - kp) * length[a]
-        biasprm[a, 1] = -kp_h
-        biasprm[a, 2] = -kv_h
-        if t >= 0:
-            k_hold = param[n, 11]
-            r = c - param[n, 8] * (c - param[n, 9]) / k_hold
-            stiffness[t] = k_hold
-            lengthspring[t, 0] = r
-            lengthspring[t, 1] = r
+        eq_data[drive, 0] = length[index[n, 1]] - param[n, 4]
+        active[drive] = True
+        if coupling >= 0:
+            eq_data[coupling, 0] = length[index[n, 3]] - param[n, 5]
+            active[coupling] = True

@@ -6,9 +6,10 @@ bodies: nothing but contacts ties them to the hand. Each :meth:`World.step` hold
 one control period and advances ``substeps`` physics steps of ``period / substeps`` each.
 
 The hand's motors hold like the real hand's worm drives: once a motor's target has stayed the
-same (and its servo unsaturated) for ``bh282.HOLD_TIME``, its servo and its finger's coupling
-stiffen without a jump in force (:class:`~trocar.sim.finger_hold.FingerHold`, checked after every
-step, released by a new target, a saturated servo, an overload and each reset).
+same (and its servo unsaturated) for ``bh282.HOLD_TIME``, its tendon and its finger's coupling
+lock where they are, without a jump in force (:class:`~trocar.sim.finger_hold.FingerHold`,
+checked after every step, released by a new target, a saturated servo, an overload and each
+reset).
 
 Determinism: the same construction arguments, ``reset`` state and command sequence give
 bit-identical states (MuJoCo is deterministic on one machine). The only randomness is the

@@ -889,7 +889,14 @@
     <pair geom1="bh_f3_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
   </contact>
   <equality>
-    <joint name="bh_spread_mirror" joint1="bh_f2_spread" joint2="bh_f1_spread" polycoef="0 -1 0 0 0" />
+    <joint name="bh_spread_mirror" joint1="bh_f2_spread" joint2="bh_f1_spread" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_spread_lock" tendon1="bh_spread_tendon" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f1_flex_lock" tendon1="bh_f1_flex_tendon" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f1_coupling_lock" tendon1="bh_f1_coupling" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f2_flex_lock" tendon1="bh_f2_flex_tendon" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f2_coupling_lock" tendon1="bh_f2_coupling" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f3_flex_lock" tendon1="bh_f3_flex_tendon" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <tendon name="bh_f3_coupling_lock" tendon1="bh_f3_coupling" active="false" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
   </equality>
   <tendon>
     <fixed name="bh_spread_tendon">
