@@ -109,7 +109,7 @@ class FingerHold:
         self._state[:, 1] = np.nan
         self._eq_data: FloatArray = model.eq_data
         self._data: mujoco.MjData | None = None
-        self._data_views: tuple[FloatArray, ...] = ()
+        self._data_views: tuple[FloatArray, FloatArray, FloatArray, BoolArray] | None = None
 
     @property
     def engaged(self) -> BoolArray:
@@ -135,7 +135,7 @@ class FingerHold:
 
     def update(self, data: mujoco.MjData) -> None:
         """Count, engage or release each drive's lock from ``data``'s last step."""
-        if data is not self._data:  # each MjData attribute access makes a new view
+        if data is not self._data or self._data_views is None:  # each access makes a new view
             self._data = data
             self._data_views = (data.ctrl, data.actuator_force, data.ten_length, data.eq_active)
         ctrl, force, length, active = self._data_views
