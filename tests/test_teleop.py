@@ -276,7 +276,7 @@ def test_finishing_retracts_and_writes_a_run_the_viewer_replays(
 TIGHT = """
 name = "teleop-tight"
 [safety]
-rcm_max = 2e-7
+rcm_max = 3e-8
 """
 
 
@@ -285,12 +285,12 @@ def test_a_safety_trip_stops_the_session_and_finish_retracts_as_an_abort(tmp_pat
     s = TeleopSession(scenario_from_text(TIGHT))
     assert s.start(), [(o.name, o.status, o.reason) for o in s.outcomes]
     assert s.safety is not None
-    s.command_tip([0.003, 0.0, 0.0])  # moving the tip bends the shaft off the port by ~1 um
+    s.command_tip([0.003, 0.0, 0.0])  # moving the tip takes the shaft 0.11 um off the port
     s.run(3.0)
     trip = s.safety.trip
-    assert trip is not None, "the 0.2 um limit must trip while the tip moves"
+    assert trip is not None, "the 0.03 um limit must trip while the tip moves"
     assert trip.monitor == "rcm_max"
-    assert trip.value > trip.limit == 2e-7
+    assert trip.value > trip.limit == 3e-8
     assert s.stop_reason
     with pytest.raises(TrocarError, match="stopped"):
         s.run(0.1)
@@ -312,12 +312,12 @@ def test_a_safety_trip_stops_the_session_and_finish_retracts_as_an_abort(tmp_pat
 TRIPS_IN_INSERTION = """
 name = "teleop-insertion-trip"
 [safety]
-wall_force_max = 1e-5
+wall_force_max = 5e-7
 """
 
 
 def test_the_safety_monitor_watches_the_automatic_insertion_and_retracts_on_a_trip() -> None:
-    # The automatic insertion of rp3b pushes the wall with up to ~7e-5 N: a 1e-5 N limit trips.
+    # The automatic insertion of rp3b pushes the wall with up to ~2.3e-6 N: a 5e-7 N limit trips.
     s = TeleopSession(scenario_from_text(TRIPS_IN_INSERTION))
     assert not s.start()
     assert s.safety is not None
@@ -325,7 +325,7 @@ def test_the_safety_monitor_watches_the_automatic_insertion_and_retracts_on_a_tr
     assert trip is not None
     assert trip.monitor == "wall_force_max"
     assert trip.phase == "insertion"
-    assert trip.value > trip.limit == 1e-5
+    assert trip.value > trip.limit == 5e-7
     assert trip.wall_force_n == pytest.approx(trip.value, rel=1e-12)  # the simulated force
     rows = [(o.name, o.status) for o in s.outcomes]
     stopped = next(o for o in s.outcomes if o.status != "success")  # the entry, cut short

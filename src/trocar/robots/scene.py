@@ -380,7 +380,7 @@ ARM_EXCLUDES = (("iiwa_base", "iiwa_link_1"), ("iiwa_link_5", "iiwa_link_7"))
 
 #: Contact parameters of every hand-instrument geom pair (explicit ``<pair>`` elements): condim 4
 #: and the friction MuJoCo would take by default (the larger of the hand's 1.0 and the
-#: instrument's 0.8, torsional 0.005 m, rolling 1e-4), the default normal ``solref``/``solimp``,
+#: instrument's 0.8, torsional 0.005 m, rolling 1e-4), :data:`GRIP_SOLREF`, :data:`GRIP_SOLIMP`
 #: and :data:`GRIP_SOLREFFRICTION`.
 GRIP_FRICTION = (1.0, 1.0, 0.005, 0.0001, 0.0001)
 #: Reference of the friction rows of the hand-instrument contacts (time constant [s], damping
@@ -394,6 +394,12 @@ GRIP_FRICTION = (1.0, 1.0, 0.005, 0.0001, 0.0001)
 #: time constant MuJoCo allows at the 1 ms step (2 steps) and gives ``b`` 10 times larger; the
 #: normal rows keep the default 0.02 s.
 GRIP_SOLREFFRICTION = (0.002, 1.0)
+#: Reference of the normal rows of the hand-instrument contacts (time constant [s], damping
+#: ratio). With the worm drives locked (:mod:`trocar.sim.finger_hold`) the contacts are what is
+#: left of the grasp's compliance: on teleoperated presses of 1 mm at 0.1 m/s^2 (the 49 ms
+#: command-to-motion setting, x presses) MuJoCo's default 0.02 s let the shaft move 1.3-1.5 um at
+#: the trocar point, 0.01 s 1.2-1.3 um, 0.005 s 0.9 um.
+GRIP_SOLREF = (0.005, 1.0)
 #: Impedance of the hand-instrument contacts (MuJoCo ``solimp``: d0, d_width, width [m], midpoint,
 #: power).
 GRIP_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
@@ -424,6 +430,7 @@ def _grip_pairs(hand: ET.Element, tool: ET.Element) -> list[ET.Element]:
                         geom2=name + tool_geom[len("instrument") :],
                         condim="4",
                         friction=_n(*GRIP_FRICTION),
+                        solref=_n(*GRIP_SOLREF),
                         solreffriction=_n(*GRIP_SOLREFFRICTION),
                         solimp=_n(*GRIP_SOLIMP),
                     )

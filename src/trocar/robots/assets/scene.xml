@@ -799,94 +799,94 @@
     <exclude body1="bh_palm" body2="bh_f3_knuckle" />
     <exclude body1="bh_palm" body2="bh_f3_proximal" />
     <exclude body1="bh_f3_knuckle" body2="bh_f3_proximal" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_adapter_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_palm_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f1_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f2_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
-    <pair geom1="bh_f3_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_1_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_1_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_2_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_2_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_3_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_3_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_4_handle" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_adapter_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_palm_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f1_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f2_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_knuckle_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_proximal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
+    <pair geom1="bh_f3_distal_geom" geom2="instrument_4_shaft" condim="4" friction="1 1 0.005 0.0001 0.0001" solref="0.005 1" solreffriction="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
   </contact>
   <equality>
     <joint name="bh_spread_mirror" joint1="bh_f2_spread" joint2="bh_f1_spread" polycoef="0 -1 0 0 0" solref="0.002 1" solimp="0.95 0.99 0.001 0.5 2" />
