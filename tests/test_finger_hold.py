@@ -32,13 +32,15 @@ class Hand:
         self.hold = FingerHold(self.model, CONTROL_PERIOD) if hold else None
         self.distal = self.model.joint("bh_f3_distal").dofadr[0]
 
-    def run(self, seconds: float, ctrl: list[float], distal_torque: float = 0.0) -> np.ndarray:
-        """Step; return finger 3's (proximal, distal) angles [rad]."""
+    def run(
+        self, seconds: float, ctrl: list[float], distal_torque: float = 0.0, *, hold: bool = True
+    ) -> np.ndarray:
+        """Step (``hold``: updating the hold); return finger 3's (proximal, distal) angles [rad]."""
         self.data.ctrl[:] = ctrl
         self.data.qfrc_applied[self.distal] = distal_torque
         for _ in range(round(seconds / CONTROL_PERIOD)):
             mujoco.mj_step(self.model, self.data)
-            if self.hold is not None:
+            if self.hold is not None and hold:
                 self.hold.update(self.data)
         return np.array([self.data.joint(f"bh_f3_{j}").qpos[0] for j in ("proximal", "distal")])
 
@@ -73,7 +75,10 @@ def test_the_lock_engages_after_the_hold_time_where_the_hand_is_without_a_jump()
     hand.run(bh282.HOLD_TIME / 2, ctrl)
     assert not hand.hold.engaged.any()  # still moving towards the targets
     assert not d.eq_active[1:].any()
-    hand.run(0.6, ctrl)  # at rest
+    hand.run(2.0, ctrl, hold=False)  # at rest on the servos alone
+    hand.hold.reset(d)
+    hand.run(0.3, ctrl)
+    assert hand.hold.engaged.all()
     hand.data.ctrl[FLEX_3] = 1.2  # a new target: released, then counted again
     hand.hold.update(d)
     hand.data.ctrl[FLEX_3] = 1.0  # back: a change again, then hold_ticks periods unchanged
@@ -89,12 +94,12 @@ def test_the_lock_engages_after_the_hold_time_where_the_hand_is_without_a_jump()
         assert d.eq_active[e]
         assert m.eq_data[e, 0] == d.ten_length[t] - m.tendon_length0[t]
     hand.run(0.2, ctrl)
-    # The locks hold the lengths they were engaged at (to their softness: the servos, still
-    # converging when their targets had stayed for the hold time, push on them), and the servos
-    # carry what they carried: the locks' loads stay a tenth of their breakaway.
-    np.testing.assert_allclose(d.ten_length[[flex, coupling]], held, atol=2e-5)
+    # The locks hold the lengths they were engaged at, and the servos carry what they carried:
+    # the locks' loads stay a hundredth of their breakaway.
+    np.testing.assert_allclose(d.ten_length[[flex, coupling]], held, atol=1e-6)
     np.testing.assert_allclose(d.actuator_force, force, atol=1e-3)
-    assert (hand.hold.loads < 0.1 * np.array(bh282.HOLD_BREAKAWAY)).all()
+    breakaway = np.array([bh282.FLEX_FORCE_MAX, bh282.COUPLING_BREAKAWAY])
+    assert (np.abs(hand.hold.loads) < 0.01 * breakaway).all()
 
 
 @pytest.mark.parametrize("hold", [True, False])
@@ -125,7 +130,7 @@ def test_a_locked_finger_carries_a_load_by_statics_and_a_free_one_gives_by_its_g
 def test_an_overload_on_a_locked_finger_lets_it_go_and_it_locks_again() -> None:
     ctrl = [0.0, 0.0, 0.0, 1.0]
     f, m = lock_loads(1.0)  # per unit distal torque
-    limit = min(bh282.HOLD_BREAKAWAY[0] / f, bh282.HOLD_BREAKAWAY[1] / m)
+    limit = min(bh282.FLEX_FORCE_MAX / f, bh282.COUPLING_BREAKAWAY / m)
     # A step of torque overshoots its static load (at most twice, undamped).
     for tau, held in ((0.45 * limit, True), (1.5 * limit, False)):
         hand = Hand()

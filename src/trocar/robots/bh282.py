@@ -136,18 +136,21 @@ LOCK_SOLREF = (0.002, 1.0)
 LOCK_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 HOLD_TIME = 0.1
 #: The lock lets go (like the TorqueSwitch's clutch under an overload) when it carries more than
-#: HOLD_BREAKAWAY[0] [N] along a drive's tendon or HOLD_BREAKAWAY[1] [N m] on a coupling: the
-#: load that came on the finger after the motor stopped (the servo and the spring carry what
-#: was there before); it locks again after HOLD_TIME. A 20 N push on the instrument held stiffly
-#: drove the shaft against the wall harder (wall force 2.04-2.18 N on the retraction, above the
-#: safety limit of 2 N; 1.75 N with the soft grasp), which the breakaway prevents.
-HOLD_BREAKAWAY = (0.3, 0.1)
+#: its drive could: along a drive's tendon more than the servo's force limit (FLEX_FORCE_MAX,
+#: SPREAD_FORCE_MAX), on a coupling more than COUPLING_BREAKAWAY, the torque the flex drive puts
+#: on the distal link at its force limit (0.75 FLEX_FORCE_MAX); it locks again after HOLD_TIME.
+#: Measured on rp3b (ground-truth pick, seeds 3 and 6): the locks carry up to 0.24 N and 0.12 N m
+#: while the tool pivots; a release at 0.3 N or 0.1 N m let a finger go in the middle of the
+#: pivot (the shaft 0.1 mm off the port). On the 20 N push of ``trocar bench faults`` (seeds 1
+#: and 4) the grasp that held drove the shaft against the wall less (1.45 and 1.28 N) than the
+#: one that let go at 0.3 N and 0.1 N m (1.88 and 1.59 N).
 FLEX_KP = 100.0
 FLEX_KV = 0.6
 FLEX_FORCE_MAX = 2.5
 SPREAD_KP = 20.0
 SPREAD_KV = 0.3
 SPREAD_FORCE_MAX = 5.0
+COUPLING_BREAKAWAY = 0.75 * FLEX_FORCE_MAX
 
 #: Tactile grids: (rows, columns) on each finger pad and on the palm.
 FINGER_PAD_GRID = (8, 3)

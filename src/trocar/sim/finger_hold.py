@@ -21,11 +21,12 @@ Nothing jumps: at that instant the servo and the spring carry the load, and they
 what they carry (the servo's length and the spring's angle stay where they were); the locks
 carry only what comes on the finger after it stopped. That is what the breakaway measures: a
 new target, a saturated servo, or an overload releases the lock (the servo and the spring alone
-again), an overload being a lock that carries more than ``bh282.HOLD_BREAKAWAY[0]`` along the
-drive's tendon or ``bh282.HOLD_BREAKAWAY[1]`` on a coupling, as the TorqueSwitch's clutch lets go
-under an overload. It locks again after the hold time. Checked once per control period, after
-the step, from the constraint forces of that step. A grasp's closing, the tactile force loop's
-corrections and the breakaway all happen with the servos and springs alone, as without the hold.
+again), an overload being a lock that carries more than its drive could: more than the servo's
+force limit along the drive's tendon, or ``bh282.COUPLING_BREAKAWAY`` on a coupling, as the
+TorqueSwitch's clutch lets go under an overload. It locks again after the hold time. Checked
+once per control period, after the step, from the constraint forces of that step. A grasp's
+closing, the tactile force loop's corrections and the breakaway all happen with the servos and
+springs alone, as without the hold.
 """
 
 from __future__ import annotations
@@ -91,8 +92,8 @@ class FingerHold:
             [
                 model.actuator_forcerange[self._index[:, 0], 1],
                 np.full(len(rows), float(self.hold_ticks)),
-                np.full(len(rows), bh282.HOLD_BREAKAWAY[0]),
-                np.full(len(rows), bh282.HOLD_BREAKAWAY[1]),
+                model.actuator_forcerange[self._index[:, 0], 1],
+                np.full(len(rows), bh282.COUPLING_BREAKAWAY),
                 model.tendon_length0[self._index[:, 1]],
                 np.where(self._index[:, 3] >= 0, model.tendon_length0[self._index[:, 3]], 0.0),
             ]
