@@ -87,11 +87,15 @@ def test_the_target_keeps_its_speed_acceleration_and_jerk_limits() -> None:
     np.testing.assert_allclose(c.position, c.raw, rtol=0, atol=1e-7)  # and gets there
 
 
-def test_the_latency_bench_defaults_are_the_teleops() -> None:
+def test_the_cli_defaults_are_the_teleops() -> None:
+    from trocar.cli.view import teleop
+
     defaults = TeleopOptions()
-    parameters = inspect.signature(bench_teleop).parameters
-    for name in ("tremor_hz", "max_acceleration", "max_jerk"):
-        assert parameters[name].default == getattr(defaults, name), name
+    for command in (bench_teleop, teleop):
+        parameters = inspect.signature(command).parameters
+        for name in ("tremor_hz", "max_acceleration", "max_jerk"):
+            assert parameters[name].default == getattr(defaults, name), (command, name)
+    assert inspect.signature(teleop).parameters["scale"].default == defaults.scale
 
 
 def test_bad_options_name_the_field() -> None:

@@ -207,16 +207,23 @@ def teleop(
     ] = 1.0 / 3.0,
     tremor_hz: Annotated[
         float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
-    ] = 2.0,
+    ] = 2.0,  # TeleopOptions' default
+    max_acceleration: Annotated[
+        float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
+    ] = 0.02,  # TeleopOptions' default
+    max_jerk: Annotated[
+        float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
+    ] = 1.0,  # TeleopOptions' default
 ) -> None:
     """Steer the instrument tip yourself, in physics, from the browser (127.0.0.1).
 
     The arm first picks the instrument and inserts it through the port (automatic, about a
-    minute here); then the address to open is printed. Drag the handle (or press the buttons)
-    to move the tip: scaled, within the body's limits, tremor-filtered, the shaft pivoting about
-    the trocar point under the RCM loop. The clutch lets the handle move alone. "retract and
-    finish" (or Ctrl-C) pulls the instrument out and writes the session's run directory, which
-    trocar view replays.
+    minute here); then the address to open is printed. Drag the handle (or press the buttons) to
+    move the tip: scaled, within the body's limits, tremor-filtered, jerk-limited, the shaft
+    pivoting about the trocar point under the RCM loop (``--tremor-hz 8 --max-acceleration 0.1
+    --max-jerk 10``: about 50 ms from a press to 0.1 mm of tip motion, against 130 ms). The
+    clutch lets the handle move alone. "retract and finish" (or Ctrl-C) pulls the instrument out
+    and writes the session's run directory, which trocar view replays.
     """
 
     def start() -> Path:
@@ -226,7 +233,13 @@ def teleop(
 
         err = Console(stderr=True)
         spec = load_scenario(resolve_scenario(scenario))
-        session = TeleopSession(spec, options=TeleopOptions(scale=scale, tremor_hz=tremor_hz))
+        options = TeleopOptions(
+            scale=scale,
+            tremor_hz=tremor_hz,
+            max_acceleration=max_acceleration,
+            max_jerk=max_jerk,
+        )
+        session = TeleopSession(spec, options=options)
         err.print(f"{spec.name}: automatic pick, transport and insertion in physics")
         if not session.start():
             failed = next(o for o in session.outcomes if o.status != "success")
