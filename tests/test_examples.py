@@ -59,3 +59,17 @@ def test_the_pivot_example_keeps_the_shaft_on_the_trocar_point() -> None:
     assert "status: success" in out
     mean = float(re.search(r"pivot: RCM error mean (\S+) m", out).group(1))  # type: ignore[union-attr]
     assert mean < 2e-7
+
+
+def test_the_fault_scenarios_are_rp3b_with_their_tables() -> None:
+    from trocar.scenario import load_scenario, resolve_scenario
+
+    rp3b = load_scenario(resolve_scenario("rp3b")).to_dict()
+    files = sorted((EXAMPLES / "faults").glob("*.toml"))
+    assert len(files) == 8
+    for path in files:
+        spec = load_scenario(path).to_dict()
+        assert spec["faults"], path.name  # at least one fault is on
+        differ = {k for k in rp3b if k not in ("name", "description") and spec[k] != rp3b[k]}
+        assert differ <= {"faults", "rcm_loop", "safety", "path"}, (path.name, differ)
+        assert f"trocar run examples/faults/{path.name}" in path.read_text()
