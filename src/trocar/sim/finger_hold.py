@@ -19,7 +19,8 @@ switched on at the lengths they have then:
 
 Nothing jumps: at that instant the servo and the spring carry the load, and they keep carrying
 what they carry (the servo's length and the spring's angle stay where they were); the locks
-carry only what comes on the finger after it stopped. That is what the breakaway measures: a
+carry what comes on the finger after it stopped (and what a servo still converging on its
+target pushes). That is what the breakaway measures: a
 new target, a saturated servo, or an overload releases the lock (the servo and the spring alone
 again), an overload being a lock that carries more than its drive could: more than the servo's
 force limit along the drive's tendon, or ``bh282.COUPLING_BREAKAWAY`` on a coupling, as the
