@@ -8,6 +8,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from trocar.cli import teleop_options as shaping
 from trocar.cli.output import echo_json
 from trocar.cli.progress import stage
 
@@ -24,15 +25,9 @@ def bench_teleop(
             help="Also press the buttons of a served teleop page (wall time) after the API's.",
         ),
     ] = True,
-    tremor_hz: Annotated[
-        float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
-    ] = 2.0,  # TeleopOptions' default
-    max_acceleration: Annotated[
-        float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
-    ] = 0.02,  # TeleopOptions' default
-    max_jerk: Annotated[
-        float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
-    ] = 1.0,  # TeleopOptions' default
+    tremor_hz: shaping.TremorHz = shaping.TREMOR_HZ,
+    max_acceleration: shaping.MaxAcceleration = shaping.MAX_ACCELERATION,
+    max_jerk: shaping.MaxJerk = shaping.MAX_JERK,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,

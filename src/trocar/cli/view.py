@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
 
+from trocar.cli import teleop_options as shaping
 from trocar.cli.output import echo_json
 
 if TYPE_CHECKING:
@@ -205,15 +206,9 @@ def teleop(
     scale: Annotated[
         float, typer.Option(min=1e-3, max=10.0, help="Tip motion per master motion (1:3).")
     ] = 1.0 / 3.0,
-    tremor_hz: Annotated[
-        float, typer.Option(min=0.1, max=100.0, help="Cutoff of the tremor filter [Hz].")
-    ] = 2.0,  # TeleopOptions' default
-    max_acceleration: Annotated[
-        float, typer.Option(min=1e-4, max=10.0, help="Tip target's acceleration limit [m/s^2].")
-    ] = 0.02,  # TeleopOptions' default
-    max_jerk: Annotated[
-        float, typer.Option(min=1e-3, max=1e3, help="Tip target's jerk limit [m/s^3].")
-    ] = 1.0,  # TeleopOptions' default
+    tremor_hz: shaping.TremorHz = shaping.TREMOR_HZ,
+    max_acceleration: shaping.MaxAcceleration = shaping.MAX_ACCELERATION,
+    max_jerk: shaping.MaxJerk = shaping.MAX_JERK,
 ) -> None:
     """Steer the instrument tip yourself, in physics, from the browser (127.0.0.1).
 
