@@ -392,7 +392,7 @@ GRIP_FRICTION = (1.0, 1.0, 0.005, 0.0001, 0.0001)
 #: 13 mm over the transport with the default ``t_c`` = 0.02 s, independent of the grip force,
 #: the friction coefficient, ``impratio``, the solver and the time step). 2 ms is the smallest
 #: time constant MuJoCo allows at the 1 ms step (2 steps) and gives ``b`` 10 times larger; the
-#: normal rows keep the default 0.02 s.
+#: normal rows have :data:`GRIP_SOLREF`.
 GRIP_SOLREFFRICTION = (0.002, 1.0)
 #: Reference of the normal rows of the hand-instrument contacts (time constant [s], damping
 #: ratio). With the worm drives locked (:mod:`trocar.sim.finger_hold`) the contacts are what is

@@ -93,7 +93,6 @@ class FingerHold:
             [
                 model.actuator_forcerange[self._index[:, 0], 1],
                 np.full(len(rows), float(self.hold_ticks)),
-                model.actuator_forcerange[self._index[:, 0], 1],
                 np.full(len(rows), bh282.COUPLING_BREAKAWAY),
                 model.tendon_length0[self._index[:, 1]],
                 np.where(self._index[:, 3] >= 0, model.tendon_length0[self._index[:, 3]], 0.0),
@@ -192,9 +191,9 @@ def _update(
     """One period of :class:`FingerHold` (in place: ``state``, the locks' activity and lengths).
 
     ``index`` rows: actuator, drive tendon, its lock, coupling tendon, its lock (-1: none).
-    ``param`` rows: the servo's force limit, the hold's periods, the breakaway load of the drive
-    tendon and of the coupling, the two tendons' lengths at ``qpos0`` (a lock holds
-    ``L - L0 = eq_data[0]``).
+    ``param`` rows: the servo's force limit (also the breakaway load of the drive tendon), the
+    hold's periods, the breakaway load of the coupling, the two tendons' lengths at ``qpos0`` (a
+    lock holds ``L - L0 = eq_data[0]``).
     """
     state[:, 3:5] = 0.0
     for r in range(efc_type.shape[0]):  # the equality rows come first
@@ -206,7 +205,7 @@ def _update(
     for n in range(index.shape[0]):
         a, drive, coupling = index[n, 0], index[n, 2], index[n, 4]
         overload = state[n, 2] == 1.0 and (
-            abs(state[n, 3]) > param[n, 2] or abs(state[n, 4]) > param[n, 3]
+            abs(state[n, 3]) > param[n, 0] or abs(state[n, 4]) > param[n, 2]
         )
         if ctrl[a] != state[n, 1] or abs(force[a]) >= param[n, 0] or overload:
             state[n, 0] = 0.0
@@ -221,8 +220,8 @@ def _update(
         if state[n, 2] == 1.0 or state[n, 0] < param[n, 1]:
             continue
         state[n, 2] = 1.0
-        eq_data[drive, 0] = length[index[n, 1]] - param[n, 4]
+        eq_data[drive, 0] = length[index[n, 1]] - param[n, 3]
         active[drive] = True
         if coupling >= 0:
-            eq_data[coupling, 0] = length[index[n, 3]] - param[n, 5]
+            eq_data[coupling, 0] = length[index[n, 3]] - param[n, 4]
             active[coupling] = True

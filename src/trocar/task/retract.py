@@ -68,7 +68,8 @@ ACCELERATION = 0.1
 #: Time constant with which the pivot point yields to the wall force [s]. Measured on the 20 N push
 #: of ``trocar bench faults`` (rp3b, seeds 0, 1, 4, the grasp locked on 5 ms contacts): largest
 #: wall force 1.97, 2.24 and 2.02 N with 0.05 s (above the 2 N limit in two), 2.05 N (seed 1)
-#: with 0.02 s, 1.61, 1.88 and 1.59 N with 0.01 s.
+#: with 0.02 s, 1.61, 1.88 and 1.59 N with 0.01 s (1.28, 1.45 and 1.28 N once the locks held
+#: that push instead of letting go at 0.3 N and 0.1 N m).
 YIELD_TAU_S = 0.01
 #: Time the arm is let settle at the end [s].
 SETTLE_S = 0.1

@@ -47,10 +47,10 @@ CARTESIAN = ("insertion", "pivot", "pivot_reverse", "retraction")
 #:
 #: - ``t``: the tick times exactly (float32 would step by 4 us after 32 s); 0.3 % of the file;
 #: - ``tip``, ``fulcrum``: points about 1 m from the origin, which float32 rounds by 30-60 nm,
-#:   the size of the RCM error itself (0.033 um while pivoting; the RCM error recomputed from a
-#:   float32 tip is off by 13 nm on average, 37 nm at most, on rp3b);
+#:   more than the RCM error itself (0.009 um while pivoting; the RCM error recomputed from a
+#:   float32 tip is off by 15 nm on average, 41 nm at most, on rp3b);
 #: - ``axis``: a unit vector that float32 rounds by up to 6e-8 rad, which moves the shaft line
-#:   at the trocar point by up to 3 nm (10 % of the RCM error) on rp3b: with the three in
+#:   at the trocar point by up to 3.7 nm (40 % of the RCM error) on rp3b: with the three in
 #:   float64 the RCM error and the paper's one-component metric are recomputed from the file
 #:   exactly (``e_rcm`` to 0 m);
 #: - ``e_rcm``: Table I's metric, so that the summary's statistics are the file's bit for bit.
